@@ -1,0 +1,263 @@
+"""Named configurations of the flow algorithm, with every fixed-point width.
+
+A :class:`FlowConfig` fixes the whole arithmetic of both pipelines: masks,
+shifts, saturation widths, the ridge estimator and the output format.  The
+golden models (:mod:`golden.fixed`, :mod:`golden.reference`) and the hardware
+(``hdl/``) are all elaborated from one of these objects.
+
+Named configurations
+--------------------
+``paper``
+    Wei's algorithm 2 (Virtex-4 FX60, 2008): derivative mask [1 -8 0 8 -1]/8,
+    temporal smoothing [1 2 1], spatial smoothing [3 3 4 3 3], tensor smoothing
+    [5 6 5], ridge estimator with k = RSS(thetaN)/28, velocity smoothing
+    [1 1 1 2 1 1 1]/8; 7 input frames per output.
+``algorithm1``
+    The same pipeline with temporal smoothing off (mask [0 4 0], the same gain)
+    and the ridge off (plain least squares); 5 input frames per output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+from .fixedpoint import Interval, signed_range
+
+__all__ = ["FlowConfig", "CONFIGS", "get_config", "config_names"]
+
+
+def _radius(taps) -> int:
+    return (len(taps) - 1) // 2
+
+
+@dataclass(frozen=True)
+class FlowConfig:
+    """The arithmetic of the two flow pipelines.
+
+    Fixed-point formats (``sN.F`` = N-bit two's complement, F fractional bits)
+    ------------------------------------------------------------------------
+    - pixels: unsigned 8 bit.
+    - derivatives gx, gy, gt: ``sum(taps * pixels)`` rounded by
+      ``derivative_shift``, saturated to +-``derivative_limit`` (symmetric).
+    - temporal sum: ``sum(temporal_taps * D)``, saturated to ``temporal_bits``.
+    - spatial smoothing: x pass then y pass, each rounded by its shift and
+      saturated to ``spatial_bits`` (only where a clip is possible).
+    - tensor products: rounded by ``product_shift``, saturated to
+      ``product_bits``.
+    - tensor smoothing: x then y pass, rounded, saturated to ``tensor_bits``.
+      The results T are read as ``sX.tensor_frac_bits`` real numbers.
+    - ridge estimator: see :mod:`golden.fixed` (``det`` and ``K`` in units of
+      2^-(2*tensor_frac_bits) and 2^-tensor_frac_bits).
+    - raw flow: ``s4.flow_frac_bits`` clamped to [``flow_min``, ``flow_max``].
+    - output flow: ``s.output_frac_bits`` after velocity smoothing.
+    """
+
+    name: str
+    derivative_taps: tuple = (1, -8, 0, 8, -1)
+    derivative_shift: int = 3
+    derivative_limit: int = 127
+    temporal_taps: tuple = (1, 2, 1)
+    temporal_bits: int = 9
+    spatial_taps: tuple = (3, 3, 4, 3, 3)
+    spatial_shift_x: int = 2
+    spatial_bits_x: int = 11
+    spatial_shift_y: int = 2
+    spatial_bits_y: int = 14
+    product_shift: int = 10
+    product_bits: int = 14
+    tensor_taps: tuple = (5, 6, 5)
+    tensor_shift_x: int = 3
+    tensor_bits_x: int = 15
+    tensor_shift_y: int = 3
+    tensor_bits_y: int = 16
+    tensor_frac_bits: int = 3
+    ridge: bool = True
+    det_threshold: float = 0.5
+    k_divisor: int = 28
+    neighbour_frac_bits: int = 4
+    neighbour_preset: tuple = (1, 1)
+    k_max: int = (1 << 16) - 1
+    flow_frac_bits: int = 6
+    flow_min: int = -8
+    flow_max: int = 7
+    velocity_taps: tuple = (1, 1, 1, 2, 1, 1, 1)
+    velocity_shift: int = 3
+    output_frac_bits: int = 8
+
+    def __post_init__(self):
+        for field in ("derivative_taps", "temporal_taps", "spatial_taps",
+                      "tensor_taps", "velocity_taps"):
+            taps = getattr(self, field)
+            if len(taps) % 2 != 1:
+                raise ValueError(f"{field} must have an odd number of taps, not {len(taps)}")
+            if not all(isinstance(t, int) for t in taps):
+                raise ValueError(f"{field} must be integers, not {taps!r}")
+        if not any(self.temporal_taps):
+            raise ValueError("temporal_taps must not be all zero")
+        if self.neighbour_frac_bits > self.flow_frac_bits:
+            raise ValueError("neighbour_frac_bits must not exceed flow_frac_bits")
+        if self.output_frac_bits > self.flow_frac_bits + 2 * self.velocity_shift:
+            raise ValueError("output_frac_bits exceeds the exact velocity sum's precision")
+        if self.flow_min >= 0 or self.flow_max <= 0:
+            raise ValueError("flow clamp range must contain 0")
+        # Fail at construction, not in the middle of a frame, if a width is wrong.
+        self.intervals  # noqa: B018
+
+    # -- frame windows ---------------------------------------------------
+    @property
+    def temporal_support(self) -> tuple[int, int]:
+        """First and last index of the non-zero temporal taps."""
+        nz = [i for i, t in enumerate(self.temporal_taps) if t]
+        return nz[0], nz[-1]
+
+    @property
+    def derivative_sets(self) -> int:
+        """Number of derivative sets the flow pipeline reads per output."""
+        a, b = self.temporal_support
+        return b - a + 1
+
+    @property
+    def frames_needed(self) -> int:
+        """Input frames per output flow field (output belongs to the centre one)."""
+        return self.derivative_sets + len(self.derivative_taps) - 1
+
+    @property
+    def border(self) -> int:
+        """Width of the frame border whose output is flagged invalid."""
+        return (_radius(self.derivative_taps) + _radius(self.spatial_taps)
+                + _radius(self.tensor_taps) + _radius(self.velocity_taps))
+
+    # -- ridge constants ------------------------------------------------
+    @property
+    def det_threshold_int(self) -> int:
+        """det < threshold in real units, as an integer bound on T1*T2 - T4^2."""
+        return int(round(self.det_threshold * (1 << (2 * self.tensor_frac_bits))))
+
+    @cached_property
+    def k_scale(self) -> tuple[int, int]:
+        """(mul, shift): K = (RSS * mul) >> shift approximates RSS/(k_divisor*2^(2*fn)).
+
+        ``mul`` is the 7-bit constant (64..127) nearest the exact reciprocal.
+        """
+        divisor = self.k_divisor * (1 << (2 * self.neighbour_frac_bits))
+        shift = 0
+        while (1 << shift) / divisor < 64:
+            shift += 1
+        return int(round((1 << shift) / divisor)), shift
+
+    @property
+    def quotient_bits(self) -> int:
+        """Bits of the divider's unsigned quotient (flow_frac_bits + 1 fraction bits)."""
+        return (max(-self.flow_min, self.flow_max) << (self.flow_frac_bits + 1)).bit_length()
+
+    @property
+    def output_shift(self) -> int:
+        return self.flow_frac_bits + 2 * self.velocity_shift - self.output_frac_bits
+
+    # -- proven ranges ----------------------------------------------------
+    @cached_property
+    def intervals(self) -> dict[str, Interval]:
+        """Range of every intermediate signal, and which saturators can clip.
+
+        Keys ending in ``_pre`` are before saturation; ``can_clip`` lists the
+        saturators whose input range exceeds their width.
+        """
+        iv: dict[str, Interval] = {}
+        pix = Interval(0, 255)
+        d = pix.dot(self.derivative_taps).round_shift(self.derivative_shift)
+        iv["derivative_pre"] = d
+        lim = self.derivative_limit
+        iv["derivative"] = Interval(max(d.lo, -lim), min(d.hi, lim))
+        t = iv["derivative"].dot(self.temporal_taps)
+        iv["temporal_pre"] = t
+        iv["temporal"] = t.clamp_bits(self.temporal_bits)
+        sx = iv["temporal"].dot(self.spatial_taps).round_shift(self.spatial_shift_x)
+        iv["spatial_x_pre"] = sx
+        iv["spatial_x"] = sx.clamp_bits(self.spatial_bits_x)
+        sy = iv["spatial_x"].dot(self.spatial_taps).round_shift(self.spatial_shift_y)
+        iv["spatial_y_pre"] = sy
+        iv["spatial"] = sy.clamp_bits(self.spatial_bits_y)
+        sq = iv["spatial"].square().round_shift(self.product_shift)
+        cross = (iv["spatial"] * iv["spatial"]).round_shift(self.product_shift)
+        iv["product_sq_pre"] = sq
+        iv["product_cross_pre"] = cross
+        psq = Interval(max(sq.lo, 0), min(sq.hi, signed_range(self.product_bits)[1]))
+        iv["product_sq"] = psq
+        iv["product_cross"] = cross.clamp_bits(self.product_bits)
+        for kind in ("sq", "cross"):
+            p = iv[f"product_{kind}"]
+            tx = p.dot(self.tensor_taps).round_shift(self.tensor_shift_x)
+            iv[f"tensor_x_{kind}_pre"] = tx
+            tx = tx.clamp_bits(self.tensor_bits_x)
+            iv[f"tensor_x_{kind}"] = tx
+            ty = tx.dot(self.tensor_taps).round_shift(self.tensor_shift_y)
+            iv[f"tensor_{kind}_pre"] = ty
+            iv[f"tensor_{kind}"] = ty.clamp_bits(self.tensor_bits_y)
+        tsq, tcr = iv["tensor_sq"], iv["tensor_cross"]
+        fn = self.neighbour_frac_bits
+        un = Interval(self.flow_min << fn, self.flow_max << fn)
+        iv["neighbour"] = un
+        rss = (tsq.scale(1 << (2 * fn)) + (tcr * un).scale(2 << fn).scale(2)
+               + tsq * un.square().scale(2) + (tcr * un * un).scale(2))
+        iv["rss"] = rss
+        mul, shift = self.k_scale
+        kraw = Interval(0, max(rss.hi, 0) * mul >> shift)
+        iv["k_pre"] = kraw
+        iv["k"] = Interval(0, min(kraw.hi, self.k_max))
+        a = tsq + iv["k"]
+        iv["a"] = a
+        iv["det_tensor"] = tsq * tsq - tcr.square()
+        iv["det"] = a * a - tcr.square()
+        iv["numerator"] = tcr * tcr - tcr * a
+        iv["dividend"] = Interval(0, max(-iv["numerator"].lo, iv["numerator"].hi)
+                                  << (self.flow_frac_bits + 1))
+        iv["flow"] = Interval(self.flow_min << self.flow_frac_bits,
+                              self.flow_max << self.flow_frac_bits)
+        vx = iv["flow"].dot(self.velocity_taps)
+        iv["velocity_x"] = vx
+        vy = vx.dot(self.velocity_taps)
+        iv["velocity_y"] = vy
+        iv["output"] = vy.round_shift(self.output_shift)
+        return iv
+
+    @cached_property
+    def can_clip(self) -> dict[str, bool]:
+        """Which saturators can clip, proven from :attr:`intervals`."""
+        iv = self.intervals
+        return {
+            "derivative": iv["derivative_pre"] != iv["derivative"],
+            "temporal": not iv["temporal_pre"].fits(self.temporal_bits),
+            "spatial_x": not iv["spatial_x_pre"].fits(self.spatial_bits_x),
+            "spatial_y": not iv["spatial_y_pre"].fits(self.spatial_bits_y),
+            "product": not (iv["product_sq_pre"].fits(self.product_bits)
+                            and iv["product_cross_pre"].fits(self.product_bits)),
+            "tensor_x": not (iv["tensor_x_sq_pre"].fits(self.tensor_bits_x)
+                             and iv["tensor_x_cross_pre"].fits(self.tensor_bits_x)),
+            "tensor_y": not (iv["tensor_sq_pre"].fits(self.tensor_bits_y)
+                             and iv["tensor_cross_pre"].fits(self.tensor_bits_y)),
+            "k": iv["k_pre"].hi > self.k_max,
+        }
+
+    def with_(self, **changes) -> "FlowConfig":
+        """A copy with some fields changed (``name`` should change too)."""
+        return replace(self, **changes)
+
+
+CONFIGS: dict[str, FlowConfig] = {
+    "paper": FlowConfig(name="paper"),
+    "algorithm1": FlowConfig(name="algorithm1", temporal_taps=(0, 4, 0), ridge=False),
+}
+
+
+def config_names() -> list[str]:
+    return list(CONFIGS)
+
+
+def get_config(name: str) -> FlowConfig:
+    """The named configuration; ValueError listing the known names otherwise."""
+    try:
+        return CONFIGS[name]
+    except KeyError:
+        raise ValueError(f"unknown configuration {name!r} "
+                         f"(known: {', '.join(CONFIGS)})") from None
