@@ -93,6 +93,9 @@ class FlowConfig:
                 raise ValueError(f"{field} must have an odd number of taps, not {len(taps)}")
             if not all(isinstance(t, int) for t in taps):
                 raise ValueError(f"{field} must be integers, not {taps!r}")
+        if sum(self.velocity_taps) != 1 << self.velocity_shift:
+            raise ValueError(f"velocity_taps must sum to 2**velocity_shift = "
+                             f"{1 << self.velocity_shift}, not {sum(self.velocity_taps)}")
         if not any(self.temporal_taps):
             raise ValueError("temporal_taps must not be all zero")
         if self.neighbour_frac_bits > self.flow_frac_bits:

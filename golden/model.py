@@ -147,9 +147,9 @@ class FlowModel:
         """
         cfg = self.config
         nd = len(cfg.derivative_taps)
-        a, _ = cfg.temporal_support
         window: deque = deque(maxlen=nd)
         dsets: deque = deque(maxlen=cfg.derivative_sets)
+        dclips: deque = deque(maxlen=cfg.derivative_sets)
         shape = None
         for i, f in enumerate(frames):
             f = self._check_frame(f)
@@ -161,13 +161,17 @@ class FlowModel:
             window.append(f)
             if len(window) < nd:
                 continue
-            dsets.append(derivative_set(list(window), cfg, self._arith()))
+            dar = self._arith()
+            dsets.append(derivative_set(list(window), cfg, dar))
+            dclips.append(dar.report.clipped["derivative"])
             if len(dsets) < cfg.derivative_sets:
                 continue
             # The newest set is centred nd//2 frames back; the output sits at
             # the centre of the temporal support.
             centre = i - nd // 2 - (cfg.derivative_sets - 1) // 2
-            yield centre, self.flow_from_derivatives(list(dsets))
+            stages = self.flow_from_derivatives(list(dsets))
+            stages.saturation["derivative"] = sum(dclips)
+            yield centre, stages
 
     @staticmethod
     def _check_frame(f) -> np.ndarray:
