@@ -16,8 +16,10 @@ __all__ = ["main", "CLIError"]
 
 #: Sub-command modules, in the order ``ridgeflow --help`` lists them.
 COMMAND_MODULES = [
+    "sim.cmd_demo",
     "sim.cmd_eval",
     "sim.cmd_flow",
+    "sim.cmd_bench",
 ]
 
 

@@ -1,0 +1,104 @@
+"""``ridgeflow eval``: score a flow source against ground truth.
+
+``ridgeflow eval yosemite`` follows the published protocol: the frames the
+configuration needs centred on yos9 (yos6..yos12 for ``paper``), sky and an
+8-pixel border excluded, every remaining pixel scored (100 % density).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from golden.flo import read_flo
+from golden.images import list_frames, natural_key
+from golden.metrics import score, yosemite_mask
+
+from .cli import CLIError
+from .flow_source import add_model_arguments, config_or_error, flow_fields
+from .sequences import BUNDLED, load_frames, resolve_sequence
+
+__all__ = ["add_parser", "run_eval", "evaluate"]
+
+
+def add_parser(sub):
+    p = sub.add_parser("eval", help="score flow against ground truth",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("sequence", help="frame directory, or the bundled 'yosemite'")
+    p.add_argument("--gt", help="ground truth .flo (default for yosemite: yos9_gt.flo)")
+    p.add_argument("--at", help="file name of the frame the ground truth belongs to")
+    p.add_argument("--border", type=int, default=None,
+                   help="excluded border in pixels (default 8)")
+    p.add_argument("--sky", action="store_true",
+                   help="exclude ground truth equal to (2, 0), Yosemite's sky "
+                        "(always on for the bundled yosemite)")
+    add_model_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_eval)
+
+
+def evaluate(sequence, gt_path=None, at=None, border=None, sky=False,
+             model="fixed", config="paper", backend="pysim", **options) -> dict:
+    """Score one flow field; returns the JSON result as a dict."""
+    cfg = config_or_error(config)
+    bundled = BUNDLED.get(sequence, {})
+    gt_path = gt_path or bundled.get("gt")
+    at = at or bundled.get("at")
+    if border is None:
+        border = bundled.get("border", 8)
+    sky = sky or bundled.get("sky", False)
+    if gt_path is None or at is None:
+        raise CLIError("--gt FILE.flo and --at FRAME are required for a sequence "
+                       "that is not bundled")
+    if border < 0:
+        raise CLIError(f"--border must be >= 0, not {border}")
+    directory = resolve_sequence(sequence)
+    if not directory.is_dir():
+        raise CLIError(f"no such frame directory: {directory}")
+    names = [p.name for p in list_frames(directory)]
+    if at not in names:
+        raise CLIError(f"frame {at!r} is not among the {len(names)} frames of {directory}")
+    i = names.index(at)
+    half = cfg.frames_needed // 2
+    if i - half < 0 or i + half >= len(names):
+        raise CLIError(f"configuration {cfg.name!r} needs {half} frames on each side of "
+                       f"{at}; {directory} has {i} before and {len(names) - 1 - i} after")
+    frames, used = load_frames(str(directory), i - half, i + half + 1)
+    try:
+        gt = read_flo(gt_path)
+    except (ValueError, OSError) as exc:
+        raise CLIError(str(exc)) from None
+    h, w = frames[0].shape
+    if gt.shape[:2] != (h, w):
+        raise CLIError(f"ground truth {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the "
+                       f"frames are {w}x{h}")
+    t0 = time.perf_counter()
+    outputs = list(flow_fields(frames, cfg, model, backend, **options))
+    seconds = time.perf_counter() - t0
+    assert len(outputs) == 1 and outputs[0][0] == half, "one centred output expected"
+    _, flow, valid = outputs[0]
+    try:
+        result = score(flow, gt, valid=valid, mask=yosemite_mask(gt) if sky else None,
+                       border=border)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    result.update({
+        "model": model, "config": cfg.name,
+        "backend": backend if model == "hdl" else None,
+        "sequence": sequence, "frame": at, "frames_used": used,
+        "border": border, "sky_excluded": sky, "seconds": round(seconds, 3),
+    })
+    return result
+
+
+def run_eval(args):
+    r = evaluate(args.sequence, args.gt, args.at, args.border, args.sky,
+                 args.model, args.config, args.backend)
+    if args.json:
+        print(json.dumps(r))
+    else:
+        print(f"{r['sequence']} {r['frame']}: {r['config']} ({r['model']}) "
+              f"AAE {r['aae_deg']:.3f} +- {r['aae_std_deg']:.3f} deg, "
+              f"EPE {r['epe_px']:.3f} px, density {100 * r['density']:.1f} % "
+              f"over {r['pixels']} pixels")
