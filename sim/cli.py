@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "sim.cmd_eval",
     "sim.cmd_flow",
     "sim.cmd_bench",
+    "sim.cmd_scene",
 ]
 
 
