@@ -14,7 +14,7 @@ low).  At an exported Verilog top, ``sof`` maps to AXI4-Stream ``TUSER`` and
 ``eol`` to ``TLAST`` (the Xilinx video convention).
 """
 
-from amaranth.hdl import Shape, ShapeCastable
+from amaranth.hdl import Shape
 from amaranth.lib import data, stream
 
 __all__ = ["pixel_layout", "pixel_signature", "is_pixel_layout"]

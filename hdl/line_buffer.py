@@ -1,0 +1,106 @@
+"""One-row delay line on block RAM."""
+
+from amaranth.hdl import Module, Shape
+from amaranth.lib import wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+__all__ = ["LineBuffer", "MAX_WIDTH_LIMIT"]
+
+#: Largest ``max_width`` accepted by the blocks in :mod:`hdl`.
+MAX_WIDTH_LIMIT = 4096
+
+
+def check_dimension(name, value, *, minimum=1, limit=MAX_WIDTH_LIMIT):
+    """Validate an elaboration-time frame dimension (shared by the stream blocks)."""
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise TypeError(f"{name} must be an integer, not {value!r}")
+    if not minimum <= value <= limit:
+        raise ValueError(f"{name} must be between {minimum} and {limit}, not {value}")
+
+
+class LineBuffer(wiring.Component):
+    """One-row delay: returns, for column ``addr``, the value written there one row ago.
+
+    This is a pipeline *primitive*, not a stream block: it has no handshake of
+    its own and lives inside the clock-enable pipeline of the block that uses
+    it (:class:`~hdl.window.VerticalWindow` chains ``taps - 1`` of them).  On
+    every clock with ``en`` high it reads the word stored at ``addr`` into
+    ``r_data`` and writes ``w_data`` to the same address.  The read port is
+    synchronous and **not** transparent (``transparent_for=()``), so the
+    read returns the *old* word: with the enclosing block sweeping ``addr``
+    over ``0 .. width-1`` once per row (its column counter), ``r_data`` is the
+    value the same column had one row earlier, for any ``width`` from 1 to
+    ``max_width``.  Non-transparent ports also infer cleanly in Vivado and ISE.
+
+    Words are stored unchanged (any shape, no fixed-point interpretation).
+
+    Latency: 1 clock (``r_data`` is valid after the clock edge with ``en``
+    high, and holds while ``en`` is low).  Throughput: one read and one write
+    per clock.  The memory starts uninitialised (``init=[]``, zero in
+    simulation); the enclosing block never uses a word before writing it in
+    the current frame.
+
+    Resources: one simple dual-port RAM of ``max_width`` words of
+    ``Shape.cast(shape).width`` bits, i.e. about one 18 Kbit block RAM per
+    18 Kbit of ``max_width * width`` (RAMB16 on Virtex-II Pro/Virtex-4, RAMB18
+    on 7 series: 1024 x 18, 2048 x 9, 512 x 36), e.g. one per 8- or 9-bit
+    line of up to 2048 pixels, two for 16-bit pixels at 1024 < width <= 2048.
+    Small buffers may be mapped to distributed RAM by the synthesiser.
+
+    Parameters
+    ----------
+    shape : shape-like
+        Shape of a stored word (a pixel's data, possibly a struct).
+    max_width : int
+        Number of words (the largest row width), ``1 <= max_width <= 4096``.
+
+    Members
+    -------
+    en : ``In(1)``
+        Clock enable: read and write this clock.
+    addr : ``In(range(max_width))``
+        Column address.
+    w_data : ``In(shape)``
+        Word to store at ``addr``.
+    r_data : ``Out(shape)``
+        Word read from ``addr`` (registered).
+    """
+
+    def __init__(self, shape, max_width):
+        try:
+            Shape.cast(shape)
+        except TypeError as e:
+            raise TypeError(f"Line buffer shape must be a shape-like object, not {shape!r}") from e
+        check_dimension("max_width", max_width)
+        self._shape = shape
+        self._max_width = max_width
+        super().__init__({
+            "en": In(1),
+            "addr": In(range(max_width)),
+            "w_data": In(shape),
+            "r_data": Out(shape),
+        })
+
+    @property
+    def shape(self):
+        return self._shape
+
+    @property
+    def max_width(self):
+        return self._max_width
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.mem = mem = Memory(shape=self._shape, depth=self._max_width, init=[])
+        rd = mem.read_port(transparent_for=())
+        wr = mem.write_port()
+        m.d.comb += [
+            rd.en.eq(self.en),
+            rd.addr.eq(self.addr),
+            wr.en.eq(self.en),
+            wr.addr.eq(self.addr),
+            wr.data.eq(self.w_data),
+            self.r_data.eq(rd.data),
+        ]
+        return m

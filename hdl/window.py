@@ -1,0 +1,405 @@
+"""Sliding windows over pixel streams, with edge replication.
+
+Both windows take a pixel stream (:func:`~hdl.pixel.pixel_layout`) and emit a
+pixel stream of the same frame size whose ``data`` is an
+:class:`~amaranth.lib.data.ArrayLayout` of ``taps`` values: the window centred
+on the pixel, tap 0 the leftmost (:class:`HorizontalWindow`) or topmost
+(:class:`VerticalWindow`) one.  With ``r = (taps - 1) // 2``, the window of
+pixel ``(y, x)`` is, for ``i = 0 .. taps-1``::
+
+    horizontal: frame[y, clamp(x - r + i, 0, width - 1)]
+    vertical:   frame[clamp(y - r + i, 0, height - 1), x]
+
+(edge replication); ``sof``/``eol`` are those of the centre pixel.  Every
+frame size from 1 x 1 up to the elaboration limits is supported, including
+frames narrower or shorter than the window.
+
+Fixed-point format: none; the pixel data (any shape) is copied unchanged
+into the taps.
+
+Both blocks run at one pixel per clock with rows back to back (no horizontal
+blanking needed), have a :class:`~hdl.skid_buffer.SkidBuffer` on their input
+(so ``i.ready`` is a register) and use a global clock enable, ``ce = ~o.valid
+| o.ready``: the output sequence does not depend on input gaps or output
+back-pressure.
+"""
+
+from amaranth.hdl import Array, Cat, Const, Module, Mux, Shape, Signal, Value, signed
+from amaranth.lib import data, wiring
+from amaranth.lib.wiring import In, Out
+
+from .line_buffer import LineBuffer, check_dimension
+from .pixel import pixel_layout, pixel_signature
+from .skid_buffer import SkidBuffer
+
+__all__ = ["HorizontalWindow", "VerticalWindow", "MAX_TAPS"]
+
+#: Largest window accepted.
+MAX_TAPS = 15
+
+
+def _check_window(shape, taps):
+    try:
+        Shape.cast(shape)
+    except TypeError as e:
+        raise TypeError(f"Pixel data shape must be a shape-like object, not {shape!r}") from e
+    if not isinstance(taps, int) or isinstance(taps, bool):
+        raise TypeError(f"Number of taps must be an integer, not {taps!r}")
+    if taps < 1 or taps % 2 == 0 or taps > MAX_TAPS:
+        raise ValueError(f"Number of taps must be odd and between 1 and {MAX_TAPS}, not {taps}")
+
+
+class HorizontalWindow(wiring.Component):
+    """Horizontal ``taps``-pixel window with edge replication.
+
+    The window is a shift register that runs continuously across row ends, so
+    a pixel's window is complete ``r`` pixels after it entered; a tap
+    multiplexer replaces the pixels of the neighbouring rows by the row's
+    edge pixel.  Row boundaries are found from the ``eol``/``sof`` flags, so
+    the block needs no geometry inputs and accepts any row width ``>= 1``
+    (the minimum width is 1; ``max_width`` only documents and checks the
+    limit of the pipeline it belongs to).  The data is copied unchanged.
+
+    Latency (from a transfer on ``i`` to the transfer on ``o`` with
+    ``o.ready`` high): a pixel at column ``x`` goes out 2 clocks after the
+    input pixel at column ``min(x + r, width - 1)`` came in, i.e. ``r + 2``
+    clocks at full rate; 1 clock of it is the input skid buffer.  The last ``r`` pixels of a row need no later input: whenever the
+    input has a gap after an ``eol`` pixel, the block advances by itself and
+    emits them, so a frame is completely out ``r + 2`` clocks after its last
+    pixel went in, and the block never stalls its source (``i.ready`` is low
+    only under output back-pressure).
+
+    Throughput: one pixel per clock, sustained, rows back to back.
+
+    Resources: ``taps - 1`` pixel registers plus the output register
+    (``taps`` pixels), ``2 * r`` 2:1 multiplexers of the pixel width, and the
+    input skid buffer (2 pixels).
+
+    Parameters
+    ----------
+    shape : shape-like
+        Shape of the pixel data (any shape, including a struct of channels).
+    taps : int
+        Window size, odd, ``1 <= taps <= 15``.
+    max_width : int
+        Largest row width, ``1 <= max_width <= 4096``.
+
+    Members
+    -------
+    i : ``In(pixel_signature(shape))``
+        Input pixels.
+    o : ``Out(pixel_signature(data.ArrayLayout(shape, taps)))``
+        Windows; ``o.payload.data[i]`` is the pixel at column ``x - r + i``
+        (clamped), ``sof``/``eol`` those of the centre pixel.
+    """
+
+    def __init__(self, shape, taps, max_width):
+        _check_window(shape, taps)
+        check_dimension("max_width", max_width)
+        self._shape = shape
+        self._taps = taps
+        self._max_width = max_width
+        super().__init__({
+            "i": In(pixel_signature(shape)),
+            "o": Out(pixel_signature(data.ArrayLayout(shape, taps))),
+        })
+
+    shape = property(lambda self: self._shape)
+    taps = property(lambda self: self._taps)
+    max_width = property(lambda self: self._max_width)
+
+    #: Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the ``r``-pixel lag.
+    latency = 2
+
+    def elaborate(self, platform):
+        m = Module()
+        K = self._taps
+        r = (K - 1) // 2
+
+        m.submodules.skid = skid = SkidBuffer(pixel_layout(self._shape))
+        wiring.connect(m, wiring.flipped(self.i), skid.i)
+        src = skid.o
+
+        entry = data.StructLayout({"data": self._shape, "sof": 1, "eol": 1, "real": 1})
+        # sr[0] is the newest entry; entries are pixels (real=1) or bubbles (real=0).
+        sr = [Signal(entry, name=f"sr{k}") for k in range(K - 1)]
+
+        ce = Signal()
+        push = Signal()
+        bubble = Signal()
+        advance = Signal()
+        m.d.comb += [
+            ce.eq(~self.o.valid | self.o.ready),
+            src.ready.eq(ce),
+            push.eq(ce & src.valid),
+            advance.eq(push | bubble),
+        ]
+        if r > 0:
+            # The r newest entries have not been the centre yet.  After the row's last
+            # pixel, bubbles may push them out while the input is idle.
+            pending = Signal()
+            m.d.comb += [
+                pending.eq(Cat(*[sr[k].real for k in range(r)]).any()),
+                bubble.eq(ce & ~src.valid & pending & (~sr[0].real | sr[0].eol)),
+            ]
+
+        new = Signal(entry)
+        m.d.comb += [
+            new.data.eq(src.payload.data),
+            new.sof.eq(src.payload.sof & push),
+            new.eol.eq(src.payload.eol & push),
+            new.real.eq(push),
+        ]
+
+        # The next state of the window: e[0] newest, e[r] the centre, e[K-1] the oldest.
+        e = [new] + sr
+        centre = e[r]
+
+        # Right side (newer entries): e[r-j] is in the centre's row unless a row or frame
+        # boundary, or a bubble, lies between.  The replacement is the nearest in-row pixel.
+        right = [Value.cast(centre.data)]
+        blocked = Const(0)
+        for j in range(1, r + 1):
+            cand = e[r - j]
+            blocked = blocked | e[r - j + 1].eol | ~cand.real | cand.sof
+            b = Signal(name=f"right_blocked{j}")
+            m.d.comb += b.eq(blocked)
+            right.append(Mux(b, right[-1], cand.data))
+        left = [Value.cast(centre.data)]
+        blocked = Const(0)
+        for j in range(1, r + 1):
+            cand = e[r + j]
+            blocked = blocked | e[r + j - 1].sof | cand.eol | ~cand.real
+            b = Signal(name=f"left_blocked{j}")
+            m.d.comb += b.eq(blocked)
+            left.append(Mux(b, left[-1], cand.data))
+
+        with m.If(ce):
+            m.d.sync += self.o.valid.eq(0)
+            with m.If(advance):
+                m.d.sync += [sr[k].eq(e[k]) for k in range(K - 1)]
+                m.d.sync += [
+                    self.o.valid.eq(centre.real),
+                    self.o.payload.sof.eq(centre.sof),
+                    self.o.payload.eol.eq(centre.eol),
+                ]
+                for i in range(K):
+                    off = i - r
+                    value = left[-off] if off < 0 else right[off]
+                    m.d.sync += self.o.payload.data[i].eq(value)
+
+        return m
+
+
+class VerticalWindow(wiring.Component):
+    """Vertical ``taps``-row window with edge replication, on ``taps - 1`` line buffers.
+
+    A chain of :class:`~hdl.line_buffer.LineBuffer` s, one pipeline stage each,
+    delays the stream by 1 .. ``taps - 1`` rows; when row ``y + r`` comes in,
+    the window of row ``y`` is complete, and a row multiplexer (selects
+    computed from the row counter and carried down the pipeline) replaces the
+    rows above the top or below the bottom by the edge row.
+
+    Geometry: the frame size comes from the ``width`` and ``height`` inputs
+    (``1 <= width <= max_width``, ``1 <= height <= max_height``; the minimum
+    frame is 1 x 1; values outside these bounds give undefined output).  They are captured together with every pixel on ``i``
+    and the values that came with a frame's first pixel hold for the whole
+    frame, including its flush, so a source may change them any time before
+    it presents the next frame's first pixel.  The ``sof``/``eol`` flags of
+    the output are generated from the geometry; those of the input are not
+    used (a well-formed input has them where the geometry says).
+
+    Latency (from a transfer on ``i`` to the transfer on ``o`` with
+    ``o.ready`` high): output pixel ``(y, x)`` goes out ``taps + 1`` clocks
+    after input pixel ``(y + r, x)`` came in (1 of them in the input skid
+    buffer), i.e. ``r`` rows plus ``taps + 1`` clocks at full rate.  For the
+    last ``r`` rows there is no input row ``y + r``: after the frame's last
+    pixel, the block **flushes** by itself, stepping through ``r`` phantom
+    rows (``r * width`` clocks, starting 1 clock after the last pixel came
+    in) with ``i.ready`` low once its 2-entry input skid buffer is full.  The
+    next frame's pixels wait meanwhile, so a source with at least
+    ``r * width`` clocks (``r`` lines) of vertical blanking is never stalled.
+    A frame is completely out ``r * width + taps + 1`` clocks after its last
+    pixel came in.
+
+    Throughput: one pixel per clock, sustained, rows back to back; between
+    frames, ``r * width`` clocks of flush.
+
+    Resources: ``taps - 1`` line buffers (block RAMs, see
+    :class:`~hdl.line_buffer.LineBuffer`: ``max_width`` words of the pixel
+    width each), ``taps * (taps - 1) / 2`` pixel registers of pipeline skew,
+    the output register (``taps`` pixels) with ``taps`` row multiplexers,
+    column/row counters and the input skid buffer.
+
+    Parameters
+    ----------
+    shape : shape-like
+        Shape of the pixel data (any shape, including a struct of channels).
+    taps : int
+        Window size, odd, ``1 <= taps <= 15``.
+    max_width : int
+        Largest frame width (line buffer depth), ``1 <= max_width <= 4096``.
+    max_height : int
+        Largest frame height, ``1 <= max_height <= 4096``.
+
+    Members
+    -------
+    i : ``In(pixel_signature(shape))``
+        Input pixels.
+    o : ``Out(pixel_signature(data.ArrayLayout(shape, taps)))``
+        Windows; ``o.payload.data[i]`` is the pixel at row ``y - r + i``
+        (clamped), ``sof``/``eol`` those of the centre pixel.
+    width : ``In(range(max_width + 1))``
+        Frame width (sideband, sampled with the frame's first pixel).
+    height : ``In(range(max_height + 1))``
+        Frame height (sideband, sampled with the frame's first pixel).
+    """
+
+    def __init__(self, shape, taps, max_width, max_height):
+        _check_window(shape, taps)
+        check_dimension("max_width", max_width)
+        check_dimension("max_height", max_height)
+        self._shape = shape
+        self._taps = taps
+        self._max_width = max_width
+        self._max_height = max_height
+        super().__init__({
+            "i": In(pixel_signature(shape)),
+            "o": Out(pixel_signature(data.ArrayLayout(shape, taps))),
+            "width": In(range(max_width + 1)),
+            "height": In(range(max_height + 1)),
+        })
+
+    shape = property(lambda self: self._shape)
+    taps = property(lambda self: self._taps)
+    max_width = property(lambda self: self._max_width)
+    max_height = property(lambda self: self._max_height)
+
+    @property
+    def latency(self):
+        """Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the ``r``-row lag."""
+        return self._taps + 1
+
+    def elaborate(self, platform):
+        m = Module()
+        K = self._taps
+        r = (K - 1) // 2
+        W_shape = range(self._max_width + 1)
+        H_shape = range(self._max_height + 1)
+
+        # Input skid buffer; the geometry travels with each pixel.
+        in_layout = data.StructLayout({
+            "data": self._shape, "sof": 1, "eol": 1, "width": W_shape, "height": H_shape,
+        })
+        m.submodules.skid = skid = SkidBuffer(in_layout)
+        m.d.comb += [
+            skid.i.valid.eq(self.i.valid),
+            self.i.ready.eq(skid.i.ready),
+            skid.i.payload.data.eq(self.i.payload.data),
+            skid.i.payload.sof.eq(self.i.payload.sof),
+            skid.i.payload.eol.eq(self.i.payload.eol),
+            skid.i.payload.width.eq(self.width),
+            skid.i.payload.height.eq(self.height),
+        ]
+        src = skid.o
+
+        ce = Signal()
+        m.d.comb += ce.eq(~self.o.valid | self.o.ready)
+
+        # Source stage: real pixels, or phantom pixels while flushing the last r rows.
+        col = Signal(range(self._max_width))
+        row = Signal(range(self._max_height + r))   # pushed row; output row is row - r
+        flushing = Signal()
+        w_cur = Signal(W_shape)
+        h_cur = Signal(H_shape)
+        start = Signal()
+        W = Signal(W_shape)
+        H = Signal(H_shape)
+        src_valid = Signal()
+        advance = Signal()
+        last_col = Signal()
+        m.d.comb += [
+            start.eq((col == 0) & (row == 0) & ~flushing),
+            W.eq(Mux(start, src.payload.width, w_cur)),
+            H.eq(Mux(start, src.payload.height, h_cur)),
+            src_valid.eq(flushing | src.valid),
+            src.ready.eq(ce & ~flushing),
+            advance.eq(ce & src_valid),
+            last_col.eq(col + 1 == W),
+        ]
+        with m.If(advance):
+            with m.If(start):
+                m.d.sync += [w_cur.eq(src.payload.width), h_cur.eq(src.payload.height)]
+            with m.If(last_col):
+                m.d.sync += col.eq(0)
+                with m.If(flushing):
+                    with m.If(row + 1 == H + r):
+                        m.d.sync += [flushing.eq(0), row.eq(0)]
+                    with m.Else():
+                        m.d.sync += row.eq(row + 1)
+                with m.Elif(row + 1 == H):
+                    if r > 0:
+                        m.d.sync += [flushing.eq(1), row.eq(row + 1)]
+                    else:
+                        m.d.sync += row.eq(0)
+                with m.Else():
+                    m.d.sync += row.eq(row + 1)
+            with m.Else():
+                m.d.sync += col.eq(col + 1)
+
+        meta_layout = data.StructLayout({
+            "valid": 1,     # an item (real or phantom) is in this stage
+            "out": 1,       # the item produces an output pixel
+            "sof": 1, "eol": 1,
+            "col": range(self._max_width),
+            "sel": data.ArrayLayout(range(K), K),   # row lag of each tap
+        })
+        meta0 = Signal(meta_layout)
+        m.d.comb += [
+            meta0.valid.eq(src_valid),
+            meta0.out.eq(row >= r),
+            meta0.sof.eq((row == r) & (col == 0)),
+            meta0.eol.eq(last_col),
+            meta0.col.eq(col),
+        ]
+        # Row lag of tap i: row - clamp(row - 2r + i, 0, H - 1)
+        #                 = min(row, max(K - 1 - i, row - H + 1)).
+        below = Signal(signed(max(len(row), len(H)) + 2))
+        m.d.comb += below.eq(row - H + 1)
+        for i in range(K):
+            top = K - 1 - i
+            lag = Mux(below > top, below, top)
+            lag = Mux(row < lag, row, lag)
+            m.d.comb += meta0.sel[i].eq(lag)
+
+        # Stage s (1 .. K-1) holds lags 0 .. s-1 in registers and lag s in LineBuffer s.
+        metas = [meta0]
+        lags = [[Value.cast(src.payload.data)]]    # lags[s]: values of lag 0 .. s at stage s
+        for s in range(1, K):
+            lb = LineBuffer(self._shape, self._max_width)
+            m.submodules[f"line{s}"] = lb
+            meta = Signal(meta_layout, name=f"meta{s}")
+            regs = [Signal(self._shape, name=f"stage{s}_lag{k}") for k in range(s)]
+            prev_meta, prev_lags = metas[-1], lags[-1]
+            m.d.comb += [
+                lb.en.eq(ce & prev_meta.valid),
+                lb.addr.eq(prev_meta.col),
+                lb.w_data.eq(prev_lags[s - 1]),
+            ]
+            with m.If(ce):
+                m.d.sync += meta.eq(prev_meta)
+                m.d.sync += [regs[k].eq(prev_lags[k]) for k in range(s)]
+            metas.append(meta)
+            lags.append([Value.cast(reg) for reg in regs] + [Value.cast(lb.r_data)])
+
+        last_meta, last_lags = metas[-1], Array(lags[-1])
+        with m.If(ce):
+            m.d.sync += [
+                self.o.valid.eq(last_meta.valid & last_meta.out),
+                self.o.payload.sof.eq(last_meta.sof),
+                self.o.payload.eol.eq(last_meta.eol),
+            ]
+            for i in range(K):
+                m.d.sync += self.o.payload.data[i].eq(last_lags[last_meta.sel[i]])
+
+        return m

@@ -1,0 +1,223 @@
+# amaranth: UnusedElaboratable=no
+"""HorizontalWindow / VerticalWindow against a numpy reference."""
+
+import numpy as np
+import pytest
+from amaranth.hdl import signed, unsigned
+from amaranth.lib import data
+
+from hdl.window import HorizontalWindow, VerticalWindow
+from sim.pysim_stream import (frames_to_payloads, payloads_to_frames, ready_is_registered,
+                              run_stream)
+
+STALLS = [(0.0, 0.0), (0.3, 0.3)]
+RGB = data.StructLayout({"x": signed(8), "y": signed(8), "t": signed(8)})
+
+
+def ref_window(frames, taps, direction):
+    """Edge-replicated windows of every pixel, as pixel payloads (plain data)."""
+    r = taps // 2
+    out = []
+    for frame in frames:
+        h, w = len(frame), len(frame[0])
+        for y in range(h):
+            for x in range(w):
+                if direction == "x":
+                    win = [frame[y][min(max(x - r + i, 0), w - 1)] for i in range(taps)]
+                else:
+                    win = [frame[min(max(y - r + i, 0), h - 1)][x] for i in range(taps)]
+                out.append({"data": win, "sof": int(x == 0 and y == 0), "eol": int(x == w - 1)})
+    return out
+
+
+def make_dut(direction, shape, taps, max_width=16, max_height=12):
+    if direction == "x":
+        return HorizontalWindow(shape, taps, max_width)
+    return VerticalWindow(shape, taps, max_width, max_height)
+
+
+def rtl_window(frames, taps, direction, shape=unsigned(8), stall=(0.0, 0.0), seed=0,
+               max_width=16, max_height=12, **kwargs):
+    dut = make_dut(direction, shape, taps, max_width, max_height)
+    geo = {} if direction == "x" else {"width": dut.width, "height": dut.height}
+    payloads, sideband = frames_to_payloads(frames, **geo)
+    return run_stream(dut, payloads, len(payloads), *stall, seed=seed, sideband=sideband,
+                      **kwargs)
+
+
+def random_frames(sizes, shape=unsigned(8), seed=0):
+    rng = np.random.default_rng(seed)
+    frames = []
+    for w, h in sizes:
+        if isinstance(shape, data.StructLayout):
+            frames.append([[{k: int(rng.integers(-128, 128)) for k in shape.members}
+                            for _ in range(w)] for _ in range(h)])
+        else:
+            lo, hi = (-(1 << (shape.width - 1)), 1 << (shape.width - 1)) if shape.signed \
+                else (0, 1 << shape.width)
+            frames.append(rng.integers(lo, hi, (h, w)).tolist())
+    return frames
+
+
+# (taps, [(width, height), ...]) -- several frames in a row with different sizes,
+# including the minimum frame 1 x 1 and frames smaller than the window.
+CASES = [
+    (1, [(4, 3)]),
+    (3, [(1, 1)]),
+    (3, [(1, 5)]),
+    (3, [(5, 1)]),
+    (3, [(2, 2), (3, 3)]),
+    (3, [(7, 5), (9, 4)]),
+    (5, [(1, 1), (1, 1), (2, 1)]),
+    (5, [(3, 2)]),
+    (5, [(7, 5), (9, 4), (7, 5)]),
+    (5, [(16, 12)]),
+    (7, [(2, 9), (6, 3)]),
+    (7, [(11, 7)]),
+]
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("taps, sizes", CASES)
+@pytest.mark.parametrize("stall", STALLS)
+def test_window(direction, taps, sizes, stall):
+    frames = random_frames(sizes, seed=taps)
+    got = rtl_window(frames, taps, direction, stall=stall, seed=len(sizes))
+    assert got == ref_window(frames, taps, direction)
+    # The flags describe exactly the input frames.
+    assert [np.shape(f) for f in payloads_to_frames(got)] == [(h, w, taps) for w, h in sizes]
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("stall", STALLS)
+@pytest.mark.parametrize("seed", [1, 2])
+def test_signed_struct_data(direction, stall, seed):
+    frames = random_frames([(5, 4), (3, 6)], RGB, seed)
+    got = rtl_window(frames, 3, direction, shape=RGB, stall=stall, seed=seed)
+    assert got == ref_window(frames, 3, direction)
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("stall", [(0.5, 0.0), (0.0, 0.5), (0.8, 0.8)])
+def test_heavy_stalls(direction, stall):
+    frames = random_frames([(6, 4), (1, 2), (4, 3)], signed(8), 9)
+    got = rtl_window(frames, 5, direction, shape=signed(8), stall=stall, seed=4)
+    assert got == ref_window(frames, 5, direction)
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+def test_minimum_max_size(direction):
+    # max_width = max_height = 1: 1 x 1 frames only (a depth-1 line buffer).
+    frames = random_frames([(1, 1)] * 3, seed=3)
+    for stall in STALLS:
+        got = rtl_window(frames, 3, direction, stall=stall, max_width=1, max_height=1)
+        assert got == ref_window(frames, 3, direction)
+
+
+def transfer_cycles(dut, frames, direction, stall=(0.0, 0.0)):
+    """Cycles of each transfer on i and o, and of each cycle i was valid but not ready."""
+    rec = {"i": [], "o": [], "blocked": []}
+
+    def setup(sim, dut):
+        async def monitor(ctx):
+            cycle = 0
+            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
+                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
+                if iv and ir:
+                    rec["i"].append(cycle)
+                if iv and not ir:
+                    rec["blocked"].append(cycle)
+                if ov and orr:
+                    rec["o"].append(cycle)
+                cycle += 1
+        sim.add_testbench(monitor, background=True)
+
+    geo = {} if direction == "x" else {"width": dut.width, "height": dut.height}
+    payloads, sideband = frames_to_payloads(frames, **geo)
+    out = run_stream(dut, payloads, len(payloads), *stall, extra_setup=setup, sideband=sideband)
+    assert out == ref_window(frames, dut.taps, direction)
+    return rec
+
+
+@pytest.mark.parametrize("taps", [1, 3, 5])
+def test_horizontal_timing(taps):
+    r = taps // 2
+    frames = random_frames([(7, 5), (9, 4)])
+    dut = HorizontalWindow(unsigned(8), taps, 16)
+    rec = transfer_cycles(dut, frames, "x")
+    n = len(rec["i"])
+    # Full rate, rows and frames back to back: the output never pauses.
+    assert rec["i"] == list(range(rec["i"][0], rec["i"][0] + n))
+    assert rec["o"] == list(range(rec["o"][0], rec["o"][0] + n))
+    assert rec["o"][0] - rec["i"][r] == dut.latency == 2
+    assert rec["o"][-1] - rec["i"][-1] == r + 2          # self-flush of the last r pixels
+    assert rec["blocked"] == []
+    # Input gaps never cause the block to stall its source.
+    rec = transfer_cycles(HorizontalWindow(unsigned(8), taps, 16), frames, "x", (0.4, 0.0))
+    assert rec["blocked"] == []
+
+
+@pytest.mark.parametrize("taps", [1, 3, 5])
+def test_vertical_timing(taps):
+    r = taps // 2
+    sizes = [(7, 5), (9, 4)]
+    frames = random_frames(sizes)
+    dut = VerticalWindow(unsigned(8), taps, 16, 12)
+    rec = transfer_cycles(dut, frames, "y")
+    # Rows back to back: within a frame the output never pauses, and the source is
+    # held only during the flush of r rows, once per frame.
+    start = 0
+    for w, h in sizes:
+        outs = rec["o"][start:start + w * h]
+        assert outs == list(range(outs[0], outs[0] + w * h))
+        start += w * h
+    assert len(rec["blocked"]) <= r * sizes[0][0] + 1
+    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == taps + 1
+    w = sizes[-1][0]
+    assert rec["o"][-1] - rec["i"][-1] == r * w + taps + 1
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+def test_ready_registered(direction):
+    dut = make_dut(direction, unsigned(8), 5)
+    setup = () if direction == "x" else ((dut.width, 4), (dut.height, 3))
+    assert ready_is_registered(dut, {"data": 1, "sof": 0, "eol": 0}, setup=setup)
+
+
+def test_ports():
+    h = HorizontalWindow(signed(9), 5, 640)
+    assert h.i.payload.shape().size == 11
+    assert h.o.payload.data.shape() == data.ArrayLayout(signed(9), 5)
+    v = VerticalWindow(RGB, 3, 640, 480)
+    assert v.o.payload.data.shape() == data.ArrayLayout(RGB, 3)
+    assert len(v.width) == 10 and len(v.height) == 9
+    assert (v.taps, v.max_width, v.max_height) == (3, 640, 480)
+
+
+@pytest.mark.parametrize("cls, extra", [(HorizontalWindow, ()), (VerticalWindow, (8,))])
+def test_errors(cls, extra):
+    with pytest.raises(ValueError,
+                       match=r"^Number of taps must be odd and between 1 and 15, not 4$"):
+        cls(unsigned(8), 4, 16, *extra)
+    with pytest.raises(ValueError,
+                       match=r"^Number of taps must be odd and between 1 and 15, not 0$"):
+        cls(unsigned(8), 0, 16, *extra)
+    with pytest.raises(ValueError,
+                       match=r"^Number of taps must be odd and between 1 and 15, not 17$"):
+        cls(unsigned(8), 17, 16, *extra)
+    with pytest.raises(TypeError, match=r"^Number of taps must be an integer, not '3'$"):
+        cls(unsigned(8), "3", 16, *extra)
+    with pytest.raises(TypeError,
+                       match=r"^Pixel data shape must be a shape-like object, not 'u8'$"):
+        cls("u8", 3, 16, *extra)
+    with pytest.raises(ValueError, match=r"^max_width must be between 1 and 4096, not 0$"):
+        cls(unsigned(8), 3, 0, *extra)
+    with pytest.raises(ValueError, match=r"^max_width must be between 1 and 4096, not 4097$"):
+        cls(unsigned(8), 3, 4097, *extra)
+
+
+def test_vertical_height_errors():
+    with pytest.raises(ValueError, match=r"^max_height must be between 1 and 4096, not 0$"):
+        VerticalWindow(unsigned(8), 3, 16, 0)
+    with pytest.raises(TypeError, match=r"^max_height must be an integer, not None$"):
+        VerticalWindow(unsigned(8), 3, 16, None)
