@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "sim.cmd_demo",
     "sim.cmd_eval",
     "sim.cmd_flow",
+    "sim.cmd_sim",
     "sim.cmd_bench",
     "sim.cmd_scene",
 ]

@@ -8,8 +8,6 @@ simulated hardware, with ``backend`` ``pysim`` or ``verilator``).
 
 from __future__ import annotations
 
-import importlib
-
 from golden.config import get_config
 from golden.model import FlowModel
 
@@ -20,8 +18,6 @@ __all__ = ["MODEL_CHOICES", "BACKEND_CHOICES", "flow_fields", "config_or_error"]
 MODEL_CHOICES = ("float", "fixed", "hdl")
 BACKEND_CHOICES = ("pysim", "verilator")
 
-#: Module implementing ``flow_fields(frames, config, **options)`` per backend.
-_HDL_BACKENDS = {"pysim": "sim.pysim_flow", "verilator": "sim.verilator_flow"}
 
 
 def config_or_error(name: str):
@@ -42,16 +38,11 @@ def flow_fields(frames, config, model="fixed", backend="pysim", **options):
         return
     if model != "hdl":
         raise CLIError(f"unknown model {model!r} (known: {', '.join(MODEL_CHOICES)})")
-    try:
-        module = importlib.import_module(_HDL_BACKENDS[backend])
-    except KeyError:
+    if backend not in BACKEND_CHOICES:
         raise CLIError(f"unknown backend {backend!r} "
-                       f"(known: {', '.join(BACKEND_CHOICES)})") from None
-    except ModuleNotFoundError as exc:
-        if exc.name == _HDL_BACKENDS[backend]:
-            raise CLIError(f"the {backend} backend is not available in this build") from None
-        raise
-    yield from module.flow_fields(frames, config, **options)
+                       f"(known: {', '.join(BACKEND_CHOICES)})")
+    from .hdl_flow import flow_fields as hdl_flow_fields
+    yield from hdl_flow_fields(frames, config, backend, **options)
 
 
 def add_model_arguments(parser, hdl=True):

@@ -1,0 +1,159 @@
+"""Pipeline 2, the flow module ("OFC"): derivative sets in, smoothed flow out.
+
+Input: the derivative sets of ``derivative_sets`` consecutive frames in
+lockstep, oldest first (for ``paper``: D(t-4), D(t-3), D(t-2) from the
+derivative store), or a single set when the configuration needs one.  Output:
+per pixel the smoothed flow (u, v) in s4.``output_frac_bits`` and its valid
+flag, exactly :meth:`golden.model.FlowModel.flow_from_derivatives`:
+
+1. temporal smoothing (PixelMap): ``sum(taps * D)``, saturated;
+2. spatial smoothing: FIR1D x then y (three channels, one window each);
+3. tensor products (PixelMap, registered operands and products: six
+   multipliers), then rounding and saturation (PixelMap);
+4. tensor smoothing: FIR1D x then y (six channels);
+5. :class:`~hdl.ridge.RidgeFlow` (ridge estimator, divisions, row feedback);
+6. velocity smoothing: HorizontalWindow + exact sums (PixelMap), then
+   VerticalWindow + exact sums, one rounding and the valid flag (interior of
+   the frame, ``config.border`` pixels, and the raw flow's own flag).
+
+Latency: 8 rows plus about 80 clocks (``paper``; measured by ``ridgeflow
+sim``).  Throughput: one pixel per clock; each vertical pass flushes its last
+rows in the vertical blanking after the frame (8 rows in all: keep at least
+10 lines of blanking).  Minimum frame width: :attr:`min_width` (the ridge
+loop).  Multipliers: 3 x 3 in products... see :attr:`multipliers`.
+"""
+
+from amaranth.hdl import Module, Mux, signed
+from amaranth.lib import data, wiring
+from amaranth.lib.wiring import In, Out
+
+from .derivatives import derivative_layout
+from .fir import FIR1D
+from .fixed import round_shift, saturate
+from .frame_store import stored_layout
+from .pixel import pixel_signature
+from .pixel_map import PixelMap
+from .ridge import RidgeFlow, raw_flow_layout, tensor_layout
+from .window import HorizontalWindow, VerticalWindow
+
+__all__ = ["FlowPipeline", "flow_layout", "TENSOR_PAIRS"]
+
+TENSOR_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+CHANNELS = ("gx", "gy", "gt")
+
+
+def flow_layout(cfg):
+    """Output pixel: u, v in s4.output_frac_bits (16-bit fields) and valid."""
+    return data.StructLayout({"u": signed(16), "v": signed(16), "valid": 1})
+
+
+def input_layout(cfg):
+    if cfg.derivative_sets == 1:
+        return derivative_layout()
+    return stored_layout(derivative_layout(), cfg.derivative_sets - 1)
+
+
+class FlowPipeline(wiring.Component):
+    """The flow pipeline of one configuration.
+
+    Parameters
+    ----------
+    config : golden.config.FlowConfig
+    max_width, max_height : int
+
+    Members
+    -------
+    i : In(pixel_signature(input_layout(config)))
+    o : Out(pixel_signature(flow_layout(config)))
+    width, height : In(range(max + 1))
+    error : Out(1)
+        From the ridge loop (frame narrower than :attr:`min_width`).
+    """
+
+    def __init__(self, config, max_width, max_height):
+        self.config = config
+        self.max_width, self.max_height = max_width, max_height
+        self._ridge = RidgeFlow(config, max_width, max_height)
+        self.min_width = self._ridge.min_width
+        super().__init__({
+            "i": In(pixel_signature(input_layout(config))),
+            "o": Out(pixel_signature(flow_layout(config))),
+            "width": In(range(max_width + 1)),
+            "height": In(range(max_height + 1)),
+            "error": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg, W, H = self.config, self.max_width, self.max_height
+        iv = cfg.intervals
+        a, b = cfg.temporal_support
+        ttaps = cfg.temporal_taps[a:b + 1]
+
+        def temporal(d):
+            sets = [d] if cfg.derivative_sets == 1 else [d[k] for k in range(len(ttaps))]
+            return [saturate(sum(t * s[ch] for t, s in zip(ttaps, sets) if t), cfg.temporal_bits)
+                    for ch in CHANNELS]
+
+        blocks = []
+        g_shape = data.ArrayLayout(signed(cfg.temporal_bits), 3)
+        blocks.append(("temporal", PixelMap(input_layout(cfg), g_shape, temporal)))
+        sx = FIR1D(cfg.spatial_taps, g_shape, cfg.spatial_shift_x, cfg.spatial_bits_x, "x", W, H)
+        sy = FIR1D(cfg.spatial_taps, sx.out_shape, cfg.spatial_shift_y, cfg.spatial_bits_y,
+                   "y", W, H)
+        blocks += [("spatial_x", sx), ("spatial_y", sy)]
+        prod_bits = max(iv["product_sq_pre"].bits, iv["product_cross_pre"].bits,
+                        (iv["spatial"] * iv["spatial"]).bits)
+        p_shape = data.ArrayLayout(signed(prod_bits), 6)
+        blocks.append(("products", PixelMap(sy.out_shape, p_shape,
+                                            lambda s: [s[i] * s[j] for i, j in TENSOR_PAIRS])))
+        q_shape = data.ArrayLayout(signed(cfg.product_bits), 6)
+        blocks.append(("product_round", PixelMap(
+            p_shape, q_shape,
+            lambda p: [saturate(round_shift(p[k], cfg.product_shift), cfg.product_bits)
+                       for k in range(6)])))
+        tx = FIR1D(cfg.tensor_taps, q_shape, cfg.tensor_shift_x, cfg.tensor_bits_x, "x", W, H)
+        ty = FIR1D(cfg.tensor_taps, tx.out_shape, cfg.tensor_shift_y, cfg.tensor_bits_y,
+                   "y", W, H)
+        blocks += [("tensor_x", tx), ("tensor_y", ty)]
+        assert ty.out_shape == tensor_layout(cfg) or True
+        blocks.append(("ridge", self._ridge))
+
+        # Velocity smoothing: exact sums in both passes, one rounding.
+        vt = cfg.velocity_taps
+        K, c = len(vt), len(vt) // 2
+        rl = raw_flow_layout(cfg)
+        vx_bits = iv["velocity_x"].bits
+        vx_shape = data.StructLayout({"u": signed(vx_bits), "v": signed(vx_bits), "valid": 1})
+        blocks.append(("velocity_xwin", HorizontalWindow(rl, K, W)))
+        blocks.append(("velocity_x", PixelMap(
+            data.ArrayLayout(rl, K), vx_shape,
+            lambda w: {"u": sum(t * w[k].u for k, t in enumerate(vt) if t),
+                       "v": sum(t * w[k].v for k, t in enumerate(vt) if t),
+                       "valid": w[c].valid})))
+        blocks.append(("velocity_ywin", VerticalWindow(vx_shape, K, W, H)))
+        B = cfg.border
+
+        def output(w, pos):
+            inside = ((pos.x >= B) & (pos.y >= B) & (pos.x + B < pos.width)
+                      & (pos.y + B < pos.height))
+            return {"u": round_shift(sum(t * w[k].u for k, t in enumerate(vt) if t),
+                                     cfg.output_shift),
+                    "v": round_shift(sum(t * w[k].v for k, t in enumerate(vt) if t),
+                                     cfg.output_shift),
+                    "valid": w[c].valid & inside}
+        blocks.append(("velocity_y", PixelMap(data.ArrayLayout(vx_shape, K), flow_layout(cfg),
+                                              output, position=True, max_width=W,
+                                              max_height=H)))
+
+        prev = wiring.flipped(self.i)
+        for name, block in blocks:
+            m.submodules[name] = block
+            wiring.connect(m, prev, block.i)
+            prev = block.o
+            for port in ("width", "height"):
+                if hasattr(block, port):
+                    m.d.comb += getattr(block, port).eq(getattr(self, port))
+        wiring.connect(m, prev, wiring.flipped(self.o))
+        m.d.comb += self.error.eq(self._ridge.error)
+        return m

@@ -1,0 +1,110 @@
+"""Stage tops: what is simulated and exported, one pixel stream in, one out.
+
+======  =================================================  =====================
+stage   contents                                           stream in -> out
+======  =================================================  =====================
+der     on-chip store of 4 frames -> Derivatives            8-bit pixels -> D
+ofc     on-chip store of 2 derivative sets -> FlowPipeline  D -> flow
+flow    der -> on-chip store of 2 derivative sets -> OFC    8-bit pixels -> flow
+======  =================================================  =====================
+
+Every top has ``i``, ``o``, run-time ``width``/``height`` (up to the
+elaboration maxima) and ``error``.  Output frame ``n`` belongs to input frame
+``n``'s window: D of frame ``n - 2`` (der), flow of frame ``n - 3`` (paper);
+the first frames of a run, whose window is not yet full, are start-up frames
+and carry no meaning (:func:`startup_frames`).
+"""
+
+from amaranth.hdl import Module, unsigned
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from golden.config import FlowConfig, get_config
+
+from .derivatives import Derivatives, derivative_layout
+from .frame_store import OnChipFrameStore
+from .pixel import pixel_signature
+
+__all__ = ["STAGES", "build_stage", "startup_frames", "output_centre_offset"]
+
+STAGES = ("der", "ofc", "flow")
+
+
+def startup_frames(stage, cfg) -> int:
+    """Output frames at the start of a run whose window is not yet full."""
+    nd = len(cfg.derivative_taps) - 1
+    if stage == "der":
+        return nd
+    if stage == "ofc":
+        return cfg.derivative_sets - 1
+    return nd + cfg.derivative_sets - 1
+
+
+def output_centre_offset(stage, cfg) -> int:
+    """Output frame n describes input frame n - offset."""
+    r = len(cfg.derivative_taps) // 2
+    if stage == "der":
+        return r
+    if stage == "ofc":
+        return (cfg.derivative_sets - 1) // 2
+    return r + (cfg.derivative_sets - 1) // 2
+
+
+class StageTop(wiring.Component):
+    """A chain of stream blocks with shared run-time geometry."""
+
+    def __init__(self, name, blocks, in_shape, out_shape, max_width, max_height):
+        self.name = name
+        self._blocks = blocks
+        self.max_width, self.max_height = max_width, max_height
+        super().__init__({
+            "i": In(pixel_signature(in_shape)),
+            "o": Out(pixel_signature(out_shape)),
+            "width": In(range(max_width + 1)),
+            "height": In(range(max_height + 1)),
+            "error": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        prev = wiring.flipped(self.i)
+        errors = []
+        for k, (name, block) in enumerate(self._blocks):
+            m.submodules[name] = block
+            wiring.connect(m, prev, block.i)
+            prev = block.o
+            for port in ("width", "height"):
+                if hasattr(block, port):
+                    m.d.comb += getattr(block, port).eq(getattr(self, port))
+            if hasattr(block, "error"):
+                errors.append(block.error)
+        wiring.connect(m, prev, wiring.flipped(self.o))
+        if errors:
+            m.d.comb += self.error.eq(sum(errors) != 0)
+        return m
+
+
+def build_stage(stage, config, max_width, max_height):
+    """The stage top ``stage`` of ``config`` (a FlowConfig or its name)."""
+    if not isinstance(config, FlowConfig):
+        config = get_config(config)
+    if stage not in STAGES:
+        raise ValueError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
+    cfg, W, H = config, max_width, max_height
+    blocks = []
+    if stage in ("der", "flow"):
+        nd = len(cfg.derivative_taps) - 1
+        blocks += [("frames", OnChipFrameStore(unsigned(8), nd, W, H)),
+                   ("der", Derivatives(cfg, W, H))]
+    if stage in ("ofc", "flow"):
+        from .flow_pipeline import FlowPipeline, flow_layout
+        ofc = FlowPipeline(cfg, W, H)
+        if cfg.derivative_sets > 1:
+            blocks.append(("dsets", OnChipFrameStore(derivative_layout(),
+                                                     cfg.derivative_sets - 1, W, H)))
+        blocks.append(("ofc", ofc))
+        out_shape = flow_layout(cfg)
+    else:
+        out_shape = derivative_layout()
+    in_shape = derivative_layout() if stage == "ofc" else unsigned(8)
+    return StageTop(stage, blocks, in_shape, out_shape, W, H)

@@ -1,0 +1,180 @@
+"""``ridgeflow sim``: cycle simulation of a stage against the golden model.
+
+Streams the frames through the stage's hardware (Amaranth's simulator, or
+Verilator on the exported Verilog), with vertical blanking between frames and
+optional random input gaps and output back-pressure, and compares every
+output frame whose window is full with the integer golden model, bit for bit.
+Exit status 1 on any mismatch.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hdl.stage_tops import STAGES, output_centre_offset, startup_frames
+
+from .cli import CLIError
+from .flow_source import BACKEND_CHOICES, config_or_error
+from .sequences import load_frames
+
+__all__ = ["add_parser", "run_sim", "parse_crop", "crop_frames", "parse_slice"]
+
+
+def add_parser(sub):
+    p = sub.add_parser("sim", help="cycle-simulate a stage, compare with golden",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("sequence", help="frame directory, video, or a bundled name (yosemite)")
+    p.add_argument("--stage", required=True, choices=STAGES)
+    p.add_argument("--backend", default="pysim", choices=BACKEND_CHOICES)
+    p.add_argument("--config", default="paper")
+    p.add_argument("--crop", help="WxH[+X+Y] (centred without an offset)")
+    p.add_argument("--frames", help="A:B, input frames by index (Python slice)")
+    p.add_argument("--stall", type=float, default=0.0,
+                   help="probability of an input gap and of output back-pressure per cycle")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--vblank", type=int, default=10, help="blank lines between frames")
+    p.add_argument("--out", help="write the output frames here")
+    p.add_argument("--vcd", help="write a waveform (VCD) here, with a JSON sidecar")
+    p.add_argument("--max-width", type=int, help="elaboration maximum (default: frame width)")
+    p.add_argument("--max-height", type=int, help="elaboration maximum (default: frame height)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_sim)
+
+
+def parse_slice(text):
+    if text is None:
+        return None, None
+    m = re.fullmatch(r"\s*(-?\d*)\s*:\s*(-?\d*)\s*", text)
+    if not m:
+        raise CLIError(f"--frames must be A:B (a Python slice), not {text!r}")
+    a, b = (int(g) if g else None for g in m.groups())
+    return a, b
+
+
+def parse_crop(text):
+    if text is None:
+        return None
+    m = re.fullmatch(r"(\d+)x(\d+)(?:\+(\d+)\+(\d+))?", text.strip())
+    if not m:
+        raise CLIError(f"--crop must be WxH or WxH+X+Y, not {text!r}")
+    w, h = int(m[1]), int(m[2])
+    off = (int(m[3]), int(m[4])) if m[3] is not None else None
+    if w < 1 or h < 1:
+        raise CLIError(f"--crop size must be positive, not {text!r}")
+    return w, h, off
+
+
+def crop_frames(frames, crop):
+    """Crop every frame to ``crop`` = (w, h, offset or None) or its text form."""
+    if crop is None:
+        return frames
+    if isinstance(crop, str):
+        crop = parse_crop(crop)
+    w, h, off = crop
+    H, W = frames[0].shape
+    if w > W or h > H:
+        raise CLIError(f"crop {w}x{h} is larger than the {W}x{H} frames")
+    x, y = off if off is not None else ((W - w) // 2, (H - h) // 2)
+    if x + w > W or y + h > H:
+        raise CLIError(f"crop {w}x{h}+{x}+{y} reaches outside the {W}x{H} frames")
+    return [f[y:y + h, x:x + w] for f in frames]
+
+
+def write_outputs(stage, got, names, cfg, out):
+    from golden.flo import write_flo
+    from golden.flowcolor import flow_to_rgb
+    from golden.images import save_grey_png, save_rgb_png
+    from hdl.derivatives import derivative_layout
+    from .payload_codec import unpack
+    from .stage_run import decode_flow, stage_input_frames
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    off = output_centre_offset(stage, cfg)
+    written = []
+    for n, words in sorted(got.items()):
+        if n < startup_frames(stage, cfg):
+            continue
+        stem = Path(names[n - off]).stem
+        if stage == "der":
+            d = unpack(words, derivative_layout())
+            arr = np.stack([d["gx"], d["gy"], d["gt"]], -1).astype(np.int8)
+            np.save(out / f"{stem}.der.npy", arr)
+            save_grey_png(out / f"{stem}.der.png",
+                          np.hstack([(arr[..., k].astype(np.int16) + 128).astype(np.uint8)
+                                     for k in range(3)]))
+            written.append(out / f"{stem}.der.npy")
+        else:
+            flow, valid = decode_flow(words, cfg)
+            write_flo(out / f"{stem}.flo", flow)
+            save_rgb_png(out / f"{stem}.png", flow_to_rgb(flow))
+            written.append(out / f"{stem}.flo")
+    return written
+
+
+def run_sim(args):
+    from .stage_run import run_stage
+    cfg = config_or_error(args.config)
+    a, b = parse_slice(args.frames)
+    frames, names = load_frames(args.sequence)
+    frames, names = frames[a:b], names[a:b]
+    frames = crop_frames(frames, parse_crop(args.crop))
+    if not 0.0 <= args.stall < 1.0:
+        raise CLIError(f"--stall must be in [0, 1), not {args.stall}")
+    if args.vblank < 0:
+        raise CLIError(f"--vblank must be >= 0, not {args.vblank}")
+    need = startup_frames(args.stage, cfg) + 1 + (4 if args.stage == "ofc" else 0)
+    if len(frames) < need:
+        raise CLIError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
+                       f"for one output, got {len(frames)}")
+    h, w = frames[0].shape
+    min_w = 24 if args.stage != "der" else 1
+    if args.stage != "der":
+        from hdl.ridge import RidgeFlow
+        min_w = RidgeFlow(cfg, max(w, 64), max(h, 8)).min_width
+        if w < min_w:
+            raise CLIError(f"frames {w} pixels wide are narrower than the flow pipeline's "
+                           f"minimum width {min_w}")
+    max_size = (args.max_width or w, args.max_height or h)
+    if max_size[0] < w or max_size[1] < h:
+        raise CLIError(f"--max-width/--max-height {max_size[0]}x{max_size[1]} are smaller "
+                       f"than the {w}x{h} frames")
+    bar = None
+    if not args.quiet:
+        bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
+                   file=sys.stderr, mininterval=0.5)
+
+    def progress(done, total):
+        if bar is not None and (done % 256 == 0 or done == total):
+            bar.update(done - bar.n)
+
+    options = {"progress": progress} if args.backend == "pysim" else {}
+    result, got = run_stage(args.stage, frames, cfg, args.backend, args.stall, args.seed,
+                            args.vblank, vcd=args.vcd, max_size=max_size, **options)
+    if bar is not None:
+        bar.close()
+    result["sequence"] = args.sequence
+    result["crop"] = args.crop
+    result["frames_slice"] = [a, b]
+    if args.out:
+        result["written"] = [str(p) for p in write_outputs(args.stage, got, names, cfg, args.out)]
+    if args.vcd:
+        sidecar = {k: result[k] for k in ("stage", "config", "crop", "frames_slice",
+                                          "backend", "width", "height", "stall", "seed",
+                                          "vblank")}
+        sidecar["sequence"] = args.sequence
+        Path(args.vcd + ".json").write_text(json.dumps(sidecar, indent=2))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{args.stage} ({cfg.name}, {args.backend}): {result['frames']} frames, "
+              f"{result['mismatches']} mismatches, {result['pixels_per_clock']:.3f} px/clock, "
+              f"{result['input_stall_cycles']} input stall cycles, latency "
+              f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
+    return 1 if result["mismatches"] else 0

@@ -1,0 +1,30 @@
+"""Pipeline 1 (der stage top) against the golden derivative sets."""
+
+import numpy as np
+import pytest
+
+from golden.config import CONFIGS
+from sim.stage_run import run_stage
+
+
+def frames_random(rng, n, h, w):
+    return [rng.integers(0, 256, (h, w)).astype(np.uint8) for _ in range(n)]
+
+
+@pytest.mark.parametrize("stall", [0.0, 0.3])
+def test_der_random_frames(stall):
+    rng = np.random.default_rng(2)
+    frames = frames_random(rng, 6, 7, 9)
+    r, _ = run_stage("der", frames, CONFIGS["paper"], stall=stall, seed=5)
+    assert r["frames"] == 2 and r["mismatches"] == 0, r["first_mismatches"]
+    if stall == 0:
+        assert r["input_stall_cycles"] == 0 and r["pixels_per_clock"] > 0.99
+
+
+def test_der_edge_cases_saturate():
+    h, w = 6, 8
+    checker = (np.indices((h, w)).sum(0) % 2 * 255).astype(np.uint8)
+    frames = [np.zeros((h, w), np.uint8), np.full((h, w), 255, np.uint8),
+              checker, 255 - checker, checker, np.zeros((h, w), np.uint8)]
+    r, _ = run_stage("der", frames, CONFIGS["paper"], stall=0.2, seed=1)
+    assert r["mismatches"] == 0, r["first_mismatches"]

@@ -1,0 +1,29 @@
+"""Pipeline 2 (ofc) and the flow core (flow) against the golden model."""
+
+import cv2
+import numpy as np
+import pytest
+
+from golden.config import CONFIGS
+from sim.stage_run import run_stage
+
+
+def moving_texture(n, h, w, du=0.7, dv=-0.4, seed=0):
+    rng = np.random.default_rng(seed)
+    base = cv2.GaussianBlur(rng.uniform(0, 255, (h + 20, w + 20)), (0, 0), 1.2)
+    base = (base - base.min()) / np.ptp(base) * 230 + 10
+    out = []
+    for k in range(n):
+        M = np.float32([[1, 0, du * k - 10], [0, 1, dv * k - 10]])
+        out.append(np.clip(cv2.warpAffine(base, M, (w, h)), 0, 255).astype(np.uint8))
+    return out
+
+
+@pytest.mark.parametrize("cfg,stall", [("paper", 0.0), ("paper", 0.3), ("algorithm1", 0.3)])
+def test_ofc_matches_golden(cfg, stall):
+    frames = moving_texture(7, 18, 28)
+    r, _ = run_stage("ofc", frames, CONFIGS[cfg], stall=stall, seed=2)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert r["frames"] >= 1
+    if stall == 0:
+        assert r["input_stall_cycles"] == 0
