@@ -33,10 +33,21 @@ from .divider import FlowDivider
 from .pixel import pixel_signature
 from .skid_buffer import SkidBuffer
 
-__all__ = ["RidgeFlow", "tensor_layout", "raw_flow_layout"]
+__all__ = ["RidgeFlow", "tensor_layout", "raw_flow_layout", "loop_latency", "min_width"]
 
 #: Write-to-read latency of the feedback FIFO (lib.fifo.SyncFIFOBuffered), in clocks.
 FIFO_LATENCY = 3
+
+
+def loop_latency(cfg) -> int:
+    """Steps from reading thetaN to writing the raw flow back: 8 stages before
+    the divider, and the divider (``FlowDivider.latency``)."""
+    return 8 + cfg.quotient_bits + 2
+
+
+def min_width(cfg) -> int:
+    """Narrowest frame the row feedback loop supports."""
+    return loop_latency(cfg) + FIFO_LATENCY
 
 
 def tensor_layout(cfg):
@@ -77,10 +88,8 @@ class RidgeFlow(wiring.Component):
         self.max_width, self.max_height = max_width, max_height
         iv = config.intervals
         self._bits = {k: iv[k].bits for k in ("rss", "a", "det", "numerator", "neighbour")}
-        # Steps from reading thetaN to writing the raw flow back: 8 stages
-        # before the divider, and the divider (FlowDivider.latency).
-        self.loop_latency = 8 + config.quotient_bits + 2
-        self.min_width = self.loop_latency + FIFO_LATENCY
+        self.loop_latency = loop_latency(config)
+        self.min_width = min_width(config)
         if max_width < self.min_width:
             raise ValueError(f"max_width must be at least {self.min_width} (the row "
                              f"feedback loop's latency), not {max_width}")

@@ -134,10 +134,9 @@ def run_sim(args):
         raise CLIError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")
     h, w = frames[0].shape
-    min_w = 24 if args.stage != "der" else 1
     if args.stage != "der":
-        from hdl.ridge import RidgeFlow
-        min_w = RidgeFlow(cfg, max(w, 64), max(h, 8)).min_width
+        from hdl.ridge import min_width
+        min_w = min_width(cfg)
         if w < min_w:
             raise CLIError(f"frames {w} pixels wide are narrower than the flow pipeline's "
                            f"minimum width {min_w}")

@@ -1,0 +1,60 @@
+"""ridgeflow sim on the pysim backend: the issue's acceptance runs and error paths."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sim.cli import main
+
+
+def sim_json(capsys, *argv):
+    rc = main(["sim", *argv, "--json", "--quiet"])
+    out = json.loads(capsys.readouterr().out)
+    return rc, out
+
+
+KEYS = ("stage", "backend", "config", "input_frames", "frames", "pixels", "cycles",
+        "pixels_per_clock", "input_stall_cycles", "mismatches", "sim_cycles_per_s")
+
+
+def test_der_yosemite_crop_bit_exact_at_full_rate(capsys):
+    rc, r = sim_json(capsys, "yosemite", "--stage", "der", "--backend", "pysim",
+                     "--crop", "64x48", "--frames", "4:11")
+    assert rc == 0 and all(k in r for k in KEYS)
+    assert r["mismatches"] == 0 and r["frames"] == 3 and r["input_frames"] == 7
+    assert r["input_stall_cycles"] == 0 and r["pixels_per_clock"] >= 0.99
+    assert r["pixels"] == 7 * 64 * 48
+    assert 2 <= r["latency_lines"] < 3
+
+
+def test_der_yosemite_crop_with_stalls(capsys, tmp_path):
+    rc, r = sim_json(capsys, "yosemite", "--stage", "der", "--crop", "64x48+10+150",
+                     "--frames", "5:11", "--stall", "0.3", "--seed", "4",
+                     "--out", str(tmp_path))
+    assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 2
+    names = sorted(p.name for p in tmp_path.glob("*.npy"))
+    assert names == ["yos10.der.npy", "yos9.der.npy"]
+    d = np.load(tmp_path / "yos9.der.npy")
+    assert d.shape == (48, 64, 3) and d.dtype == np.int8 and np.abs(d).max() > 10
+
+
+@pytest.mark.slow
+def test_flow_core_yosemite_crop(capsys):
+    rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "64x48",
+                     "--frames", "4:11")
+    assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 1
+    assert r["input_stall_cycles"] == 0 and r["pixels_per_clock"] >= 0.99
+
+
+def test_error_paths(capsys):
+    def err(*argv):
+        assert main(["sim", *argv]) == 2
+        return capsys.readouterr().err
+    assert "--crop must be WxH" in err("yosemite", "--stage", "der", "--crop", "64by48")
+    assert "--frames must be A:B" in err("yosemite", "--stage", "der", "--frames", "4-11")
+    assert "crop 400x48 is larger" in err("yosemite", "--stage", "der", "--crop", "400x48")
+    assert "needs at least 5 frames" in err("yosemite", "--stage", "der", "--frames", "0:3")
+    assert "narrower than the flow pipeline's minimum width 24" in err(
+        "yosemite", "--stage", "flow", "--crop", "16x16")
+    assert "--stall must be in [0, 1)" in err("yosemite", "--stage", "der", "--stall", "1")
