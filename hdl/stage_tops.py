@@ -22,7 +22,7 @@ from amaranth.lib.wiring import In, Out
 from golden.config import FlowConfig, get_config
 
 from .derivatives import Derivatives, derivative_layout
-from .frame_store import OnChipFrameStore
+from .frame_store import OnChipFrameStore, stored_layout
 from .pixel import pixel_signature
 
 __all__ = ["STAGES", "build_stage", "startup_frames", "output_centre_offset"]
@@ -84,27 +84,45 @@ class StageTop(wiring.Component):
         return m
 
 
-def build_stage(stage, config, max_width, max_height):
-    """The stage top ``stage`` of ``config`` (a FlowConfig or its name)."""
+STORES = ("onchip", "external")
+
+
+def build_stage(stage, config, max_width, max_height, store="onchip"):
+    """The stage top ``stage`` of ``config`` (a FlowConfig or its name).
+
+    ``store="onchip"`` puts the frame stores inside the top
+    (:class:`OnChipFrameStore`); ``store="external"`` (stages ``der`` and
+    ``ofc``) leaves them out: the top's input is then the store's lockstep
+    stream (:func:`~hdl.frame_store.stored_layout`), which a memory outside
+    the core, or the simulation's numpy model of one, provides.
+    """
     if not isinstance(config, FlowConfig):
         config = get_config(config)
     if stage not in STAGES:
         raise ValueError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
+    if store not in STORES:
+        raise ValueError(f"unknown frame store {store!r} (known: {', '.join(STORES)})")
+    if store == "external" and stage == "flow":
+        raise ValueError("the flow stage has its derivative store inside; "
+                         "use store='external' with der or ofc")
     cfg, W, H = config, max_width, max_height
+    onchip = store == "onchip"
     blocks = []
     if stage in ("der", "flow"):
         nd = len(cfg.derivative_taps) - 1
-        blocks += [("frames", OnChipFrameStore(unsigned(8), nd, W, H)),
-                   ("der", Derivatives(cfg, W, H))]
+        if onchip:
+            blocks.append(("frames", OnChipFrameStore(unsigned(8), nd, W, H)))
+        blocks.append(("der", Derivatives(cfg, W, H)))
+        in_shape = unsigned(8) if onchip else stored_layout(unsigned(8), nd)
     if stage in ("ofc", "flow"):
-        from .flow_pipeline import FlowPipeline, flow_layout
-        ofc = FlowPipeline(cfg, W, H)
-        if cfg.derivative_sets > 1:
+        from .flow_pipeline import FlowPipeline, flow_layout, input_layout
+        if cfg.derivative_sets > 1 and (onchip or stage == "flow"):
             blocks.append(("dsets", OnChipFrameStore(derivative_layout(),
                                                      cfg.derivative_sets - 1, W, H)))
-        blocks.append(("ofc", ofc))
+        blocks.append(("ofc", FlowPipeline(cfg, W, H)))
         out_shape = flow_layout(cfg)
+        if stage == "ofc":
+            in_shape = derivative_layout() if onchip else input_layout(cfg)
     else:
         out_shape = derivative_layout()
-    in_shape = derivative_layout() if stage == "ofc" else unsigned(8)
     return StageTop(stage, blocks, in_shape, out_shape, W, H)

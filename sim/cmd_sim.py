@@ -39,6 +39,9 @@ def add_parser(sub):
                    help="probability of an input gap and of output back-pressure per cycle")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--vblank", type=int, default=10, help="blank lines between frames")
+    p.add_argument("--store", default="onchip", choices=("onchip", "external"),
+                   help="frame store: on-chip memory in the design, or (der, ofc) "
+                        "outside it, modelled with numpy arrays by the harness")
     p.add_argument("--out", help="write the output frames here")
     p.add_argument("--vcd", help="write a waveform (VCD) here, with a JSON sidecar")
     p.add_argument("--max-width", type=int, help="elaboration maximum (default: frame width)")
@@ -127,6 +130,9 @@ def run_sim(args):
     frames = crop_frames(frames, parse_crop(args.crop))
     if not 0.0 <= args.stall < 1.0:
         raise CLIError(f"--stall must be in [0, 1), not {args.stall}")
+    if args.store == "external" and args.stage == "flow":
+        raise CLIError("--store external applies to --stage der or ofc (the flow "
+                       "stage keeps its derivative store inside)")
     if args.vblank < 0:
         raise CLIError(f"--vblank must be >= 0, not {args.vblank}")
     need = startup_frames(args.stage, cfg) + 1 + (4 if args.stage == "ofc" else 0)
@@ -155,7 +161,8 @@ def run_sim(args):
 
     options = {"progress": progress} if args.backend == "pysim" else {}
     result, got = run_stage(args.stage, frames, cfg, args.backend, args.stall, args.seed,
-                            args.vblank, vcd=args.vcd, max_size=max_size, **options)
+                            args.vblank, vcd=args.vcd, max_size=max_size,
+                            store=args.store, **options)
     if bar is not None:
         bar.close()
     result["sequence"] = args.sequence

@@ -52,7 +52,7 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
     words, sizes = [], []
     for f in frames:
         h, w = f.shape
-        flat = [int(x) for x in np.asarray(f, dtype=np.uint64).ravel()]
+        flat = [int(x) for x in np.asarray(f).ravel()]
         for idx, x in enumerate(flat):
             word = (x & d_mask) << d_off
             if idx == 0:

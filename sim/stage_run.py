@@ -38,13 +38,41 @@ def golden_derivatives(frames, cfg):
             for j in range(r, len(frames) - r)}
 
 
-def stage_input_frames(stage, frames, cfg):
+def numpy_store(words, depth, width):
+    """The frame store's lockstep stream, modelled with numpy arrays.
+
+    Word frame ``n`` holds, per pixel, frames ``n - depth .. n`` (oldest in the
+    lowest bits), positions never written as 0: what
+    :class:`hdl.frame_store.OnChipFrameStore` (or an external memory) feeds.
+    """
+    wide = (depth + 1) * width > 64          # Python integers beyond 64 bits
+    out = []
+    for n, cur in enumerate(words):
+        dtype = object if wide else np.uint64
+        acc = np.zeros(cur.shape, dtype)
+        for k in range(depth + 1):
+            src = n - depth + k
+            if src >= 0:
+                w = words[src].astype(dtype)
+                acc |= (w << (k * width)) if wide else (w << np.uint64(k * width))
+        out.append(acc)
+    return out
+
+
+def stage_input_frames(stage, frames, cfg, store="onchip"):
     """(input word frames, index of the camera frame each belongs to)."""
+    from hdl.derivatives import derivative_layout
     if stage in ("der", "flow"):
-        return [np.asarray(f, np.uint64) for f in frames], list(range(len(frames)))
+        words = [np.asarray(f, np.uint64) for f in frames]
+        if store == "external":
+            words = numpy_store(words, len(cfg.derivative_taps) - 1, 8)
+        return words, list(range(len(frames)))
     ds = golden_derivatives(frames, cfg)
     idx = sorted(ds)
-    return [_derivative_words(ds[j]) for j in idx], idx
+    words = [_derivative_words(ds[j]) for j in idx]
+    if store == "external" and cfg.derivative_sets > 1:
+        words = numpy_store(words, cfg.derivative_sets - 1, 24)
+    return words, idx
 
 
 def flow_words(stages, cfg):
@@ -105,13 +133,18 @@ def compare_frames(got: dict, expected: dict, limit=10):
 
 
 def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
-              vcd=None, sidecar=None, progress=None, max_size=None, **backend_options):
-    """Simulate ``stage`` on ``frames`` (uint8 arrays); returns (result dict, outputs)."""
-    inputs, _ = stage_input_frames(stage, frames, cfg)
+              vcd=None, sidecar=None, progress=None, max_size=None, store="onchip",
+              **backend_options):
+    """Simulate ``stage`` on ``frames`` (uint8 arrays); returns (result dict, outputs).
+
+    ``store="external"`` (der, ofc) simulates the core without its frame store,
+    fed by :func:`numpy_store`.
+    """
+    inputs, _ = stage_input_frames(stage, frames, cfg, store)
     h = max(f.shape[0] for f in inputs)
     w = max(f.shape[1] for f in inputs)
     mw, mh = max_size or (w, h)
-    top = build_stage(stage, cfg, mw, mh)
+    top = build_stage(stage, cfg, mw, mh, store)
     pattern = StallPattern(stall, stall, seed)
     t0 = time.perf_counter()
     if backend == "pysim":
@@ -133,7 +166,7 @@ def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
         first.insert(0, {"error": f"{len(outs)} output frames for {len(inputs)} input frames"})
     span = stats["last_in"] - stats["first_in"] + 1 - stats["blank_cycles"]
     result = {
-        "stage": stage, "backend": backend, "config": cfg.name,
+        "stage": stage, "backend": backend, "config": cfg.name, "store": store,
         "input_frames": len(inputs), "frames": len(exp),
         "width": int(inputs[0].shape[1]), "height": int(inputs[0].shape[0]),
         "pixels": stats["pixels"], "cycles": stats["cycles"],

@@ -28,3 +28,12 @@ def test_der_edge_cases_saturate():
               checker, 255 - checker, checker, np.zeros((h, w), np.uint8)]
     r, _ = run_stage("der", frames, CONFIGS["paper"], stall=0.2, seed=1)
     assert r["mismatches"] == 0, r["first_mismatches"]
+
+
+def test_der_with_numpy_frame_store_model_equals_on_chip_store():
+    rng = np.random.default_rng(8)
+    frames = frames_random(rng, 6, 6, 10)
+    a, got_a = run_stage("der", frames, CONFIGS["paper"], stall=0.3, seed=1, store="external")
+    b, got_b = run_stage("der", frames, CONFIGS["paper"], stall=0.3, seed=1)
+    assert a["mismatches"] == 0 and b["mismatches"] == 0
+    assert all((got_a[n] == got_b[n]).all() for n in range(4, 6))

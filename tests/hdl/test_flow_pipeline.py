@@ -27,3 +27,9 @@ def test_ofc_matches_golden(cfg, stall):
     assert r["frames"] >= 1
     if stall == 0:
         assert r["input_stall_cycles"] == 0
+
+
+def test_ofc_with_numpy_derivative_store():
+    frames = moving_texture(7, 10, 26, seed=3)
+    r, _ = run_stage("ofc", frames, CONFIGS["paper"], stall=0.3, seed=4, store="external")
+    assert r["mismatches"] == 0 and r["frames"] == 1
