@@ -16,7 +16,7 @@ pixels, so the guard enforces it and records which frames were damaged:
   is padded, then the new frame starts with that ``sof`` pixel; bad.
 
 The guard recovers at the next start of frame: the frame store and the
-pipelines never lose their alignment.  ``frame_number`` (mod 16) counts the
+pipelines never lose their alignment.  ``frame_number`` (mod 32) counts the
 frames the guard has started; ``bad_frames`` bit ``n`` tells whether frame
 number ``n`` is bad (set as soon as the damage is seen, cleared when the
 number is reused).  Output frames whose window contains a bad frame are
@@ -35,7 +35,7 @@ from .skid_buffer import SkidBuffer
 
 __all__ = ["FrameGuard", "FRAME_NUMBERS"]
 
-FRAME_NUMBERS = 16
+FRAME_NUMBERS = 32
 
 
 class FrameGuard(wiring.Component):
@@ -55,9 +55,9 @@ class FrameGuard(wiring.Component):
         Well-formed frames.
     width, height : In(range(max + 1))
         Frame size, sampled with each frame's first pixel.
-    frame_number : Out(range(16))
-        Number of the frame being emitted (mod 16).
-    bad_frames : Out(16)
+    frame_number : Out(range(32))
+        Number of the frame being emitted (mod 32).
+    bad_frames : Out(32)
         Bad flag of every frame number.
     short_line, long_line, missing_sof, early_end : Out(1)
         One-cycle pulses when that damage is seen (for sticky status bits).
