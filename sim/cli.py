@@ -20,6 +20,8 @@ COMMAND_MODULES = [
     "sim.cmd_eval",
     "sim.cmd_flow",
     "sim.cmd_sim",
+    "sim.cmd_export",
+    "sim.cmd_compare",
     "sim.cmd_bench",
     "sim.cmd_scene",
 ]

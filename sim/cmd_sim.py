@@ -159,10 +159,11 @@ def run_sim(args):
         if bar is not None and (done % 256 == 0 or done == total):
             bar.update(done - bar.n)
 
-    options = {"progress": progress} if args.backend == "pysim" else {}
+    sidecar = {"sequence": args.sequence, "crop": args.crop, "frames_slice": [a, b],
+               "sizes": [[w, h]] * len(frames)}
     result, got = run_stage(args.stage, frames, cfg, args.backend, args.stall, args.seed,
-                            args.vblank, vcd=args.vcd, max_size=max_size,
-                            store=args.store, **options)
+                            args.vblank, vcd=args.vcd, sidecar=sidecar,
+                            progress=progress, max_size=max_size, store=args.store)
     if bar is not None:
         bar.close()
     result["sequence"] = args.sequence
@@ -171,11 +172,7 @@ def run_sim(args):
     if args.out:
         result["written"] = [str(p) for p in write_outputs(args.stage, got, names, cfg, args.out)]
     if args.vcd:
-        sidecar = {k: result[k] for k in ("stage", "config", "crop", "frames_slice",
-                                          "backend", "width", "height", "stall", "seed",
-                                          "vblank")}
-        sidecar["sequence"] = args.sequence
-        Path(args.vcd + ".json").write_text(json.dumps(sidecar, indent=2))
+        result["vcd"] = args.vcd
     if args.json:
         print(json.dumps(result))
     else:

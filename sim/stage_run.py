@@ -146,17 +146,25 @@ def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
     mw, mh = max_size or (w, h)
     top = build_stage(stage, cfg, mw, mh, store)
     pattern = StallPattern(stall, stall, seed)
-    t0 = time.perf_counter()
-    if backend == "pysim":
-        from .pysim_backend import run_frames
-        outs, stats = run_frames(top, inputs, pattern, vblank=vblank, vcd=vcd,
-                                 progress=progress, **backend_options)
-    elif backend == "verilator":
-        from .verilator_backend import run_frames
-        outs, stats = run_frames(top, inputs, pattern, vblank=vblank, vcd=vcd,
-                                 name=f"ridgeflow_{stage}_{cfg.name}", **backend_options)
-    else:
+    if backend not in ("pysim", "verilator"):
         raise ValueError(f"unknown backend {backend!r} (known: pysim, verilator)")
+    if backend == "pysim":
+        backend_options["progress"] = progress
+    else:
+        backend_options["name"] = f"ridgeflow_{stage}_{cfg.name}_{store}"
+    t0 = time.perf_counter()
+    if vcd is not None:
+        from .vcd_compare import run_with_vcd
+        params = {"stage": stage, "config": cfg.name, "store": store, "stall": stall,
+                  "seed": seed, "vblank": vblank, **(sidecar or {})}
+        outs, stats = run_with_vcd(backend, top, inputs, pattern, vcd, params=params,
+                                   vblank=vblank, **backend_options)
+    elif backend == "pysim":
+        from .pysim_backend import run_frames
+        outs, stats = run_frames(top, inputs, pattern, vblank=vblank, **backend_options)
+    else:
+        from .verilator_backend import run_frames
+        outs, stats = run_frames(top, inputs, pattern, vblank=vblank, **backend_options)
     wall = time.perf_counter() - t0
     got = dict(enumerate(outs))
     exp = expected_frames(stage, frames, cfg)
@@ -177,8 +185,8 @@ def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
         "latency_lines": round((stats["first_out"] - stats["first_in"]) / inputs[0].shape[1], 2),
         "stall": stall, "seed": seed, "vblank": vblank,
         "sim_cycles_per_s": stats.get("sim_cycles_per_s", stats["cycles"] / max(wall, 1e-9)),
+        "build_seconds": stats.get("build_seconds"),
         "wall_seconds": round(wall, 3),
-        "error_flag": None,
     }
     return result, got
 

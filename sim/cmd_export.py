@@ -1,0 +1,90 @@
+"""``ridgeflow export``: the Verilog of a stage top, with AXI4-Stream video ports.
+
+The stage top comes from :func:`hdl.stage_tops.build_stage` (``stage`` one of
+``der``, ``ofc``, ``flow``; ``config`` a :class:`golden.config.FlowConfig`;
+``max_width`` / ``max_height`` the elaboration maxima, the largest frame the
+hardware takes; the frame size itself is a run-time input).  The file is
+``<out>/<name>.v`` (default name ``ridgeflow_<stage>``); see :mod:`sim.export`
+for the ports and the TDATA packing.  ``--family`` only annotates the header
+for now (the Verilog is the same for every family; family-specific choices
+such as DSP packing happen in synthesis).  ``--lint`` also runs
+``verilator --lint-only -Wall`` (with the documented waivers) and
+``iverilog -g2005`` on the result.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cli import CLIError
+from .export import FAMILIES, ToolError, export_verilog, iverilog_compile, lint
+
+__all__ = ["add_parser", "run_export", "STAGES"]
+
+STAGES = ("der", "ofc", "flow")
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "export", help="write a stage top's Verilog with AXI4-Stream video ports",
+        description="Write the Verilog of a stage top (derivatives, flow, or the whole "
+                    "flow core) wrapped with AXI4-Stream video ports (TUSER = start of "
+                    "frame, TLAST = end of line); print the files written.")
+    p.add_argument("--out", type=Path, default=Path("build/verilog"),
+                   help="output directory (default build/verilog)")
+    p.add_argument("--stage", choices=STAGES, default="flow",
+                   help="der: derivative pipeline; ofc: flow pipeline; flow: the whole flow "
+                        "core (default)")
+    p.add_argument("--width", type=int, default=640,
+                   help="largest frame width the hardware takes (default 640)")
+    p.add_argument("--height", type=int, default=480,
+                   help="largest frame height (default 480)")
+    p.add_argument("--config", default="paper", help="flow configuration (default paper)")
+    p.add_argument("--family", choices=FAMILIES, default="generic",
+                   help="target FPGA family, recorded in the header only (default generic)")
+    p.add_argument("--name", default=None,
+                   help="Verilog module and file name (default ridgeflow_<stage>)")
+    p.add_argument("--lint", action="store_true",
+                   help="also lint with Verilator and compile with Icarus Verilog")
+    p.set_defaults(func=run_export)
+    return p
+
+
+def _build_stage(stage, config, width, height):
+    try:
+        from hdl.stage_tops import build_stage
+    except ModuleNotFoundError as exc:
+        if exc.name in ("hdl.stage_tops",):
+            raise CLIError("the stage tops (hdl.stage_tops) are not available in this "
+                           "checkout") from None
+        raise
+    return build_stage(stage, config, width, height)
+
+
+def run_export(args):
+    from golden.config import CONFIGS
+    if args.config not in CONFIGS:
+        raise CLIError(f"unknown configuration {args.config!r} (known: "
+                       f"{', '.join(sorted(CONFIGS))})")
+    for what, v in (("width", args.width), ("height", args.height)):
+        if v < 1:
+            raise CLIError(f"frame {what} must be a positive integer, not {v}")
+    name = args.name or f"ridgeflow_{args.stage}"
+    try:
+        top = _build_stage(args.stage, CONFIGS[args.config], args.width, args.height)
+        files = export_verilog(top, name, args.out, family=args.family,
+                               info={"stage": args.stage, "config": args.config,
+                                     "max_width": args.width, "max_height": args.height})
+    except (ValueError, TypeError) as exc:
+        raise CLIError(str(exc)) from None
+    except OSError as exc:
+        raise CLIError(f"cannot write {args.out}: {exc.strerror}") from None
+    if args.lint:
+        try:
+            lint(files[0])
+            iverilog_compile(files[0])
+        except ToolError as exc:
+            raise CLIError(str(exc)) from None
+    for f in files:
+        print(f)
+    return 0
