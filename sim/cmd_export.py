@@ -44,13 +44,18 @@ def add_parser(sub):
                    help="target FPGA family, recorded in the header only (default generic)")
     p.add_argument("--name", default=None,
                    help="Verilog module and file name (default ridgeflow_<stage>)")
+    p.add_argument("--store", choices=("onchip", "external"), default=None,
+                   help="frame stores: 'external' exposes the store's lockstep stream as "
+                        "the input port (default for der and ofc); 'onchip' puts them in "
+                        "block RAM (default for flow: for small frames; a 640x480 flow "
+                        "export then holds 2 x 307,200-word memories)")
     p.add_argument("--lint", action="store_true",
                    help="also lint with Verilator and compile with Icarus Verilog")
     p.set_defaults(func=run_export)
     return p
 
 
-def _build_stage(stage, config, width, height):
+def _build_stage(stage, config, width, height, store):
     try:
         from hdl.stage_tops import build_stage
     except ModuleNotFoundError as exc:
@@ -58,7 +63,7 @@ def _build_stage(stage, config, width, height):
             raise CLIError("the stage tops (hdl.stage_tops) are not available in this "
                            "checkout") from None
         raise
-    return build_stage(stage, config, width, height)
+    return build_stage(stage, config, width, height, store)
 
 
 def run_export(args):
@@ -71,9 +76,11 @@ def run_export(args):
             raise CLIError(f"frame {what} must be a positive integer, not {v}")
     name = args.name or f"ridgeflow_{args.stage}"
     try:
-        top = _build_stage(args.stage, CONFIGS[args.config], args.width, args.height)
+        store = args.store or ("onchip" if args.stage == "flow" else "external")
+        top = _build_stage(args.stage, CONFIGS[args.config], args.width, args.height, store)
         files = export_verilog(top, name, args.out, family=args.family,
                                info={"stage": args.stage, "config": args.config,
+                                     "store": store,
                                      "max_width": args.width, "max_height": args.height})
     except (ValueError, TypeError) as exc:
         raise CLIError(str(exc)) from None
