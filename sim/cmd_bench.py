@@ -3,6 +3,10 @@
 ``ridgeflow bench golden`` times the golden models in frames per second at
 316x252 and 640x480: one frame = one new derivative set and one flow field,
 as in a running sequence.
+
+``ridgeflow bench sim`` runs one stage on the same frames in Amaranth's
+simulator and in Verilator, side by side, and prints both simulated cycles
+per second, their ratio and the Verilator build time.
 """
 
 from __future__ import annotations
@@ -22,8 +26,11 @@ __all__ = ["add_parser", "bench_golden"]
 
 def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks (print figures)", description=__doc__)
-    p.add_argument("what", choices=["golden"], help="which benchmark")
+    p.add_argument("what", choices=["golden", "sim"], help="which benchmark")
     p.add_argument("--config", default="paper")
+    p.add_argument("--stage", default="flow", help="sim: stage to simulate (default flow)")
+    p.add_argument("--crop", default="64x48", help="sim: frame size, a crop of Yosemite "
+                                                   "(default 64x48)")
     p.add_argument("--frames", type=int, default=5, help="timed frames per size (default 5)")
     p.add_argument("--sizes", default="316x252,640x480", help="WxH list")
     p.add_argument("--json", action="store_true")
@@ -64,7 +71,37 @@ def bench_golden(config="paper", frames=5, sizes=((316, 252), (640, 480))) -> li
     return rows
 
 
+def bench_sim(stage="flow", config="paper", crop="64x48", frames=7) -> dict:
+    from hdl.stage_tops import build_stage
+    from .cmd_sim import crop_frames, parse_crop
+    from .sequences import load_frames
+    from .stage_run import stage_input_frames
+    from .verilator_backend import bench_cycles_per_s
+    cfg = config_or_error(config)
+    seq, _ = load_frames("yosemite", 4, 4 + frames)
+    seq = crop_frames(seq, parse_crop(crop))
+    inputs, _ = stage_input_frames(stage, seq, cfg)
+    h, w = inputs[0].shape
+    top = build_stage(stage, cfg, w, h)
+    r = bench_cycles_per_s(top, inputs, name=f"bench_{stage}_{cfg.name}_{w}x{h}")
+    r.update(stage=stage, config=cfg.name, width=w, height=h, frames=len(inputs))
+    return r
+
+
 def run_bench(args):
+    if args.what == "sim":
+        r = bench_sim(args.stage, args.config, args.crop, args.frames if args.frames != 5 else 7)
+        if args.json:
+            print(json.dumps({"machine": machine(), **r}))
+            return
+        print(f"stage {r['stage']} ({r['config']}) on {r['frames']} frames of "
+              f"{r['width']}x{r['height']}, {r['cycles']} cycles, on {machine()}")
+        print(f"  pysim:     {r['pysim_cycles_per_s']:12.0f} cycles/s")
+        print(f"  verilator: {r['verilator_cycles_per_s']:12.0f} cycles/s "
+              f"({r['speedup']:.0f} x pysim), model build {r['verilator_build_seconds']:.0f} s")
+        print(f"  outputs identical: {r['outputs_match']}, statistics identical: "
+              f"{r['stats_match']}")
+        return
     sizes = []
     for s in args.sizes.split(","):
         w, h = s.lower().split("x")

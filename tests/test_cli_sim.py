@@ -58,3 +58,40 @@ def test_error_paths(capsys):
     assert "narrower than the flow pipeline's minimum width 24" in err(
         "yosemite", "--stage", "flow", "--crop", "16x16")
     assert "--stall must be in [0, 1)" in err("yosemite", "--stage", "der", "--stall", "1")
+
+
+def test_verilator_der_and_vcd_round_trip(capsys, tmp_path):
+    vcd = tmp_path / "der.vcd"
+    rc, r = sim_json(capsys, "yosemite", "--stage", "der", "--backend", "verilator",
+                     "--crop", "40x24", "--frames", "6:12", "--stall", "0.3", "--seed", "2",
+                     "--vcd", str(vcd))
+    assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 2
+    rc, p = sim_json(capsys, "yosemite", "--stage", "der", "--backend", "pysim",
+                     "--crop", "40x24", "--frames", "6:12", "--stall", "0.3", "--seed", "2")
+    for k in ("cycles", "pixels", "input_stall_cycles", "latency_clocks"):
+        assert r[k] == p[k], k
+    assert main(["compare", str(vcd), "yosemite", "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)
+    assert c["mismatches"] == 0 and c["frames"] == 6
+
+
+def test_compare_detects_a_corrupted_vcd(capsys, tmp_path):
+    from sim.vcd_compare import load_sidecar, read_vcd_header
+    vcd = tmp_path / "der.vcd"
+    rc, r = sim_json(capsys, "yosemite", "--stage", "der", "--backend", "pysim",
+                     "--crop", "30x12", "--frames", "6:11", "--vcd", str(vcd))
+    assert rc == 0
+    assert main(["compare", str(vcd), "yosemite", "--json"]) == 0
+    capsys.readouterr()
+    side = load_sidecar(vcd)
+    with open(vcd) as fp:
+        code = read_vcd_header(fp)[side["signals"]["data"]][0]
+    lines = vcd.read_text().splitlines()
+    changes = [i for i, ln in enumerate(lines) if ln.startswith("b") and ln.endswith(" " + code)]
+    for i in changes[len(changes) // 2:]:          # flip bit 0 of the later output data
+        bits, ident = lines[i][1:].split(" ")
+        lines[i] = "b" + bits[:-1] + ("1" if bits[-1] == "0" else "0") + " " + ident
+    vcd.write_text("\n".join(lines) + "\n")
+    assert main(["compare", str(vcd), "yosemite", "--json"]) == 1
+    c = json.loads(capsys.readouterr().out)
+    assert c["mismatches"] >= 1 and c["first_mismatches"][0]["frame"] >= 4
