@@ -92,9 +92,13 @@ class FrameGuard(wiring.Component):
         fw = Signal.like(self.width)
         fh = Signal.like(self.height)
         pending_bad = Signal()
-        last_col = x == fw - 1
-        last_pix = last_col & (y == fh - 1)
-        at_start = (x == 0) & (y == 0)
+        at_start = (x == 0) & (y == 0)       # expecting a frame's first pixel
+        # The frame's size: sampled with its first pixel, used from then on.
+        cw = Mux(at_start, self.width, fw)
+        ch = Mux(at_start, self.height, fh)
+        last_col = x == cw - 1
+        last_pix = last_col & (y == ch - 1)
+        number = Mux(at_start, (self.frame_number + 1) % FRAME_NUMBERS, self.frame_number)
 
         emit = Signal()          # a pixel goes into the output register this cycle
         emit_data = Signal(self._shape)
@@ -110,64 +114,61 @@ class FrameGuard(wiring.Component):
                 self.o.payload.sof.eq(at_start),
                 self.o.payload.eol.eq(last_col),
                 x.eq(Mux(last_col, 0, x + 1)),
-                y.eq(Mux(last_col, y + 1, y)),
+                y.eq(Mux(last_pix, 0, Mux(last_col, y + 1, y))),
             ]
-        with m.If(mark_bad):
-            m.d.sync += self.bad_frames.bit_select(self.frame_number, 1).eq(1)
+            with m.If(at_start):
+                # A new frame: its size, its number, its bad flag (a gap before it).
+                m.d.sync += [fw.eq(self.width), fh.eq(self.height),
+                             self.frame_number.eq(number), pending_bad.eq(0),
+                             self.bad_frames.bit_select(number, 1).eq(pending_bad | mark_bad)]
+        with m.If(mark_bad & ~(emit & at_start)):
+            m.d.sync += self.bad_frames.bit_select(number, 1).eq(1)
 
-        complete = y == fh          # the frame's last pixel has been emitted
+        def take_pixel():
+            """Emit the input pixel and find what is wrong with its row."""
+            m.d.comb += [skid.o.ready.eq(ce), emit.eq(ce), emit_data.eq(p.data)]
+            with m.If(ce):
+                with m.If(p.eol & ~last_col):
+                    m.d.comb += [mark_bad.eq(1), self.short_line.eq(1)]
+                    m.next = "PAD_ROW"
+                with m.Elif(~p.eol & last_col):
+                    m.d.comb += [mark_bad.eq(1), self.long_line.eq(1)]
+                    m.next = "DROP"
+
         with m.FSM():
-            with m.State("SEEK"):
-                with m.If(skid.o.valid & p.sof):
-                    # A new frame: sample its size, take a number; FRAME emits pixel 0.
-                    num = (self.frame_number + 1) % FRAME_NUMBERS
-                    m.d.sync += [fw.eq(self.width), fh.eq(self.height), x.eq(0), y.eq(0),
-                                 self.frame_number.eq(num), pending_bad.eq(0),
-                                 self.bad_frames.bit_select(num, 1).eq(pending_bad)]
-                    m.next = "FRAME"
-                with m.Elif(skid.o.valid):
-                    m.d.comb += [skid.o.ready.eq(1), self.missing_sof.eq(~pending_bad)]
-                    m.d.sync += pending_bad.eq(1)
             with m.State("FRAME"):
-                with m.If(skid.o.valid & p.sof & ~at_start):
+                with m.If(skid.o.valid & at_start):
+                    with m.If(p.sof):
+                        take_pixel()
+                    with m.Else():
+                        # Missing start of frame: drop; the next frame is bad.
+                        m.d.comb += [skid.o.ready.eq(1), self.missing_sof.eq(~pending_bad)]
+                        m.d.sync += pending_bad.eq(1)
+                with m.Elif(skid.o.valid & p.sof):
+                    # Early end: pad the rest of the frame, keep the sof pixel.
                     m.d.comb += [mark_bad.eq(1), self.early_end.eq(1)]
                     m.next = "PAD_FRAME"
                 with m.Elif(skid.o.valid):
-                    m.d.comb += [skid.o.ready.eq(ce), emit.eq(ce), emit_data.eq(p.data)]
-                    with m.If(ce):
-                        with m.If(p.eol & ~last_col):
-                            m.d.comb += [mark_bad.eq(1), self.short_line.eq(1)]
-                            m.next = "PAD_ROW"
-                        with m.Elif(~p.eol & last_col):
-                            m.d.comb += [mark_bad.eq(1), self.long_line.eq(1)]
-                            m.next = "DROP"
-                        with m.Elif(last_pix):
-                            m.next = "SEEK"
+                    take_pixel()
             with m.State("PAD_ROW"):
                 m.d.comb += [emit.eq(ce), emit_data.eq(0)]
                 with m.If(ce & last_col):
-                    with m.If(last_pix):
-                        m.next = "SEEK"
-                    with m.Else():
-                        m.next = "FRAME"
+                    m.next = "FRAME"
             with m.State("PAD_FRAME"):
                 m.d.comb += [emit.eq(ce), emit_data.eq(0)]
                 with m.If(ce & last_pix):
-                    m.next = "SEEK"
+                    m.next = "FRAME"
             with m.State("DROP"):
                 # The rest of a long line is dropped; a sof ends the frame early.
                 with m.If(skid.o.valid & p.sof):
-                    with m.If(complete):
-                        m.next = "SEEK"
+                    with m.If(at_start):
+                        m.next = "FRAME"
                     with m.Else():
                         m.d.comb += [mark_bad.eq(1), self.early_end.eq(1)]
                         m.next = "PAD_FRAME"
                 with m.Elif(skid.o.valid):
                     m.d.comb += skid.o.ready.eq(1)
                     with m.If(p.eol):
-                        with m.If(complete):
-                            m.next = "SEEK"
-                        with m.Else():
-                            m.next = "FRAME"
+                        m.next = "FRAME"
         return m
 

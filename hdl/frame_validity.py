@@ -69,7 +69,7 @@ class FrameValidity(wiring.Component):
         # Window bits: numbers cur - window + 1 .. cur, rotated out of the ring.
         doubled = Cat(self.bad_frames, self.bad_frames)
         span = Signal(self.window)
-        m.d.comb += span.eq(doubled.bit_select(cur + FRAME_NUMBERS - self.window + 1,
+        m.d.comb += span.eq(doubled.bit_select(cur + (FRAME_NUMBERS - self.window + 1),
                                                self.window))
         ok = (seen_now >= self.window) & (span == 0)
         with m.If(ce):

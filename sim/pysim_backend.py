@@ -28,7 +28,7 @@ from amaranth.sim import Simulator
 
 from .payload_codec import fields
 
-__all__ = ["run_frames"]
+__all__ = ["run_frames", "run_words", "split_frames"]
 
 
 def _flag_offsets(stream):
@@ -47,8 +47,7 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
     ((H, W) uint64 arrays of data words), split by the output's sof/eol.
     """
     d_off, d_w, sof_off, eol_off = _flag_offsets(top.i)
-    od_off, od_w, osof_off, oeol_off = _flag_offsets(top.o)
-    d_mask, od_mask = (1 << d_w) - 1, (1 << od_w) - 1
+    d_mask = (1 << d_w) - 1
     words, sizes = [], []
     for f in frames:
         h, w = f.shape
@@ -61,25 +60,53 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
                 word |= 1 << eol_off
             words.append(word)
         sizes.append((w, h))
-    n = len(words)
     frame_end = np.cumsum([w * h for w, h in sizes]).tolist()
-    limit = timeout_factor * n + 100000
+    ends = {e: (vblank * w, sizes[i + 1] if i + 1 < len(sizes) else None)
+            for i, (e, (w, h)) in enumerate(zip(frame_end, sizes))}
+    return _simulate(top, words, ends, len(words), pattern, sizes[0] if sizes else None,
+                     vcd, gtkw, traces, timeout_factor, progress)
+
+
+def run_words(top, pixels, n_out, pattern=None, vblank_after=0, timeout_factor=20):
+    """Stream raw ``(data, sof, eol)`` pixels (possibly malformed) through ``top``.
+
+    The source idles ``vblank_after`` cycles after every pixel that is followed
+    by a ``sof`` pixel (and after the last).  Collects ``n_out`` output pixels;
+    returns ``(outputs, stats)`` like :func:`run_frames`.
+    """
+    from .stall import StallPattern
+    d_off, d_w, sof_off, eol_off = _flag_offsets(top.i)
+    words = [((int(d) & ((1 << d_w) - 1)) << d_off) | (int(sof) << sof_off)
+             | (int(eol) << eol_off) for d, sof, eol in pixels]
+    ends = {k + 1: (vblank_after, None) for k in range(len(pixels))
+            if k + 1 == len(pixels) or pixels[k + 1][1]}
+    return _simulate(top, words, ends, n_out, pattern or StallPattern(), None, None, None,
+                     (), timeout_factor, None)
+
+
+def _simulate(top, words, ends, n_out, pattern, first_size, vcd, gtkw, traces,
+              timeout_factor, progress):
+    """The cycle loop: ``ends[k] = (blank cycles, next frame size)`` after input ``k``."""
+    od_off, od_w, osof_off, oeol_off = _flag_offsets(top.o)
+    od_mask = (1 << od_w) - 1
+    n = len(words)
+    limit = timeout_factor * max(n, n_out) + 100000
     out_words, stats = [], {}
-    has_size = hasattr(top, "width") and hasattr(top, "height")
+    has_size = hasattr(top, "width") and hasattr(top, "height") and first_size is not None
 
     async def bench(ctx):
-        c = k = blank = f_idx = 0
+        c = k = blank = 0
         first_in = last_in = first_out = None
         stalls = gaps = blank_total = 0
         blank_at_last = 0
         payload_i = top.i.payload.as_value()
         payload_o = top.o.payload.as_value()
-        if has_size and sizes:
-            ctx.set(top.width, sizes[0][0])
-            ctx.set(top.height, sizes[0][1])
-        while len(out_words) < n:
+        if has_size:
+            ctx.set(top.width, first_size[0])
+            ctx.set(top.height, first_size[1])
+        while len(out_words) < n_out:
             if c > limit:
-                raise TimeoutError(f"{len(out_words)} of {n} output pixels after {c} cycles")
+                raise TimeoutError(f"{len(out_words)} of {n_out} output pixels after {c} cycles")
             valid = 0
             if blank > 0:
                 blank -= 1
@@ -101,12 +128,11 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
                 last_in = c
                 blank_at_last = blank_total
                 k += 1
-                if k == frame_end[f_idx]:
-                    blank = vblank * sizes[f_idx][0]
-                    f_idx += 1
-                    if has_size and f_idx < len(sizes):
-                        ctx.set(top.width, sizes[f_idx][0])
-                        ctx.set(top.height, sizes[f_idx][1])
+                if k in ends:
+                    blank, size = ends[k]
+                    if has_size and size is not None:
+                        ctx.set(top.width, size[0])
+                        ctx.set(top.height, size[1])
             elif valid:
                 stalls += 1
             if o_valid and ready:
@@ -114,7 +140,7 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
                     first_out = c
                 out_words.append(o_payload)
                 if progress is not None:
-                    progress(len(out_words), n)
+                    progress(len(out_words), n_out)
             c += 1
         stats.update(cycles=c, pixels=k, first_in=first_in, last_in=last_in, first_out=first_out,
                      blank_cycles=blank_at_last, input_stall_cycles=stalls, gap_cycles=gaps)

@@ -1,0 +1,191 @@
+"""The whole sensor: camera pixels in, flow and obstacle mask out, one chip.
+
+::
+
+    video -> [enable] -> FrameGuard -> raw store -> Derivatives -> derivative store
+          -> FlowPipeline -> FrameValidity(flow window) -> fork -> flow out
+                                                           `-> obstacle pipeline
+                                                               -> FrameValidity -> mask out
+
+The frame stores are either :class:`~hdl.axi_frame_store.ExternalFrameStores`
+(one AXI4 master port, frames in external memory: what a 640x480 system
+needs) or the on-chip stores of :mod:`hdl.stage_tops` (small frames).  An
+AXI4-Lite register block (:data:`REGISTERS`) sets the run-time frame size and
+enable, and reports status, frame counters and the obstacle pipeline's
+ego-motion estimate.
+
+Bad input never hangs the core: the guard enforces the frame size, marks
+damaged frames, and :class:`~hdl.frame_validity.FrameValidity` clears the
+valid flag of every output frame whose window includes one (and of the
+start-up frames); the core recovers at the next start of frame.
+
+Latency: the flow core's (8 rows + about 100 clocks at full rate) plus the
+stores' (a few clocks).  Throughput: one pixel per clock whenever the memory
+keeps up (see :mod:`hdl.axi_frame_store`).
+"""
+
+from amaranth.hdl import Cat, Const, Module, Signal, unsigned
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from golden.config import FlowConfig, get_config
+
+from .axi_lite import AXI4LiteSignature, Register, RegisterFile
+from .derivatives import Derivatives
+from .flow_pipeline import FlowPipeline, flow_layout
+from .frame_guard import FrameGuard
+from .frame_store import OnChipFrameStore
+from .frame_validity import FrameValidity
+from .pixel import pixel_signature
+from .derivatives import derivative_layout
+
+__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor"]
+
+SENSOR_ID = 0x52464C57          # "RFLW"
+
+STATUS_BITS = ("short_line", "long_line", "missing_sof", "early_end", "flow_error",
+               "store_underrun", "store_axi_error", "store_sync_error")
+
+
+def registers(max_width, max_height):
+    """The register map (byte addresses on the AXI4-Lite port)."""
+    return [
+        Register("id", 0x00, 32, "ro", doc="0x52464C57, 'RFLW'"),
+        Register("max_size", 0x04, 32, "ro", doc="elaboration maxima: width | height << 16"),
+        Register("control", 0x08, 1, "rw", reset=1,
+                 doc="bit 0 enable: when 0 the video input is accepted and dropped"),
+        Register("frame_size", 0x0C, 32, "rw", reset=max_width | max_height << 16,
+                 doc="width | height << 16, up to the maxima, taken at a start of frame"),
+        Register("status", 0x10, len(STATUS_BITS), "w1c",
+                 doc="sticky error flags, write 1 to clear: " + ", ".join(
+                     f"bit {i} {n}" for i, n in enumerate(STATUS_BITS))),
+        Register("frames_in", 0x14, 32, "ro", doc="frames started by the input guard"),
+        Register("frames_flow", 0x18, 32, "ro", doc="flow frames sent"),
+        Register("frames_bad", 0x1C, 32, "ro", doc="frames the guard marked bad"),
+        Register("frames_mask", 0x20, 32, "ro", doc="obstacle masks sent"),
+        Register("yaw", 0x24, 32, "ro", doc="ego-motion: rotation estimate of the last mask"),
+        Register("translation", 0x28, 32, "ro",
+                 doc="ego-motion: translation estimate of the last mask"),
+    ]
+
+
+REGISTERS = registers(640, 480)
+
+
+class Sensor(wiring.Component):
+    """Camera pixels in; flow (and, with an obstacle pipeline, a mask) out.
+
+    Parameters
+    ----------
+    config : FlowConfig or str
+    max_width, max_height : int
+    store : "external" or "onchip"
+    data_width : int
+        AXI4 data width (external store).
+
+    Members
+    -------
+    video : In(pixel_signature(unsigned(8)))
+    flow : Out(pixel_signature(flow_layout(config)))
+    ctrl : In(AXI4LiteSignature(8))
+    axi : Out(AXI4Signature(...)), with the external store
+    """
+
+    def __init__(self, config="paper", max_width=640, max_height=480, store="external",
+                 data_width=256):
+        if not isinstance(config, FlowConfig):
+            config = get_config(config)
+        if store not in ("external", "onchip"):
+            raise ValueError(f"store must be 'external' or 'onchip', not {store!r}")
+        self.config, self.store = config, store
+        self.max_width, self.max_height = max_width, max_height
+        self.registers = registers(max_width, max_height)
+        members = {
+            "video": In(pixel_signature(unsigned(8))),
+            "flow": Out(pixel_signature(flow_layout(config))),
+            "ctrl": In(AXI4LiteSignature(8)),
+        }
+        if store == "external":
+            from .axi_frame_store import ExternalFrameStores
+            self._stores = ExternalFrameStores(
+                max_width, max_height, data_width=data_width,
+                der_depth=config.derivative_sets - 1)
+            members["axi"] = Out(self._stores.axi.signature)
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg, W, H = self.config, self.max_width, self.max_height
+        m.submodules.regs = regs = RegisterFile(self.registers, addr_width=8)
+        wiring.connect(m, wiring.flipped(self.ctrl), regs.bus)
+        width = regs.frame_size[:16]
+        height = regs.frame_size[16:]
+        m.d.comb += [regs.id.eq(SENSOR_ID), regs.max_size.eq(W | H << 16)]
+
+        # Enable gate: when disabled, accept and drop.
+        m.submodules.guard = guard = FrameGuard(unsigned(8), W, H)
+        enable = regs.control[0]
+        m.d.comb += [guard.i.payload.eq(self.video.payload),
+                     guard.i.valid.eq(self.video.valid & enable),
+                     self.video.ready.eq(guard.i.ready | ~enable),
+                     guard.width.eq(width), guard.height.eq(height)]
+
+        m.submodules.der = der = Derivatives(cfg, W, H)
+        m.submodules.ofc = ofc = FlowPipeline(cfg, W, H)
+        status = {n: Const(0, 1) for n in STATUS_BITS}
+        if self.store == "external":
+            stores = self._stores
+            m.submodules.stores = stores
+            wiring.connect(m, guard.o, stores.raw_i)
+            wiring.connect(m, stores.raw_o, der.i)
+            if cfg.derivative_sets > 1:
+                wiring.connect(m, der.o, stores.der_i)
+                wiring.connect(m, stores.der_o, ofc.i)
+            else:
+                wiring.connect(m, der.o, ofc.i)
+            wiring.connect(m, stores.axi, wiring.flipped(self.axi))
+            m.d.comb += [stores.width.eq(width), stores.height.eq(height)]
+            status.update(store_underrun=stores.underrun.any(),
+                          store_axi_error=stores.axi_error,
+                          store_sync_error=stores.sync_error.any())
+        else:
+            m.submodules.frames = frames = OnChipFrameStore(
+                unsigned(8), len(cfg.derivative_taps) - 1, W, H)
+            wiring.connect(m, guard.o, frames.i)
+            wiring.connect(m, frames.o, der.i)
+            m.d.comb += [frames.width.eq(width), frames.height.eq(height)]
+            if cfg.derivative_sets > 1:
+                m.submodules.dsets = dsets = OnChipFrameStore(
+                    derivative_layout(), cfg.derivative_sets - 1, W, H)
+                wiring.connect(m, der.o, dsets.i)
+                wiring.connect(m, dsets.o, ofc.i)
+                m.d.comb += [dsets.width.eq(width), dsets.height.eq(height)]
+            else:
+                wiring.connect(m, der.o, ofc.i)
+        m.d.comb += [der.width.eq(width), der.height.eq(height),
+                     ofc.width.eq(width), ofc.height.eq(height)]
+
+        m.submodules.flow_valid = fv = FrameValidity(flow_layout(cfg), cfg.frames_needed)
+        wiring.connect(m, ofc.o, fv.i)
+        m.d.comb += fv.bad_frames.eq(guard.bad_frames)
+        wiring.connect(m, fv.o, wiring.flipped(self.flow))
+
+        # Status and counters.
+        status.update(short_line=guard.short_line, long_line=guard.long_line,
+                      missing_sof=guard.missing_sof, early_end=guard.early_end,
+                      flow_error=ofc.error)
+        m.d.comb += regs.status.eq(Cat(*(status[n] for n in STATUS_BITS)))
+        prev_num = Signal.like(guard.frame_number)
+        m.d.sync += prev_num.eq(guard.frame_number)
+        with m.If(guard.frame_number != prev_num):      # a frame started; the last is final
+            m.d.sync += [regs.frames_in.eq(regs.frames_in + 1),
+                         regs.frames_bad.eq(regs.frames_bad
+                                            + guard.bad_frames.bit_select(prev_num, 1))]
+        with m.If(self.flow.valid & self.flow.ready & self.flow.payload.sof):
+            m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
+        return m
+
+
+def build_sensor(config="paper", max_width=640, max_height=480, store="external",
+                 data_width=256):
+    return Sensor(config, max_width, max_height, store, data_width)

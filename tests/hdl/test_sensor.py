@@ -1,0 +1,104 @@
+"""The sensor top (on-chip stores) in Amaranth's simulator: bit-exact flow,
+start-up frames invalid, damaged frames invalidate their windows, recovery."""
+
+import numpy as np
+import pytest
+from amaranth.hdl import Module
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from golden.config import CONFIGS
+from golden.frame_guard import guard_frames
+from golden.model import FlowModel
+from hdl.sensor import Sensor
+from sim.pysim_backend import run_frames
+from sim.stage_run import flow_words
+from sim.stall import StallPattern
+
+CFG = CONFIGS["paper"]
+W, H = 28, 12
+
+
+class SensorAsStage(wiring.Component):
+    """The sensor's video and flow streams as a stage top (i, o) for the harness."""
+
+    def __init__(self, sensor):
+        self.sensor = sensor
+        super().__init__({"i": In(sensor.video.signature.flip()),
+                          "o": Out(sensor.flow.signature)})
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.sensor = self.sensor
+        wiring.connect(m, wiring.flipped(self.i), self.sensor.video)
+        wiring.connect(m, self.sensor.flow, wiring.flipped(self.o))
+        return m
+
+
+def frames_moving(n, seed=0):
+    import cv2
+    rng = np.random.default_rng(seed)
+    base = cv2.GaussianBlur(rng.uniform(0, 255, (H + 20, W + 20)), (0, 0), 1.2)
+    base = (base - base.min()) / np.ptp(base) * 230 + 10
+    return [np.clip(cv2.warpAffine(base, np.float32([[1, 0, 0.6 * k - 10],
+                                                      [0, 1, -0.3 * k - 10]]), (W, H)),
+                    0, 255).astype(np.uint8) for k in range(n)]
+
+
+def expected(frames, bad):
+    """Expected output words per output frame (all frames: start-up ones all invalid)."""
+    model = FlowModel(CFG)
+    n = CFG.frames_needed
+    out = {}
+    for k in range(len(frames)):
+        if k < n - 1:
+            out[k] = None
+            continue
+        st = model.flow(frames[k - n + 1:k + 1])
+        if any(bad[k - n + 1:k + 1]):
+            st.valid[:] = False
+        out[k] = flow_words(st, CFG)
+    return out
+
+
+def check(outs, exp):
+    from sim.payload_codec import unpack
+    from hdl.flow_pipeline import flow_layout
+    assert len(outs) == len(exp)
+    for k, e in exp.items():
+        if e is None:
+            assert not unpack(outs[k], flow_layout(CFG))["valid"].any(), k
+        else:
+            assert (outs[k] == e).all(), k
+
+
+@pytest.mark.parametrize("stall", [0.0, 0.3])
+def test_sensor_clean_stream(stall):
+    frames = frames_moving(8)
+    top = SensorAsStage(Sensor(CFG, W, H, store="onchip"))
+    outs, stats = run_frames(top, frames, StallPattern(stall, stall, 5), vblank=10)
+    check(outs, expected(frames, [False] * len(frames)))
+    if stall == 0:
+        assert stats["input_stall_cycles"] == 0
+
+
+def test_sensor_recovers_from_damaged_frames():
+    frames = frames_moving(16, seed=1)
+    pix = []
+    for k, f in enumerate(frames):
+        for y in range(H):
+            for x in range(W):
+                pix.append((int(f[y, x]), int(x == 0 and y == 0), int(x == W - 1)))
+    # Frame 7: row 3 cut short (11 pixels); frame 8: ends early after 5 rows.
+    start7 = 7 * W * H
+    del pix[start7 + 3 * W + 10:start7 + 4 * W - 1]
+    start8 = start7 + W * H - (W - 11)
+    del pix[start8 + 5 * W:start8 + W * H]
+    repaired, bad = guard_frames(pix, W, H)
+    assert bad == [False] * 7 + [True, True] + [False] * 7
+    # Feed the damaged stream as one long "frame" row by row is not possible with the
+    # frame harness; drive raw payload words instead.
+    from sim.pysim_backend import run_words
+    top = SensorAsStage(Sensor(CFG, W, H, store="onchip"))
+    outs, _ = run_words(top, pix, n_out=len(repaired) * W * H, vblank_after=W * 10)
+    check(outs, expected([np.array(f, np.uint8) for f in repaired], bad))
