@@ -21,7 +21,7 @@ from .export import FAMILIES, ToolError, export_verilog, iverilog_compile, lint
 
 __all__ = ["add_parser", "run_export", "STAGES"]
 
-STAGES = ("der", "ofc", "flow")
+STAGES = ("der", "ofc", "flow", "sensor")
 
 
 def add_parser(sub):
@@ -49,6 +49,8 @@ def add_parser(sub):
                         "the input port (default for der and ofc); 'onchip' puts them in "
                         "block RAM (default for flow: for small frames; a 640x480 flow "
                         "export then holds 2 x 307,200-word memories)")
+    p.add_argument("--data-width", type=int, default=256,
+                   help="sensor: AXI4 data width of the external frame store (default 256)")
     p.add_argument("--lint", action="store_true",
                    help="also lint with Verilator and compile with Icarus Verilog")
     p.set_defaults(func=run_export)
@@ -77,11 +79,17 @@ def run_export(args):
     name = args.name or f"ridgeflow_{args.stage}"
     try:
         store = args.store or ("onchip" if args.stage == "flow" else "external")
-        top = _build_stage(args.stage, CONFIGS[args.config], args.width, args.height, store)
-        files = export_verilog(top, name, args.out, family=args.family,
-                               info={"stage": args.stage, "config": args.config,
-                                     "store": store,
-                                     "max_width": args.width, "max_height": args.height})
+        if args.stage == "sensor":
+            from .export_sensor import export_sensor
+            files = export_sensor(name, args.out, CONFIGS[args.config], args.width,
+                                  args.height, store, args.data_width, args.family)
+        else:
+            top = _build_stage(args.stage, CONFIGS[args.config], args.width, args.height,
+                               store)
+            files = export_verilog(top, name, args.out, family=args.family,
+                                   info={"stage": args.stage, "config": args.config,
+                                         "store": store, "max_width": args.width,
+                                         "max_height": args.height})
     except (ValueError, TypeError) as exc:
         raise CLIError(str(exc)) from None
     except OSError as exc:

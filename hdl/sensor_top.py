@@ -1,0 +1,83 @@
+"""The sensor behind flat, vendor-style port names, for Verilog export.
+
+:class:`SensorTop` wraps :class:`~hdl.sensor.Sensor` so that the exported
+module's ports read as a Xilinx IP's do::
+
+    s_axis_video_{tdata[7:0], tuser, tlast, tvalid, tready}   camera in
+    m_axis_flow_{tdata, tuser, tlast, tvalid, tready}          flow out
+    m_axi_{awid, awaddr, awlen, ..., rready}                   AXI4 master (frame stores)
+    s_axi_ctrl_{awaddr, ..., rready}                           AXI4-Lite registers
+
+TUSER is the start of frame, TLAST the end of line.  ``m_axis_flow_tdata``
+is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
+pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
+"""
+
+from amaranth.hdl import Module, Shape
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from .sensor import Sensor
+
+__all__ = ["SensorTop", "FLOW_TDATA_BITS"]
+
+FLOW_TDATA_BITS = 40
+
+
+def _flat_members(signature, prefix):
+    """(port name, member name, In/Out, shape) of a flat interface, as the sensor sees it."""
+    return [(f"{prefix}{name}", name, member.flow, member.shape)
+            for name, member in signature.members.items()]
+
+
+class SensorTop(wiring.Component):
+    """Flat-named ports around a :class:`Sensor` (same parameters)."""
+
+    def __init__(self, *args, **kwargs):
+        self.sensor = Sensor(*args, **kwargs)
+        s = self.sensor
+        members = {
+            "s_axis_video_tdata": In(8), "s_axis_video_tuser": In(1),
+            "s_axis_video_tlast": In(1), "s_axis_video_tvalid": In(1),
+            "s_axis_video_tready": Out(1),
+            "m_axis_flow_tdata": Out(FLOW_TDATA_BITS), "m_axis_flow_tuser": Out(1),
+            "m_axis_flow_tlast": Out(1), "m_axis_flow_tvalid": Out(1),
+            "m_axis_flow_tready": In(1),
+        }
+        self._buses = []
+        for attr, prefix in (("ctrl", "s_axi_ctrl_"), ("axi", "m_axi_")):
+            if hasattr(s, attr):
+                flat = _flat_members(getattr(s, attr).signature, prefix)
+                for port, _, d, shape in flat:
+                    members[port] = d(shape)
+                self._buses.append((attr, flat))
+        super().__init__(members)
+
+    def port_list(self):
+        return [getattr(self, n) for n in self.signature.members]
+
+    def elaborate(self, platform):
+        m = Module()
+        s = self.sensor
+        m.submodules.sensor = s
+        m.d.comb += [
+            s.video.payload.data.eq(self.s_axis_video_tdata),
+            s.video.payload.sof.eq(self.s_axis_video_tuser),
+            s.video.payload.eol.eq(self.s_axis_video_tlast),
+            s.video.valid.eq(self.s_axis_video_tvalid),
+            self.s_axis_video_tready.eq(s.video.ready),
+            self.m_axis_flow_tdata.eq(s.flow.payload.data.as_value()),
+            self.m_axis_flow_tuser.eq(s.flow.payload.sof),
+            self.m_axis_flow_tlast.eq(s.flow.payload.eol),
+            self.m_axis_flow_tvalid.eq(s.flow.valid),
+            s.flow.ready.eq(self.m_axis_flow_tready),
+        ]
+        for attr, flat in self._buses:
+            bus = getattr(s, attr)
+            for port, name, d, _ in flat:
+                inner, outer = getattr(bus, name), getattr(self, port)
+                if d == In:
+                    m.d.comb += inner.eq(outer)
+                else:
+                    m.d.comb += outer.eq(inner)
+        return m
