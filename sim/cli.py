@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "sim.cmd_sim",
     "sim.cmd_export",
     "sim.cmd_compare",
+    "sim.cmd_build",
     "sim.cmd_bench",
     "sim.cmd_scene",
 ]
