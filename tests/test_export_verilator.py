@@ -381,7 +381,7 @@ def test_cmd_export(tmp_path, monkeypatch, capsys):
     from sim.cli import CLIError
     calls = []
 
-    def build_stage(stage, config, max_width, max_height):
+    def build_stage(stage, config, max_width, max_height, store="onchip"):
         calls.append((stage, config, max_width, max_height))
         return SmallStage(max_width, max_height)
 
