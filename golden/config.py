@@ -15,6 +15,69 @@ Named configurations
 ``algorithm1``
     The same pipeline with temporal smoothing off (mask [0 4 0], the same gain)
     and the ridge off (plain least squares); 5 input frames per output.
+``improved``
+    The same two pipelines with other masks and widths, chosen by measurement
+    (``ridgeflow sweep``) to beat OpenCV's Farneback on Yosemite.  Scored like
+    the published numbers (yos5..yos13 centred on yos9, sky and 8-pixel
+    border excluded, 53,467 pixels): integer model 2.389 deg (std 3.85, EPE
+    0.131 px), float reference 2.387 deg (std 3.84, EPE 0.134 px), against
+    OpenCV Farneback (pyr_scale 0.5, levels 3, winsize 15, iterations 3,
+    poly_n 5, poly_sigma 1.2, yos9 -> yos10) 2.859 deg (std 2.83, EPE
+    0.139 px) and ``paper`` 6.359 deg.  Translating tree (frame 20, 20-pixel
+    interior): u = 1.952 +- 0.115 px/frame (median 1.945; Farneback's median
+    1.989), v = 0.002 +- 0.034.  Changes from ``paper``, with what each is
+    worth (integer model, the others kept; ``ridgeflow sweep``):
+
+    - derivative mask (17 -136 0 136 -17)/2^7, the paper's mask times 17/16
+      (gain 1.59 instead of 1.5), still saturated to +-127 (3 signed bytes).
+      The odd factor 17 makes exact rounding ties (sum = 64 mod 128) rare:
+      round half up then biases each derivative by 1/256 LSB on average
+      instead of the paper's 1/16 LSB (ties at 4 mod 8), a bias that the
+      smoothing turns into a false gradient in weak texture.  With the
+      paper's (1 -8 0 8 -1)/8 instead: 2.850 deg; in ``paper`` itself this
+      mask alone gives 6.20 deg (float 5.95).  9-bit derivatives (twice the
+      gain, limit 255) give 2.399 deg: no reason to widen the derivative set.
+    - temporal mask [1 2 2 2 1] (5 derivative sets, 9 input frames), exact in
+      11 bits; with [1 2 1]: 2.866 deg.
+    - spatial mask [1 2 4 4 4 2 1] (7 taps), x pass /4 into 14 bits, y pass
+      unshifted into 18 bits (exact: these saturators cannot clip); with the
+      paper's [3 3 4 3 3]: 2.619 deg.
+    - products /2^15 into 18 bits (can clip: one bit of headroom, as in
+      ``paper``; none of the bundled sequences reaches it).
+    - tensor mask [1 2 2 4 4 4 4 4 2 2 1] (11 taps), x and y passes /2^5 into
+      18 bits (exact); a 9-tap mask: 2.463 deg, [5 6 5]: 3.393 deg, 16-bit
+      tensors: 2.574 deg.
+    - no ridge (``ridge=False``; ``k_max=0`` so that A1, A2 have the proven
+      range of T1, T2, 18 bits): with this much smoothing the tensor is
+      rarely ill-conditioned; the paper's ridge (gate open on 1.9 % of
+      Yosemite's pixels) gives 2.380 deg for 9 more multipliers (15 more
+      DSP48, 4 multipliers with operands over 18 bits).
+    - velocity mask [2 2 2 4 4 4 4 4 2 2 2]/32 (11 taps); the paper's:
+      2.512 deg.
+    - unchanged: raw flow s4.6 clamped to [-8, 7], output s4.8.
+
+    Every tap of the spatial, temporal, tensor and velocity masks is a power
+    of two (shifts, no multiplies): bell-shaped masks of the same sizes
+    ([1 3 6 7 6 3 1], [1 2 3 4 5 6 5 4 3 2 1], [1 2 3 4 4 4 4 4 3 2 1]) score
+    the same (2.386 deg) but Yosys maps their 98 constant multiplies to DSP48s.
+
+    Hardware (640x480, ``ridgeflow sweep``): 13 variable multipliers, all
+    18x18 signed (6 tensor products, 7 in the solution; ``paper``: 22, one
+    over 18 bits), plus 12 constant ones in the derivative masks (x17, x136):
+    25 DSP48 with Yosys (``paper``: 89 of 128); line buffers 31 rows, 1,726
+    bits per column, about 98 BRAM18 (``paper``: 17 rows, 558 bits, about
+    33); external stores 4 frames and 4 derivative sets (128 bits per pixel,
+    4.7 MiB; ``paper``: 80, 2.9 MiB), traffic 160 bits per pixel (``paper``:
+    112); invalid border 15 pixels; 6 lines of vertical blanking suffice (the
+    harness gives 10); the output lags the input by 15 rows plus about 120
+    clocks.  The hardware of ``hdl/`` elaborates it unchanged and matches the
+    integer model bit for bit (``ridgeflow sim yosemite --stage flow --config
+    improved --crop 48x32``: 0 mismatches, also under ``--stall 0.3``).
+    Synthesised (``ridgeflow synth --stage der+ofc --family xc4v``, Yosys 0.23,
+    external stores, 640x480): 37,454 LUTs (74 % of the FX60), 24,554 FFs,
+    23 DSP48, 94 RAMB16 (``paper``: 14,194 LUTs, 12,336 FFs, 89 DSP48, 36
+    RAMB16); the tensor passes take 24,000 of the LUTs (six 18-bit channels,
+    11-tap windows with edge replication).
 """
 
 from __future__ import annotations
@@ -250,6 +313,18 @@ class FlowConfig:
 CONFIGS: dict[str, FlowConfig] = {
     "paper": FlowConfig(name="paper"),
     "algorithm1": FlowConfig(name="algorithm1", temporal_taps=(0, 4, 0), ridge=False),
+    "improved": FlowConfig(
+        name="improved",
+        derivative_taps=(17, -136, 0, 136, -17), derivative_shift=7, derivative_limit=127,
+        temporal_taps=(1, 2, 2, 2, 1), temporal_bits=11,
+        spatial_taps=(1, 2, 4, 4, 4, 2, 1),
+        spatial_shift_x=2, spatial_bits_x=14, spatial_shift_y=0, spatial_bits_y=18,
+        product_shift=15, product_bits=18,
+        tensor_taps=(1, 2, 2, 4, 4, 4, 4, 4, 2, 2, 1),
+        tensor_shift_x=5, tensor_bits_x=18, tensor_shift_y=5, tensor_bits_y=18,
+        ridge=False, k_max=0,
+        velocity_taps=(2, 2, 2, 4, 4, 4, 4, 4, 2, 2, 2), velocity_shift=5,
+    ),
 }
 
 

@@ -24,6 +24,8 @@ COMMAND_MODULES = [
     "sim.cmd_compare",
     "sim.cmd_build",
     "sim.cmd_bench",
+    "sim.cmd_sweep",
+    "sim.cmd_bench_opencv",
     "sim.cmd_scene",
 ]
 
