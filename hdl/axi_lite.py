@@ -8,7 +8,9 @@ port (flat member names, as Xilinx IP uses them: ``awaddr``, ``awvalid``,
   of the block (``<name>`` member, ``Out(width)``), reset to ``reset``;
 - ``ro``: read from an input of the block (``<name>`` member, ``In(width)``);
 - ``w1c``: sticky status bits: an input pulse ``<name>`` sets a bit, writing
-  1 to it from the bus clears it.
+  1 to it from the bus clears it; ``<name>_clear`` (``Out(width)``) pulses the
+  bits written with 1 for one clock, so that a source with sticky flags of its
+  own can clear them too.
 
 One transaction at a time per direction; a write completes 2 clocks after
 both address and data are offered, a read returns its data 2 clocks after the
@@ -94,6 +96,8 @@ class RegisterFile(wiring.Component):
         members = {"bus": In(AXI4LiteSignature(addr_width))}
         for r in registers:
             members[r.name] = Out(r.width, init=r.reset) if r.access == "rw" else In(r.width)
+            if r.access == "w1c":
+                members[f"{r.name}_clear"] = Out(r.width)
         super().__init__(members)
 
     def elaborate(self, platform):
@@ -131,6 +135,7 @@ class RegisterFile(wiring.Component):
             if r.access == "w1c":
                 s = sticky[r.name]
                 m.d.sync += s.eq((s & ~clear[r.name]) | getattr(self, r.name))
+                m.d.comb += getattr(self, f"{r.name}_clear").eq(clear[r.name])
 
         # -- reads -------------------------------------------------------------
         with m.If(bus.rvalid & bus.rready):

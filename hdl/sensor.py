@@ -145,9 +145,16 @@ class Sensor(wiring.Component):
                 wiring.connect(m, der.o, ofc.i)
             wiring.connect(m, stores.axi, wiring.flipped(self.axi))
             m.d.comb += [stores.width.eq(width), stores.height.eq(height)]
-            status.update(store_underrun=stores.underrun.any(),
-                          store_axi_error=stores.axi_error,
-                          store_sync_error=stores.sync_error.any())
+            # The stores' flags are sticky levels: report their rising edges, and
+            # clear them when software clears the status bits.
+            for bit, level in (("store_underrun", stores.underrun.any()),
+                               ("store_axi_error", stores.axi_error),
+                               ("store_sync_error", stores.sync_error.any())):
+                prev = Signal(name=f"{bit}_prev")
+                m.d.sync += prev.eq(level)
+                status[bit] = level & ~prev
+            first_store_bit = STATUS_BITS.index("store_underrun")
+            m.d.comb += stores.clear.eq(regs.status_clear[first_store_bit:] != 0)
         else:
             m.submodules.frames = frames = OnChipFrameStore(
                 unsigned(8), len(cfg.derivative_taps) - 1, W, H)

@@ -95,3 +95,28 @@ def test_register_validation():
         RegisterFile([Register("a", 0), Register("b", 0)])
     with pytest.raises(ValueError, match="access must be rw, ro or w1c"):
         Register("x", 0, access="wo")
+
+
+def test_w1c_clear_pulse():
+    dut = RegisterFile(REGS)
+    seen = []
+
+    async def bench(ctx):
+        b = dut.bus
+        ctx.set(b.awaddr, 0xC)
+        ctx.set(b.awvalid, 1)
+        ctx.set(b.wdata, 0b0110)
+        ctx.set(b.wstrb, 0xF)
+        ctx.set(b.wvalid, 1)
+        ctx.set(b.bready, 1)
+        for _ in range(6):
+            _, _, clr = await ctx.tick().sample(dut.status_clear)
+            seen.append(clr)
+            ctx.set(b.awvalid, 0)
+            ctx.set(b.wvalid, 0)
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    assert seen.count(0b0110) == 1 and set(seen) <= {0, 0b0110}
