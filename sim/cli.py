@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "sim.cmd_sweep",
     "sim.cmd_bench_opencv",
     "sim.cmd_scene",
+    "sim.cmd_obstacles",
 ]
 
 

@@ -1,0 +1,281 @@
+"""``ridgeflow obstacles``: obstacle masks from the flow, written and/or scored.
+
+DIR is one scene directory (``frameNNNN.png`` and ``camera.json``, as
+``ridgeflow scene`` writes it) or a directory of such scene directories.  The
+flow comes from ``--model`` (``float`` flow -> the float obstacle model;
+``fixed`` / ``hdl`` -> the integer obstacle model) or, with ``--flow gt``, from
+the scene's exact flow (``DIR/flow/*.flo``; quantised to the flow core's s4.8
+for the integer model; valid = all but the flow core's border).
+
+``--out OUTDIR`` writes ``OUTDIR/masks/<frame>.png`` (255 = obstacle) and
+``OUTDIR/overlays/<frame>.png`` (the mask in red over the frame) for every
+frame with a result; for a directory of scenes, under ``OUTDIR/<scene>/``.
+``--json`` scores against the ground-truth masks (``--gt-masks``, default each
+scene's ``masks/``) with :mod:`golden.obstacle_metrics` and prints one JSON
+object.  At least one of ``--out`` and ``--json`` is required.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from golden.flo import read_flo, unknown_mask
+from golden.images import list_frames, load_grey, save_grey_png, save_rgb_png
+from golden.model import interior_mask
+from golden.obstacle import Camera, obstacle_model, quantise_flow
+from golden.obstacle_metrics import (KEYS, ObstacleScore, connected_instances,
+                                     detectable_mask, motion_at, scene_labels,
+                                     scene_params_from_camera)
+from golden.scene import LABEL_BOX0, LABEL_FLOOR
+
+from .cli import CLIError
+from .flow_source import add_model_arguments, config_or_error, flow_fields
+
+__all__ = ["add_parser", "run_obstacles", "detect_scene", "find_scenes", "obstacles"]
+
+
+def add_parser(sub):
+    p = sub.add_parser("obstacles", help="detect obstacles from the flow; write or score masks",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("dir", metavar="DIR", help="scene directory, or a directory of scene directories")
+    p.add_argument("--camera", default=None,
+                   help="camera parameters (default: each scene's camera.json)")
+    p.add_argument("--out", default=None, help="output directory for masks and overlays")
+    p.add_argument("--json", action="store_true",
+                   help="score against the ground-truth masks and print one JSON object")
+    p.add_argument("--gt-masks", default=None, metavar="MASKDIR",
+                   help="ground-truth masks (default: each scene's masks/; for several "
+                        "scenes MASKDIR/<scene>/)")
+    p.add_argument("--flow", choices=("estimated", "gt"), default="estimated",
+                   help="flow source: the flow model (default) or the scene's exact flow")
+    add_model_arguments(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_obstacles)
+
+
+# --------------------------------------------------------------------------
+
+def find_scenes(directory) -> list[Path]:
+    """The scene directories of DIR: DIR itself if it holds frames, else its
+    sub-directories that do (sorted by name)."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise CLIError(f"no such scene directory: {d}")
+    if list_frames(d):
+        return [d]
+    scenes = sorted(p for p in d.iterdir() if p.is_dir() and list_frames(p))
+    if not scenes:
+        raise CLIError(f"no frames in {d} nor in any sub-directory of it")
+    return scenes
+
+
+def _read_camera(path: Path) -> tuple[Camera, dict]:
+    if not path.is_file():
+        raise CLIError(f"no camera parameters: {path} does not exist (give --camera)")
+    try:
+        with open(path) as f:
+            d = json.load(f)
+        if not isinstance(d, dict):
+            raise ValueError("expected a JSON object")
+        return Camera.from_dict(d), d
+    except (ValueError, OSError) as exc:
+        raise CLIError(f"bad camera parameters in {path}: {exc}") from None
+
+
+def _load_frames(scene: Path):
+    paths = list_frames(scene)
+    if not paths:
+        raise CLIError(f"no frames in {scene}")
+    frames = []
+    for p in paths:
+        try:
+            frames.append(load_grey(p))
+        except (ValueError, OSError) as exc:
+            raise CLIError(str(exc)) from None
+    h, w = frames[0].shape
+    for p, f in zip(paths, frames):
+        if f.shape != (h, w):
+            raise CLIError(f"frame {p.name} is {f.shape[1]}x{f.shape[0]}, expected {w}x{h} "
+                           f"like {paths[0].name}")
+    return frames, [p.name for p in paths]
+
+
+def _gt_flow_fields(scene: Path, names, shape, border):
+    valid0 = interior_mask(shape, border)
+    for i, name in enumerate(names):
+        path = scene / "flow" / (Path(name).stem + ".flo")
+        if not path.is_file():
+            raise CLIError(f"--flow gt: no exact flow {path}")
+        try:
+            flow = read_flo(path)
+        except (ValueError, OSError) as exc:
+            raise CLIError(str(exc)) from None
+        if flow.shape[:2] != shape:
+            raise CLIError(f"exact flow {path} is {flow.shape[1]}x{flow.shape[0]}, the frames "
+                           f"are {shape[1]}x{shape[0]}")
+        bad = unknown_mask(flow)
+        yield i, np.where(bad[..., None], 0, flow).astype(np.float32), valid0 & ~bad
+
+
+def _overlay(img: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    rgb = np.repeat(img[..., None], 3, axis=2).astype(np.float32)
+    red = np.array([255.0, 0.0, 0.0], np.float32)
+    rgb[mask] = 0.45 * rgb[mask] + 0.55 * red
+    return np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
+
+
+def detect_scene(scene: Path, camera_path=None, model="fixed", config="paper",
+                 backend="pysim", flow="estimated", out=None, gt_masks=None,
+                 score=False, bar=None) -> dict:
+    """Detect obstacles in one scene; write outputs and/or score.
+
+    Returns ``{"frames": n, "score": ObstacleScore or None, "written": [...]}``.
+    """
+    cfg = config_or_error(config)
+    cam_path = Path(camera_path) if camera_path is not None else scene / "camera.json"
+    camera, cam = _read_camera(cam_path)
+    frames, names = _load_frames(scene)
+    h, w = frames[0].shape
+    if "width" in cam and "height" in cam and (cam["width"], cam["height"]) != (w, h):
+        raise CLIError(f"{cam_path} is for {cam['width']}x{cam['height']} images, the frames "
+                       f"of {scene} are {w}x{h}")
+    kind = "float" if model == "float" else "fixed"
+    det = obstacle_model(kind, camera, w, h)
+    if flow == "gt":
+        source = _gt_flow_fields(scene, names, (h, w), cfg.border)
+    else:
+        source = flow_fields(frames, cfg, model, backend)
+    mask_dir = None
+    if score:
+        mask_dir = Path(gt_masks) if gt_masks is not None else scene / "masks"
+        if not mask_dir.is_dir():
+            raise CLIError(f"no ground-truth masks: {mask_dir} is not a directory "
+                           f"(give --gt-masks)")
+    params = scene_params_from_camera(cam) if score else None
+    if params is not None and (params.width, params.height) != (w, h):
+        params = None
+    result = ObstacleScore() if score else None
+    written = []
+    n = 0
+    out = Path(out) if out is not None else None
+    for idx, flow_px, valid in source:
+        v = flow_px[..., 1]
+        fr = det.step(quantise_flow(v) if kind == "fixed" else v, valid)
+        name = names[idx]
+        stem = Path(name).stem
+        if out is not None:
+            mp = out / "masks" / f"{stem}.png"
+            op = out / "overlays" / f"{stem}.png"
+            try:
+                save_grey_png(mp, np.where(fr.mask, 255, 0).astype(np.uint8))
+                save_rgb_png(op, _overlay(frames[idx], fr.mask))
+            except OSError as exc:
+                raise CLIError(f"cannot write to {out}: {exc}") from None
+            written += [mp, op]
+        if result is not None:
+            _score_frame(result, fr, valid, mask_dir, scene, stem, name, idx, cam, camera,
+                         params, (h, w))
+        n += 1
+        if bar is not None:
+            bar.update(1)
+    return {"frames": n, "score": result, "written": written}
+
+
+def _score_frame(result, fr, valid, mask_dir, scene, stem, name, idx, cam, camera, params, shape):
+    mp = mask_dir / f"{stem}.png"
+    if not mp.is_file():
+        mp = mask_dir / name
+    if not mp.is_file():
+        raise CLIError(f"no ground-truth mask for frame {name} in {mask_dir}")
+    try:
+        gt = load_grey(mp) > 127
+    except (ValueError, OSError) as exc:
+        raise CLIError(str(exc)) from None
+    if gt.shape != shape:
+        raise CLIError(f"ground-truth mask {mp} is {gt.shape[1]}x{gt.shape[0]}, the frames "
+                       f"are {shape[1]}x{shape[0]}")
+    speed, yaw = motion_at(cam, idx)
+    labels = scene_labels(params, idx) if params is not None and idx < params.frames else None
+    if labels is not None and np.array_equal(labels >= LABEL_BOX0, gt):
+        instances = np.where(gt, labels - LABEL_BOX0 + 1, 0)
+        floor = labels == LABEL_FLOOR
+    else:
+        instances = connected_instances(gt)
+        floor = ~gt & (camera.s_rows(shape[0])[:, None] > 0)
+    exact = scene / "flow" / f"{stem}.flo"
+    detectable = None
+    if exact.is_file():
+        try:
+            ev = read_flo(exact)[..., 1]
+        except (ValueError, OSError) as exc:
+            raise CLIError(str(exc)) from None
+        if ev.shape == shape:
+            detectable = detectable_mask(ev, camera, speed, yaw)
+    has_yaw = "yaw_rad_per_frame" in cam
+    result.add(fr.mask, gt, valid, floor, instances, detectable,
+               fr.yaw_rad_per_frame, yaw if has_yaw else None)
+
+
+def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
+              model="fixed", config="paper", backend="pysim", flow="estimated",
+              quiet=False) -> dict:
+    """Run the sub-command; returns the JSON result (scores only with ``json_out``)."""
+    if out is None and not json_out:
+        raise CLIError("nothing to do: give --out OUTDIR and/or --json")
+    scenes = find_scenes(directory)
+    many = len(scenes) > 1 or Path(directory).resolve() != scenes[0].resolve()
+    cfg = config_or_error(config)
+    for s in scenes:                 # the common input errors, before any progress bar
+        _, cam = _read_camera(Path(camera) if camera is not None else s / "camera.json")
+        first = list_frames(s)[0]
+        try:
+            h, w = load_grey(first).shape
+        except (ValueError, OSError) as exc:
+            raise CLIError(str(exc)) from None
+        if "width" in cam and "height" in cam and (cam["width"], cam["height"]) != (w, h):
+            raise CLIError(f"the camera parameters are for {cam['width']}x{cam['height']} "
+                           f"images, the frames of {s} are {w}x{h}")
+    total = sum(len(list_frames(s)) for s in scenes)
+    if flow != "gt":
+        total = sum(max(0, len(list_frames(s)) - cfg.frames_needed + 1) for s in scenes)
+    bar = tqdm(total=total, unit="frame", desc="obstacles", file=sys.stderr,
+               disable=quiet or total < 2, leave=False)
+    overall = ObstacleScore() if json_out else None
+    per_scene = {}
+    frames = 0
+    try:
+        for s in scenes:
+            sub_out = None if out is None else (Path(out) / s.name if many else Path(out))
+            sub_gt = None
+            if gt_masks is not None:
+                sub_gt = Path(gt_masks) / s.name if many else Path(gt_masks)
+            r = detect_scene(s, camera, model, config, backend, flow, sub_out, sub_gt,
+                             json_out, bar)
+            frames += r["frames"]
+            if overall is not None:
+                overall.merge(r["score"])
+                per_scene[s.name] = {k: v for k, v in r["score"].result().items()
+                                     if k in KEYS or k in ("instances", "frames_scored")}
+    finally:
+        bar.close()
+    result = {"frames": frames, "scenes": [s.name for s in scenes], "model": model,
+              "flow": flow, "config": cfg.name,
+              "obstacle_model": "float" if model == "float" else "fixed"}
+    if overall is not None:
+        result = {**overall.result(), **result, "per_scene": per_scene}
+    return result
+
+
+def run_obstacles(args):
+    r = obstacles(args.dir, args.camera, args.out, args.json, args.gt_masks, args.model,
+                  args.config, args.backend, args.flow, args.quiet)
+    if args.json:
+        print(json.dumps(r))
+    else:
+        print(f"wrote {r['frames']} obstacle masks and overlays for "
+              f"{len(r['scenes'])} scene(s) to {args.out}")
