@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "sim.cmd_export",
     "sim.cmd_compare",
     "sim.cmd_build",
+    "sim.cmd_synth",
     "sim.cmd_bench",
     "sim.cmd_sweep",
     "sim.cmd_bench_opencv",
