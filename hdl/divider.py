@@ -21,7 +21,7 @@ stream: the owner advances it with ``ce`` and delays its own side data by
 Resources: ``Q + 1`` subtract-compare stages as wide as the dividend.
 """
 
-from amaranth.hdl import Const, Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -88,38 +88,37 @@ class FlowDivider(wiring.Component):
         m_bits = self.n_bits + F + 1                  # |n| << (F+1), unsigned
         d_mag_bits = self.d_bits - 1
 
+        # The quotient bits and what every stage passes on unchanged travel in one word,
+        # side = {q, den, neg, ok, ovf} (q in the low bits): one register per stage
+        # next to the remainder, not five.
+        side_bits = Q + d_mag_bits + 3
+        den_at, neg_at = Q, Q + d_mag_bits
+
         # Stage 0: magnitude of the dividend, sign, d > 0, overflow test.
         rem = Signal(unsigned(m_bits), name="rem0")
-        den = Signal(unsigned(d_mag_bits), name="den0")
-        neg = Signal(name="neg0")
-        ok = Signal(name="ok0")
-        ovf = Signal(name="ovf0")
+        side = Signal(unsigned(side_bits), name="side0")
         mag = Mux(self.n < 0, -self.n, self.n).as_unsigned()
         dividend = mag << (F + 1)
         with m.If(self.ce):
             m.d.sync += [
                 rem.eq(dividend),
-                den.eq(self.d[:d_mag_bits]),
-                neg.eq(self.n < 0),
-                ok.eq(self.d > 0),
-                ovf.eq(dividend >= (self.d.as_unsigned()[:d_mag_bits] << Q)),
+                side.eq(Cat(Const(0, Q), self.d[:d_mag_bits], self.n < 0, self.d > 0,
+                            dividend >= (self.d.as_unsigned()[:d_mag_bits] << Q))),
             ]
-        q = Signal(unsigned(Q), name="q0")
         # Stages 1..Q: one restoring step per quotient bit, MSB first.
         for i in reversed(range(Q)):
             n_rem = Signal(unsigned(m_bits), name=f"rem{Q - i}")
-            n_q = Signal(unsigned(Q), name=f"q{Q - i}")
-            n_den = Signal(unsigned(d_mag_bits), name=f"den{Q - i}")
-            n_neg, n_ok, n_ovf = (Signal(name=f"{s}{Q - i}") for s in ("neg", "ok", "ovf"))
-            shifted = den << i
+            n_side = Signal(unsigned(side_bits), name=f"side{Q - i}")
+            shifted = side[den_at:den_at + d_mag_bits] << i
             take = rem >= shifted
             with m.If(self.ce):
                 m.d.sync += [
                     n_rem.eq(Mux(take, rem - shifted, rem)),
-                    n_q.eq(q | (take << i)),
-                    n_den.eq(den), n_neg.eq(neg), n_ok.eq(ok), n_ovf.eq(ovf),
+                    n_side.eq(side | (take << i)),          # quotient bit i
                 ]
-            rem, q, den, neg, ok, ovf = n_rem, n_q, n_den, n_neg, n_ok, n_ovf
+            rem, side = n_rem, n_side
+        q = side[:Q]
+        neg, ok, ovf = side[neg_at], side[neg_at + 1], side[neg_at + 2]
         # Final stage: saturate, round half up, sign, clamp.
         qs = Mux(ovf, Const((1 << Q) - 1, Q), q)
         r = (qs + 1) >> 1

@@ -2,7 +2,7 @@
 
 import operator
 
-from amaranth.hdl import Module, Shape, Signal, signed
+from amaranth.hdl import Cat, Const, Module, Shape, Signal, Value, signed
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -15,6 +15,26 @@ from .pixel import pixel_signature
 from .window import MAX_TAPS, HorizontalWindow, VerticalWindow
 
 __all__ = ["FIR1D"]
+
+
+def _flat_sum(terms, width):
+    """``sum(terms)`` modulo ``2**width`` (the same bits as ``sum(terms)`` assigned to a
+    ``width``-bit signal), as a flat sum: every term sign- or zero-extended once to
+    ``width`` bits.  Amaranth widens each partial sum of ``sum(terms)`` by a bit, and a
+    cycle simulator extends each again.  The terms should be signals (an expression is
+    copied into each extension bit).  Combinational."""
+    parts = []
+    for t in map(Value.cast, terms):
+        if len(t) >= width:
+            parts.append(t[:width])
+        elif t.shape().signed and len(t):
+            parts.append(Cat(t, t[-1].replicate(width - len(t))))
+        else:
+            parts.append(Cat(t, Const(0, width - len(t))))
+    acc = parts[0]
+    for part in parts[1:]:
+        acc = (acc + part)[:width]
+    return acc
 
 
 def _channels(in_shape):
@@ -257,11 +277,9 @@ class FIR1D(wiring.Component):
                     m.d.sync += p.eq(tap(k, key) * c)
                 products.append(p)
             acc = Signal(signed(self._acc_ranges[ch].bits), name=f"acc{suffix}")
-            total = self._bias
-            for p in products:
-                total = p + total
+            terms = products + ([Const(self._bias)] if self._bias else [])
             with m.If(ce):
-                m.d.sync += acc.eq(total)
+                m.d.sync += acc.eq(_flat_sum(terms, len(acc)) if terms else 0)
             shifted = acc >> self._shift
             if self._saturate:
                 result = hw_saturate(shifted, self._out_bits)

@@ -25,7 +25,7 @@ bit; K unsigned 16 bit; A1, A2 18 bit; det 36 bit; numerators 34 bit; raw
 flow s4.6 (:attr:`raw_layout`).
 """
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, fifo, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -123,6 +123,41 @@ class RidgeFlow(wiring.Component):
                 m.d.sync += s.eq(value)
             return s
 
+        def group(fields, name):
+            """Register ``fields`` (name -> value) as one stage of side data: packed into
+            as few registers of at most 64 bits as whole fields allow.  Returns the
+            registered fields, each with its own shape.  The same bits as one register
+            per field, for a fraction of a cycle simulator's work (one copy per register)."""
+            fields = {k: Value.cast(v) for k, v in fields.items()}
+            out, chunk, width = {}, [], 0
+
+            def flush():
+                if not chunk:
+                    return
+                r = reg(Cat(*(fields[k] for k in chunk)), f"{name}_{len(out)}" if out else name)
+                off = 0
+                for k in chunk:
+                    w = len(fields[k])
+                    out[k] = r[off:off + w].as_signed() if fields[k].shape().signed \
+                        else r[off:off + w]
+                    off += w
+                chunk.clear()
+
+            for k, v in fields.items():
+                if chunk and width + len(v) > 64:
+                    flush()
+                    width = 0
+                chunk.append(k)
+                width += len(v)
+            flush()
+            return out
+
+        def group_list(values, name, live=None):
+            """:func:`group` of a list (or index -> value dict) of values, only the
+            indices in ``live`` (all by default); returns index -> value."""
+            items = values.items() if isinstance(values, dict) else enumerate(values)
+            return group({j: v for j, v in items if live is None or j in live}, name)
+
         # -- entry: row position --------------------------------------------
         p = skid.o.payload
         take = skid.o.valid & ce
@@ -138,32 +173,29 @@ class RidgeFlow(wiring.Component):
                 m.d.sync += frame_h.eq(self.height)
         v0 = reg(skid.o.valid, "v0")
         t0 = [reg(p.data[j], f"t{j + 1}_0") for j in range(6)]
-        first0 = reg(row == 0, "first0")
-        last0 = reg(row == height - 1, "last0")
-        sof0, eol0 = reg(p.sof, "sof0"), reg(p.eol, "eol0")
+        flags0 = group({"first": row == 0, "last": row == height - 1,
+                        "sof": p.sof, "eol": p.eol}, "flags0")
 
         # -- P1: products that need no feedback -------------------------------
         T1, T2, T3, T4, T5, T6 = t0
         v1 = reg(v0, "v1")
-        t1 = [reg(t, f"t{j + 1}_1") for j, t in enumerate(t0)]
+        t1 = group_list(t0, "t_1")
         t1t2 = reg(T1 * T2, "t1t2")
         t4sq = reg(T4 * T4, "t4sq_1")
         t6t4 = reg(T6 * T4, "t6t4_1")
         t5t4 = reg(T5 * T4, "t5t4_1")
-        first1, last1 = reg(first0, "first1"), reg(last0, "last1")
-        sof1, eol1 = reg(sof0, "sof1"), reg(eol0, "eol1")
+        flags1 = group(flags0, "flags1")
 
         # -- P2: determinant gate ---------------------------------------------
         v2 = reg(v1, "v2")
-        t2 = [reg(t, f"t{j + 1}_2") for j, t in enumerate(t1)]
+        t2 = group_list(t1, "t_2")
         if cfg.ridge:
             gate2 = reg((t1t2 - t4sq) < cfg.det_threshold_int, "gate2")
         else:
             gate2 = Const(0)
-        side = {"t4sq": reg(t4sq, "t4sq_2"), "t6t4": reg(t6t4, "t6t4_2"),
-                "t5t4": reg(t5t4, "t5t4_2")}
-        first2, last2 = reg(first1, "first2"), reg(last1, "last2")
-        sof2, eol2 = reg(sof1, "sof2"), reg(eol1, "eol2")
+        side = group({"t4sq": t4sq, "t6t4": t6t4, "t5t4": t5t4}, "side_2")
+        flags2 = group(flags1, "flags2")
+        first2, last2, sof2, eol2 = (flags2[k] for k in ("first", "last", "sof", "eol"))
 
         # -- loop entry: thetaN from the row FIFO ---------------------------------
         m.submodules.rows = rows = fifo.SyncFIFOBuffered(width=2 * flow_bits,
@@ -177,23 +209,21 @@ class RidgeFlow(wiring.Component):
         nb = signed(self._bits["neighbour"])
 
         # L1
-        stage = {"v": reg(v2, "v_l1"), "last": reg(last2, "last_l1"),
-                 "sof": reg(sof2, "sof_l1"), "eol": reg(eol2, "eol_l1"),
-                 "gate": reg(gate2, "gate_l1"),
-                 "au": reg(above_u, "au_l1", signed(flow_bits)),
-                 "av": reg(above_v, "av_l1", signed(flow_bits))}
-        for k, s in side.items():
-            stage[k] = reg(s, f"{k}_l1")
-        T = [reg(t, f"t{j + 1}_l1") for j, t in enumerate(t2)]
+        au = Signal(signed(flow_bits), name="above_u")
+        av = Signal(signed(flow_bits), name="above_v")
+        m.d.comb += [au.eq(above_u), av.eq(above_v)]
+        stage = group({"v": v2, "last": last2, "sof": sof2, "eol": eol2, "gate": gate2,
+                       "au": au, "av": av, **side}, "st_l1")
+        T = group_list(t2, "t_l1")
         un = reg(un_e, "un", nb)
         vn = reg(vn_e, "vn", nb)
 
-        def carry(st, n):
-            return {k: reg(s, f"{k}_l{n}") for k, s in st.items()}
+        def carry(st, n, drop=()):
+            return group({k: v for k, v in st.items() if k not in drop}, f"st_l{n}")
 
         # L2: neighbour products
         st2 = carry(stage, 2)
-        T_2 = [reg(t, f"t{j + 1}_l2") for j, t in enumerate(T)]
+        T_2 = group_list(T, "t_l2")
         p5 = reg(T[4] * un, "t5un")
         p6 = reg(T[5] * vn, "t6vn")
         uu = reg(un * un, "unun")
@@ -201,18 +231,18 @@ class RidgeFlow(wiring.Component):
         uv = reg(un * vn, "unvn")
         # L3: second products and the linear part
         st3 = carry(st2, 3)
-        T_3 = [reg(t, f"t{j + 1}_l3") for j, t in enumerate(T_2)]
+        T_3 = group_list(T_2, "t_l3", live=(0, 1, 4, 5))
         q1 = reg(T_2[0] * uu, "t1uu")
         q2 = reg(T_2[1] * vv, "t2vv")
         q4 = reg(T_2[3] * uv, "t4uv")
         s1 = reg((T_2[2] << (2 * fn)) + ((p5 + p6) << (fn + 1)), "rss_lin")
         # L4: RSS
         st4 = carry(st3, 4)
-        T_4 = [reg(t, f"t{j + 1}_l4") for j, t in enumerate(T_3)]
+        T_4 = group_list(T_3, "t_l4", live=(0, 1, 4, 5))
         rss = reg(s1 + q1 + q2 + (q4 << 1), "rss", signed(self._bits["rss"]))
         # L5: K
-        st5 = carry(st4, 5)
-        T_5 = [reg(t, f"t{j + 1}_l5") for j, t in enumerate(T_4)]
+        st5 = carry(st4, 5, drop=("gate",))
+        T_5 = group_list(T_4, "t_l5", live=(0, 1, 4, 5))
         kmax = cfg.k_max
         kraw = (Mux(rss < 0, 0, rss).as_unsigned() * mul) >> shift
         kval = Mux(kraw > kmax, kmax, kraw)
@@ -220,7 +250,7 @@ class RidgeFlow(wiring.Component):
                 unsigned(max(kmax.bit_length(), 1)))
         # L6: A1, A2
         st6 = carry(st5, 6)
-        T_6 = [reg(t, f"t{j + 1}_l6") for j, t in enumerate(T_5)]
+        T_6 = group_list(T_5, "t_l6", live=(4, 5))
         ab = signed(self._bits["a"])
         a1 = reg(T_5[0] + k, "a1", ab)
         a2 = reg(T_5[1] + k, "a2", ab)
@@ -230,7 +260,7 @@ class RidgeFlow(wiring.Component):
         t5a2 = reg(T_6[4] * a2, "t5a2")
         t6a1 = reg(T_6[5] * a1, "t6a1")
         # L8 (divider input): determinant and numerators
-        st8 = carry(st7, 8)
+        st8 = carry(st7, 8, drop=("t4sq", "t6t4", "t5t4"))
         det = reg(a1a2 - st7["t4sq"], "det", signed(self._bits["det"]))
         nu = reg(st7["t6t4"] - t5a2, "nu", signed(self._bits["numerator"]))
         nv = reg(st7["t5t4"] - t6a1, "nv", signed(self._bits["numerator"]))
@@ -246,7 +276,7 @@ class RidgeFlow(wiring.Component):
         keep = {"v": st8["v"], "last": st8["last"], "sof": st8["sof"], "eol": st8["eol"],
                 "au": st8["au"], "av": st8["av"], "ok": det > 0}
         for n in range(div_u.latency):
-            keep = {k: reg(s, f"{k}_d{n}") for k, s in keep.items()}
+            keep = group(keep, f"keep_d{n}")
 
         # exit: raw flow, push into the row FIFO, output register.
         raw_u = Mux(keep["ok"], div_u.q, keep["au"])

@@ -44,13 +44,15 @@ stage parameters) that :mod:`sim.verilator_backend` reads.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import shutil
 import subprocess
 from pathlib import Path
 
-from amaranth.back import verilog
+import amaranth
+from amaranth.back import rtlil, verilog
 from amaranth.hdl import Module, Shape
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
@@ -249,6 +251,47 @@ def _header(wrapper, name, family, info):
     return "\n".join(lines) + "\n"
 
 
+def _fast_emit_memory(self, cell_idx, cell):
+    """``rtlil.ModuleEmitter.emit_memory`` of Amaranth 0.5, with the init data's RTLIL
+    constant written from the words (the same text).  Amaranth builds it as one net
+    object per bit: for an on-chip frame store (80 k words of 48 bits) that was most of
+    the export's minutes."""
+    bits = len(cell.init) * cell.width
+    if bits == 0:
+        return _ORIGINAL_EMIT_MEMORY(self, cell_idx, cell)
+    mask = (1 << cell.width) - 1
+    data = "".join(format(row & mask, f"0{cell.width}b") for row in reversed(cell.init))
+    memory_info = self.memories[cell_idx]
+    self.builder.cell("$meminit_v2", ports={
+        "ADDR": self.sigspec(),
+        "DATA": f"{bits}'{data}",
+        "EN": self.sigspec(rtlil._nir.Value.ones(cell.width)),
+    }, parameters={
+        "MEMID": memory_info.memid,
+        "ABITS": 0,
+        "WIDTH": cell.width,
+        "WORDS": cell.depth,
+        "PRIORITY": 0,
+    }, src_loc=cell.src_loc)
+
+
+_ORIGINAL_EMIT_MEMORY = getattr(getattr(rtlil, "ModuleEmitter", None), "emit_memory", None)
+
+
+@contextlib.contextmanager
+def _fast_memories():
+    """Use :func:`_fast_emit_memory` while converting (only with the Amaranth 0.5 it
+    reproduces; otherwise Amaranth's own)."""
+    if _ORIGINAL_EMIT_MEMORY is None or not amaranth.__version__.startswith("0.5."):
+        yield
+        return
+    rtlil.ModuleEmitter.emit_memory = _fast_emit_memory
+    try:
+        yield
+    finally:
+        rtlil.ModuleEmitter.emit_memory = _ORIGINAL_EMIT_MEMORY
+
+
 def verilog_text(top, name, family="generic", info=None):
     """The Verilog text of ``top`` wrapped by :class:`AXISWrapper`, with the header.
 
@@ -260,7 +303,8 @@ def verilog_text(top, name, family="generic", info=None):
         raise ValueError(f"Family must be one of {', '.join(FAMILIES)}, not {family!r}")
     wrapper = AXISWrapper(top)
     ports = [p.as_value() if hasattr(p, "as_value") else p for p in wrapper.port_list()]
-    text = verilog.convert(wrapper, name=name, ports=ports, emit_src=False)
+    with _fast_memories():
+        text = verilog.convert(wrapper, name=name, ports=ports, emit_src=False)
     return _header(wrapper, name, family, info) + text
 
 

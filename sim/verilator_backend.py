@@ -18,9 +18,11 @@ model once.  Verilator's runtime library (``verilated*.o``, most of a small
 design's build time) is compiled once per flag set and reused
 (``build_dir/runtime-*``).  The frame size is a run-time input, so one build
 serves every frame size up to the design's elaboration maxima.  Speed: the
-generated model is patched so that the rising-edge ``eval()`` skips
-Verilator's redundant input-combinational pass (see :func:`_patch_ico`),
-about a third of the work per cycle.
+model is built from :func:`verilator_source` (the exported Verilog with each
+register's next-value logic in its clocked block, so that Verilator evaluates
+the design once a cycle, not twice), and the generated model is patched so
+that the rising-edge ``eval()`` skips Verilator's input-combinational pass,
+redundant there (see :func:`_patch_ico`).
 
 Extra statistics: ``sim_seconds`` / ``sim_cycles_per_s`` (the cycle loop,
 timed inside the C++ harness, wall clock), ``sim_cpu_seconds`` (its CPU
@@ -32,6 +34,7 @@ has an ``error`` port), ``model_dir``.
 
 from __future__ import annotations
 
+import collections
 import fcntl
 import functools
 import hashlib
@@ -64,11 +67,15 @@ MODEL_COUNTERS = ("cycles", "pixels", "first_in", "last_in", "first_out", "blank
 #: :data:`MAKE_FLAGS` (what ``verilator --build -j 2`` runs, split in two so that
 #: the cached runtime objects can be put in place between the steps).  The model
 #: and the harness are compiled with -O2; Verilator's runtime library, off the hot
-#: path, with -O1 (a third of the -O2 compile time).
-BUILD_FLAGS = ("--cc", "--exe", "-O3", "--x-assign", "fast", "--x-initial", "fast",
+#: path, with -O1 (a third of the -O2 compile time).  ``--x-initial 0``: variables
+#: without an initial value (memories whose all-zero ``initial`` block
+#: :func:`verilator_source` removed, read-port registers) start at 0, as in
+#: Amaranth's simulator.  (Measured and left out: -O3 for the model, no faster;
+#: -Os/-O1, 6 % more instructions and slower; ``-fno-dfg``, 1 % fewer instructions.)
+BUILD_FLAGS = ("--cc", "--exe", "-O3", "--x-assign", "fast", "--x-initial", "0",
                "-Wno-fatal", *LINT_WAIVERS)
 MAKE_FLAGS = ("-j", "2", "OPT_FAST=-O2", "OPT_GLOBAL=-O1", "OPT_SLOW=-O1")
-_FORMAT = 2          # bump when the model directory layout changes
+_FORMAT = 3          # bump when the model directory layout changes
 _MASK64 = (1 << 64) - 1
 
 
@@ -117,7 +124,7 @@ class Model:
 
 def _key(text, trace):
     h = hashlib.sha256()
-    h.update(f"ridgeflow-verilator-model {_FORMAT}\n".encode())
+    h.update(f"ridgeflow-verilator-model {_FORMAT} {_SOURCE_VERSION}\n".encode())
     h.update(verilator_version().encode())
     h.update(repr((BUILD_FLAGS, MAKE_FLAGS, bool(trace))).encode())
     for src in HARNESS_SOURCES:
@@ -157,6 +164,193 @@ def _save_runtime(runtime, obj_dir):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+#: Version of :func:`verilator_source` (part of the cache key).
+_SOURCE_VERSION = 2
+
+# Yosys' `initial begin mem[0] = 8'h00; ... end`: a memory initialised to all zeros
+# (Amaranth writes one even for `init=[]`).  Verilator compiles it into one statement
+# per word, most of a large frame store's build time; --x-initial 0 gives the same zeros.
+_ZERO_INIT = re.compile(
+    r"^  initial begin\n(?:    (?:\\\S+ |[A-Za-z_][\w$]*)\[\d+\] = \d+'[hdb]0+;\n)+  end\n", re.M)
+# Amaranth's sync logic: `always @* begin $N = ...; if (rst) begin $N = C; end end` computes
+# the next value, `always @(posedge clk) q <= $N;` stores it.
+_COMB_RESET = re.compile(
+    r"^  always @\* begin\n((?:    .*\n)*?)    if \(rst\) begin\n      (\\\$\d+ ) = "
+    r"(\d+'[hdb][0-9a-fA-F]+);\n    end\n  end\n", re.M)
+_FLOP = re.compile(r"^  always @\(posedge clk\)\n    (\S.*?) <= (\\\$\d+ );\n", re.M)
+_MODULE = re.compile(r"^module .*?^endmodule\n", re.M | re.S)
+
+
+_TEMP = re.compile(r"\\\$\d+ ")
+_TEMP_DECL = re.compile(r"^  reg (?:\[\d+:0\] )?(\\\$\d+ );$", re.M)
+
+
+def _temps(module):
+    """``(uses, declared)``: how often each Yosys temporary ``$N`` occurs in ``module``,
+    and how often it is declared as a plain ``reg``."""
+    return (collections.Counter(_TEMP.findall(module)),
+            collections.Counter(_TEMP_DECL.findall(module)))
+
+
+def _fold_resets(module):
+    """Move the synchronous reset of ``module``'s registers from the comb logic into the flops.
+
+    ``if (rst) $N = C;`` at the end of the block that computes a register's next value
+    becomes ``if (rst) q <= C; else q <= $N;`` in the register's clocked block: the same
+    register values on every edge.  Only when ``$N`` feeds that one register and nothing
+    else, so no other logic sees a different value while ``rst`` is high.
+    """
+    flops = {}
+    for m in _FLOP.finditer(module):
+        flops.setdefault(m.group(2), []).append(m)
+    folds = {}
+    uses, declared = _temps(module)
+    for m in _COMB_RESET.finditer(module):
+        var = m.group(2)
+        if len(flops.get(var, ())) != 1 or var in folds:
+            continue
+        body = m.group(1)
+        # Inside its block the variable may only be assigned (possibly a slice of it).
+        if any(var in ln and not ln.lstrip().startswith(var) for ln in body.splitlines()):
+            continue
+        outside = uses[var] - body.count(var) - 2   # the reset and the flop
+        if declared[var] != 1 or outside != 1:
+            continue
+        folds[var] = m
+    if not folds:
+        return module
+    out, pos = [], 0
+    edits = [(m.start(), m.end(), f"  always @* begin\n{m.group(1)}  end\n")
+             for m in folds.values()]
+    for var, m in folds.items():
+        f = flops[var][0]
+        edits.append((f.start(), f.end(),
+                      f"  always @(posedge clk)\n    if (rst) {f.group(1)} <= {m.group(3)};\n"
+                      f"    else {f.group(1)} <= {var};\n"))
+    for start, end, repl in sorted(edits):
+        out.append(module[pos:start])
+        out.append(repl)
+        pos = end
+    out.append(module[pos:])
+    return "".join(out)
+
+
+_COMB_BLOCK = re.compile(r"^  always @\* begin\n((?:    .*\n)*?)  end\n", re.M)
+_DUMMY = re.compile(r"^    if \(\\\$auto\$verilog_backend\S* \) begin end\n", re.M)
+
+
+def _clock_next_values(module):
+    """Compute each register's next value inside its clocked block.
+
+    Amaranth's ``always @* begin $N = q; if (ce) $N = d; ... if (rst) $N = C; end`` and
+    ``always @(posedge clk) q <= $N;`` become ``always @(posedge clk) begin if (ce) q <= d;
+    ... if (rst) q <= C; end``: the same statements on the same (pre-edge) values, with
+    non-blocking assignments to ``q`` in place of blocking ones to ``$N`` (the last one
+    wins in both).  Only for ``$N`` that the block assigns (whole or a slice) and never
+    reads, that feeds that one register and nothing else, in a block that assigns nothing
+    else.  Verilator then evaluates the next-value logic once, at the edge, instead of
+    after every change of its inputs, and keeps no ``$N``.
+    """
+    flops = {}
+    for m in _FLOP.finditer(module):
+        flops.setdefault(m.group(2), []).append(m)
+    edits = []
+    uses, declared = _temps(module)
+    for m in _COMB_BLOCK.finditer(module):
+        body = _DUMMY.sub("", m.group(1))
+        stmts = [ln.strip() for ln in body.splitlines() if ln.rstrip().endswith(";")]
+        if not stmts:
+            continue
+        var = stmts[0].split(" ", 1)[0] + " "
+        if not var.startswith("\\$") or len(flops.get(var, ())) != 1:
+            continue
+        if any(not st.startswith(var) for st in stmts):
+            continue
+        if any(var in ln and not ln.lstrip().startswith(var) for ln in body.splitlines()):
+            continue
+        if uses[var] - m.group(1).count(var) != 2 or declared[var] != 1:  # declaration, flop
+            continue
+        f = flops[var][0]
+        q = f.group(1)
+        lines = body.splitlines(keepends=True)
+        first = lines[0].strip() if lines else ""
+        if first == f"{var} = {q};" or first == f"{var} = {q} ;":
+            lines = lines[1:]                                     # q <= q
+        new = []
+        for ln in lines:
+            ind = ln[:len(ln) - len(ln.lstrip())]
+            st = ln.lstrip()
+            if st.startswith(var):
+                rest = st[len(var):]
+                if rest.startswith(" = "):
+                    st = f"{q} <= {rest[3:]}"
+                elif rest.startswith("["):
+                    sl, _, val = rest.partition("] = ")
+                    st = f"{q}{sl}] <= {val}"
+                else:
+                    new = None
+                    break
+            new.append(ind + st)
+        if new is None:
+            continue
+        edits.append((m.start(), m.end(), ""))
+        edits.append((f.start(), f.end(),
+                      "  always @(posedge clk) begin\n" + "".join(new) + "  end\n"))
+    if not edits:
+        return module
+    out, pos = [], 0
+    for start, end, repl in sorted(edits):
+        out.append(module[pos:start])
+        out.append(repl)
+        pos = end
+    out.append(module[pos:])
+    return "".join(out)
+
+
+_CONCAT = re.compile(r"^(  assign \S.*? = )\{ (.*) \};$", re.M)
+_CONCAT_ITEM = re.compile(
+    r"(?:\\\S+ |[A-Za-z_][\w$]*)(?: ?\[\d+(?::\d+)?\])?|\d+'[hdb][0-9a-fA-F]+")
+
+
+def _replicate_runs(match):
+    """``{ x [7], x [7], x [7], x [7:3] }`` (how Amaranth's Verilog sign-extends a shift)
+    as ``{ {3{x [7]}}, x [7:3] }``: Verilator builds the former bit by bit, with the
+    expression behind ``x`` copied into every bit."""
+    items = match.group(2).split(", ")
+    if len(items) < 3 or not all(_CONCAT_ITEM.fullmatch(it) for it in items):
+        return match.group(0)
+    out, i = [], 0
+    while i < len(items):
+        j = i
+        while j + 1 < len(items) and items[j + 1] == items[i]:
+            j += 1
+        out.append(items[i] if j == i else f"{{{j - i + 1}{{{items[i]}}}}}")
+        i = j + 1
+    if len(out) == len(items):
+        return match.group(0)
+    return f"{match.group(1)}{{ {', '.join(out)} }};"
+
+
+def verilator_source(text):
+    """The Verilog that the model is built from: ``text`` (as exported) made faster to
+    compile and to simulate, with the same register values at every clock edge.
+
+    - Memories initialised to all zeros lose their ``initial`` block (the build uses
+      ``--x-initial 0``): Verilator compiles one statement per word, minutes of compile
+      time for an on-chip frame store.
+    - Each register's next-value logic moves into its clocked block
+      (:func:`_clock_next_values`; where that does not apply, at least the synchronous
+      reset does, :func:`_fold_resets`).  Amaranth writes it as combinational
+      ``always @*`` blocks that all read ``rst``, a top-level input; Verilator evaluates
+      the logic fed by an input at every ``eval()`` (its "ico" region) and again after
+      each edge, so all of the design ran twice a cycle, and every register kept a
+      next-value copy.
+    """
+    text = _ZERO_INIT.sub("", text)
+    text = _CONCAT.sub(_replicate_runs, text)
+    return _MODULE.sub(lambda m: _fold_resets(_clock_next_values(m.group(0))), text)
+
+
 _ICO_TRIGGER = "vlSelf->__VicoTriggered.at(0U) = (0U == vlSelf->__VicoIterCount);"
 
 
@@ -167,10 +361,11 @@ def _patch_ico(obj_dir, name):
     than clocks) at the start of every ``eval()``.  The harness calls
     ``eval()`` twice a cycle: after changing the inputs (clk low) and at the
     rising edge, when only clk has changed, so the second pass recomputes
-    exactly what the first computed; with a global clock enable fed by
-    ``m_axis_tready`` that is most of the design.  The patch makes the ico
-    trigger also test a flag (``rf_skip_ico``) that the harness sets around the
-    edge ``eval()``.  It is applied only when the generated trigger has the
+    exactly what the first computed (the logic fed by ``m_axis_tready``, the
+    frame size and the input stream; on Amaranth's own Verilog, where every
+    register's next value reads ``rst``, it was all of the design).  The patch
+    makes the ico trigger also test a flag (``rf_skip_ico``) that the harness
+    sets around the edge ``eval()``.  It is applied only when the generated trigger has the
     exact form of the Verilator versions this was checked with and the ico
     logic does not read ``clk``; otherwise the model is left as generated.
     Returns whether it was applied.
@@ -223,7 +418,8 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False) ->
         name = m.group(1) if m else verilog.stem
     ports = verilog_ports(text, name)
     _check_ports(ports, name)
-    key = _key(text, trace)
+    vtext = verilator_source(text)
+    key = _key(vtext, trace)
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     tag = f"{name}-{key[:16]}" + ("-trace" if trace else "")
@@ -249,8 +445,9 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False) ->
                 return model
             shutil.rmtree(mdir, ignore_errors=True)
             (mdir / "obj").mkdir(parents=True)
-            src = mdir / f"{name}.v"
-            src.write_text(text)
+            (mdir / f"{name}.v").write_text(text)
+            src = mdir / f"{name}.verilator.v"
+            src.write_text(vtext)
             cmd = ["verilator", *BUILD_FLAGS, *(["--trace"] if trace else []),
                    "--Mdir", str(mdir / "obj"), "--top-module", name, "-o", "rf_sim",
                    str(HARNESS_DIR / "harness.cpp"), str(src)]
