@@ -20,13 +20,18 @@ Latency: 8 rows plus about 80 clocks (``paper``; measured by ``ridgeflow
 sim``).  Throughput: one pixel per clock; each vertical pass flushes its last
 rows in the vertical blanking after the frame (8 rows in all: keep at least
 10 lines of blanking).  Minimum frame width: :attr:`min_width` (the ridge
-loop).  Multipliers: 3 x 3 in products... see :attr:`multipliers`.
+loop).  Multipliers: six tensor products (registered operands and
+products), the ridge estimator's (see :mod:`hdl.ridge`), and the constant taps
+of the FIR passes.
 """
 
-from amaranth.hdl import Module, Mux, signed
+from amaranth.hdl import Module, signed
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
+from golden.stages import TENSOR_PAIRS
+
+from .chain import connect_chain
 from .derivatives import derivative_layout
 from .fir import FIR1D
 from .fixed import round_shift, saturate
@@ -36,9 +41,8 @@ from .pixel_map import PixelMap
 from .ridge import RidgeFlow, raw_flow_layout, tensor_layout
 from .window import HorizontalWindow, VerticalWindow
 
-__all__ = ["FlowPipeline", "flow_layout", "TENSOR_PAIRS"]
+__all__ = ["FlowPipeline", "flow_layout", "input_layout"]
 
-TENSOR_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 CHANNELS = ("gx", "gy", "gt")
 
 
@@ -116,7 +120,9 @@ class FlowPipeline(wiring.Component):
         ty = FIR1D(cfg.tensor_taps, tx.out_shape, cfg.tensor_shift_y, cfg.tensor_bits_y,
                    "y", W, H)
         blocks += [("tensor_x", tx), ("tensor_y", ty)]
-        assert ty.out_shape == tensor_layout(cfg) or True
+        if ty.out_shape != tensor_layout(cfg):
+            raise ValueError(f"tensor smoothing gives {ty.out_shape!r}, but the ridge "
+                             f"estimator takes {tensor_layout(cfg)!r}")
         blocks.append(("ridge", self._ridge))
 
         # Velocity smoothing: exact sums in both passes, one rounding.
@@ -146,14 +152,5 @@ class FlowPipeline(wiring.Component):
                                               output, position=True, max_width=W,
                                               max_height=H)))
 
-        prev = wiring.flipped(self.i)
-        for name, block in blocks:
-            m.submodules[name] = block
-            wiring.connect(m, prev, block.i)
-            prev = block.o
-            for port in ("width", "height"):
-                if hasattr(block, port):
-                    m.d.comb += getattr(block, port).eq(getattr(self, port))
-        wiring.connect(m, prev, wiring.flipped(self.o))
-        m.d.comb += self.error.eq(self._ridge.error)
+        m.d.comb += self.error.eq(connect_chain(m, self, blocks))
         return m

@@ -26,7 +26,7 @@ Latency: 2 clocks (skid buffer, output register).  Throughput: one pixel per
 clock; padding is generated at one pixel per clock without input.
 """
 
-from amaranth.hdl import Module, Mux, Signal, unsigned
+from amaranth.hdl import Module, Mux, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 

@@ -13,7 +13,7 @@ is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
 pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
 """
 
-from amaranth.hdl import Module, Shape
+from amaranth.hdl import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 

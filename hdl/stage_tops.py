@@ -21,6 +21,7 @@ from amaranth.lib.wiring import In, Out
 
 from golden.config import FlowConfig, get_config
 
+from .chain import connect_chain
 from .derivatives import Derivatives, derivative_layout
 from .frame_store import OnChipFrameStore, stored_layout
 from .pixel import pixel_signature
@@ -67,20 +68,9 @@ class StageTop(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        prev = wiring.flipped(self.i)
-        errors = []
-        for k, (name, block) in enumerate(self._blocks):
-            m.submodules[name] = block
-            wiring.connect(m, prev, block.i)
-            prev = block.o
-            for port in ("width", "height"):
-                if hasattr(block, port):
-                    m.d.comb += getattr(block, port).eq(getattr(self, port))
-            if hasattr(block, "error"):
-                errors.append(block.error)
-        wiring.connect(m, prev, wiring.flipped(self.o))
-        if errors:
-            m.d.comb += self.error.eq(sum(errors) != 0)
+        error = connect_chain(m, self, self._blocks)
+        if error is not None:
+            m.d.comb += self.error.eq(error)
         return m
 
 

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
 
 from golden.flo import read_flo
-from golden.images import list_frames, natural_key
+from golden.images import list_frames
 from golden.metrics import score, yosemite_mask
 
 from .cli import CLIError

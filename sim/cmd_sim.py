@@ -96,7 +96,7 @@ def write_outputs(stage, got, names, cfg, out):
     from golden.images import save_grey_png, save_rgb_png
     from hdl.derivatives import derivative_layout
     from .payload_codec import unpack
-    from .stage_run import decode_flow, stage_input_frames
+    from .stage_run import decode_flow
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     off = output_centre_offset(stage, cfg)

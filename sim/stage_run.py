@@ -18,7 +18,7 @@ from golden.stages import derivative_set
 from golden.arith import IntegerArithmetic
 from hdl.stage_tops import build_stage, output_centre_offset, startup_frames
 
-from .payload_codec import fields, pack, unpack
+from .payload_codec import pack, unpack
 from .stall import StallPattern
 
 __all__ = ["stage_input_frames", "expected_frames", "run_stage", "compare_frames",
@@ -61,7 +61,6 @@ def numpy_store(words, depth, width):
 
 def stage_input_frames(stage, frames, cfg, store="onchip"):
     """(input word frames, index of the camera frame each belongs to)."""
-    from hdl.derivatives import derivative_layout
     if stage in ("der", "flow"):
         words = [np.asarray(f, np.uint64) for f in frames]
         if store == "external":

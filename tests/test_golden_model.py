@@ -4,7 +4,7 @@ inputs, agreement with the float reference."""
 import numpy as np
 import pytest
 
-from golden.arith import IntegerArithmetic, RealArithmetic
+from golden.arith import IntegerArithmetic
 from golden.config import CONFIGS, FlowConfig, get_config
 from golden.model import FlowModel
 from golden.ridge import divide_clamp, ridge_flow_fixed
@@ -25,7 +25,6 @@ def const(v, shape=(6, 9)):
 # -- derivatives -------------------------------------------------------------
 def test_derivative_rounds_half_up():
     # One column of the centre frame differs: gx sums 8*a - ... pick sums 4, -4, 12, -12.
-    frames = [const(0)] * 5
     cases = {4: 1, -4: 0, 12: 2, -12: -1, 3: 0, -5: -1}
     for s, want in cases.items():
         # gt = F(t-4) - 8 F(t-3) + 8 F(t-1) - F(t): choose F(t-4) = s (>= 0) or F(t) = -s.

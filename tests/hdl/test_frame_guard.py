@@ -1,6 +1,5 @@
 """FrameGuard against golden.frame_guard on malformed streams, with stalls."""
 
-import numpy as np
 import pytest
 from amaranth.hdl import unsigned
 from amaranth.sim import Simulator
