@@ -24,13 +24,14 @@ stores' (a few clocks).  Throughput: one pixel per clock whenever the memory
 keeps up (see :mod:`hdl.axi_frame_store`).
 """
 
-from amaranth.hdl import Cat, Const, Module, Signal, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from golden.config import FlowConfig, get_config
 
 from .axi_lite import AXI4LiteSignature, Register, RegisterFile
+from .fixed import saturate
 from .derivatives import Derivatives
 from .flow_pipeline import FlowPipeline, flow_layout
 from .frame_guard import FrameGuard
@@ -44,7 +45,7 @@ __all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor"]
 SENSOR_ID = 0x52464C57          # "RFLW"
 
 STATUS_BITS = ("short_line", "long_line", "missing_sof", "early_end", "flow_error",
-               "store_underrun", "store_axi_error", "store_sync_error")
+               "store_underrun", "store_axi_error", "store_sync_error", "obstacle_error")
 
 
 def registers(max_width, max_height):
@@ -63,9 +64,12 @@ def registers(max_width, max_height):
         Register("frames_flow", 0x18, 32, "ro", doc="flow frames sent"),
         Register("frames_bad", 0x1C, 32, "ro", doc="frames the guard marked bad"),
         Register("frames_mask", 0x20, 32, "ro", doc="obstacle masks sent"),
-        Register("yaw", 0x24, 32, "ro", doc="ego-motion: rotation estimate of the last mask"),
+        Register("yaw", 0x24, 32, "ro",
+                 doc="ego-motion, rotation: the last frame's rho (signed, 2^-28 / px; "
+                     "yaw = -rho * focal_px / 2^28 rad/frame, positive = right), 0 until known"),
         Register("translation", 0x28, 32, "ro",
-                 doc="ego-motion: translation estimate of the last mask"),
+                 doc="ego-motion, translation: the last frame's K (signed, 2^-24 / px / frame; "
+                     "speed = K * focal_px * height_m / 2^24 m/frame), 0 until known"),
     ]
 
 
@@ -82,6 +86,12 @@ class Sensor(wiring.Component):
     store : "external" or "onchip"
     data_width : int
         AXI4 data width (external store).
+    camera : golden.obstacle.Camera, optional
+        With a camera, the sensor has the obstacle pipeline
+        (:class:`~hdl.obstacle.ObstaclePipeline`, calibrated for frames of
+        ``max_width x max_height``) and a ``mask`` output; the frame size is
+        then fixed to the calibrated one (``frame_size`` writes are ignored).
+    obstacle_params : golden.obstacle.ObstacleParams, optional
 
     Members
     -------
@@ -89,10 +99,14 @@ class Sensor(wiring.Component):
     flow : Out(pixel_signature(flow_layout(config)))
     ctrl : In(AXI4LiteSignature(8))
     axi : Out(AXI4Signature(...)), with the external store
+    mask : Out(pixel_signature(mask_layout())), with a camera
+        ``obstacle`` (0 where not ``valid``), ``valid``: 0 for the start-up
+        frames and for every frame whose window (flow window + the vote's
+        frames) holds a damaged input frame.
     """
 
     def __init__(self, config="paper", max_width=640, max_height=480, store="external",
-                 data_width=256):
+                 data_width=256, camera=None, obstacle_params=None):
         if not isinstance(config, FlowConfig):
             config = get_config(config)
         if store not in ("external", "onchip"):
@@ -105,6 +119,12 @@ class Sensor(wiring.Component):
             "flow": Out(pixel_signature(flow_layout(config))),
             "ctrl": In(AXI4LiteSignature(8)),
         }
+        self.obstacles = None
+        if camera is not None:
+            from .obstacle import ObstaclePipeline
+            from .temporal_vote import mask_layout
+            self.obstacles = ObstaclePipeline(camera, max_width, max_height, obstacle_params)
+            members["mask"] = Out(pixel_signature(mask_layout()))
         if store == "external":
             from .axi_frame_store import ExternalFrameStores
             self._stores = ExternalFrameStores(
@@ -118,8 +138,11 @@ class Sensor(wiring.Component):
         cfg, W, H = self.config, self.max_width, self.max_height
         m.submodules.regs = regs = RegisterFile(self.registers, addr_width=8)
         wiring.connect(m, wiring.flipped(self.ctrl), regs.bus)
-        width = regs.frame_size[:16]
-        height = regs.frame_size[16:]
+        if self.obstacles is None:
+            width = regs.frame_size[:16]
+            height = regs.frame_size[16:]
+        else:                               # calibrated for one frame size
+            width, height = Const(W, 16), Const(H, 16)
         m.d.comb += [regs.id.eq(SENSOR_ID), regs.max_size.eq(W | H << 16)]
 
         # Enable gate: when disabled, accept and drop.
@@ -154,7 +177,7 @@ class Sensor(wiring.Component):
                 m.d.sync += prev.eq(level)
                 status[bit] = level & ~prev
             first_store_bit = STATUS_BITS.index("store_underrun")
-            m.d.comb += stores.clear.eq(regs.status_clear[first_store_bit:] != 0)
+            m.d.comb += stores.clear.eq(regs.status_clear[first_store_bit:first_store_bit + 3] != 0)
         else:
             m.submodules.frames = frames = OnChipFrameStore(
                 unsigned(8), len(cfg.derivative_taps) - 1, W, H)
@@ -175,7 +198,11 @@ class Sensor(wiring.Component):
         m.submodules.flow_valid = fv = FrameValidity(flow_layout(cfg), cfg.frames_needed)
         wiring.connect(m, ofc.o, fv.i)
         m.d.comb += fv.bad_frames.eq(guard.bad_frames)
-        wiring.connect(m, fv.o, wiring.flipped(self.flow))
+        status["obstacle_error"] = Const(0, 1)
+        if self.obstacles is None:
+            wiring.connect(m, fv.o, wiring.flipped(self.flow))
+        else:
+            self._obstacle_path(m, fv, guard, regs, status)
 
         # Status and counters.
         status.update(short_line=guard.short_line, long_line=guard.long_line,
@@ -192,7 +219,48 @@ class Sensor(wiring.Component):
             m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
         return m
 
+    def mask_window(self):
+        """Input frames behind one mask frame: the flow window and the vote's frames."""
+        return self.config.frames_needed + self.obstacles.params.temporal_frames
+
+    def _obstacle_path(self, m, fv, guard, regs, status):
+        """flow -> fork -> flow out / obstacle pipeline -> FrameValidity -> mask out."""
+        from .obstacle_gate import obstacle_input_layout
+        from .pixel import pixel_layout
+        from .stream_fork import StreamFork
+        from .temporal_vote import mask_layout
+
+        cfg = self.config
+        m.submodules.fork = fork = StreamFork(pixel_layout(flow_layout(cfg)), 2)
+        wiring.connect(m, fv.o, fork.i)
+        wiring.connect(m, fork.o0, wiring.flipped(self.flow))
+        m.submodules.obstacles = obs = self.obstacles
+        f = fork.o1.payload
+        m.d.comb += [
+            obs.i.valid.eq(fork.o1.valid), fork.o1.ready.eq(obs.i.ready),
+            obs.i.payload.data.v.eq(f.data.v), obs.i.payload.data.valid.eq(f.data.valid),
+            obs.i.payload.sof.eq(f.sof), obs.i.payload.eol.eq(f.eol),
+        ]
+        m.submodules.mask_valid = mv = FrameValidity(mask_layout(), self.mask_window())
+        wiring.connect(m, obs.o, mv.i)
+        m.d.comb += mv.bad_frames.eq(guard.bad_frames)
+        o = mv.o.payload
+        m.d.comb += [
+            self.mask.valid.eq(mv.o.valid), mv.o.ready.eq(self.mask.ready),
+            self.mask.payload.sof.eq(o.sof), self.mask.payload.eol.eq(o.eol),
+            self.mask.payload.data.valid.eq(o.data.valid),
+            self.mask.payload.data.obstacle.eq(o.data.obstacle & o.data.valid),
+        ]
+        with m.If(self.mask.valid & self.mask.ready & self.mask.payload.sof):
+            m.d.sync += regs.frames_mask.eq(regs.frames_mask + 1)
+        with m.If(obs.estimate):
+            m.d.sync += [regs.yaw.eq(Mux(obs.rho_known, obs.rho, 0)),
+                         regs.translation.eq(Mux(obs.speed_known, saturate(obs.speed_k, 32), 0))]
+        prev = Signal(name="obstacle_error_prev")          # the sticky level's rising edge
+        m.d.sync += prev.eq(obs.error)
+        status["obstacle_error"] = obs.error & ~prev
+
 
 def build_sensor(config="paper", max_width=640, max_height=480, store="external",
-                 data_width=256):
-    return Sensor(config, max_width, max_height, store, data_width)
+                 data_width=256, camera=None, obstacle_params=None):
+    return Sensor(config, max_width, max_height, store, data_width, camera, obstacle_params)

@@ -3,7 +3,10 @@
 DIR is one scene directory (``frameNNNN.png`` and ``camera.json``, as
 ``ridgeflow scene`` writes it) or a directory of such scene directories.  The
 flow comes from ``--model`` (``float`` flow -> the float obstacle model;
-``fixed`` / ``hdl`` -> the integer obstacle model) or, with ``--flow gt``, from
+``fixed`` -> the integer obstacle model; ``hdl`` -> the flow core and the
+obstacle pipeline simulated in Amaranth's simulator or Verilator,
+``--backend``, each checked bit for bit against its integer model) or, with
+``--flow gt``, from
 the scene's exact flow (``DIR/flow/*.flo``; quantised to the flow core's s4.8
 for the integer model; valid = all but the flow core's border).
 
@@ -163,9 +166,15 @@ def detect_scene(scene: Path, camera_path=None, model="fixed", config="paper",
     written = []
     n = 0
     out = Path(out) if out is not None else None
-    for idx, flow_px, valid in source:
-        v = flow_px[..., 1]
-        fr = det.step(quantise_flow(v) if kind == "fixed" else v, valid)
+    if model == "hdl":
+        source = _hdl_detection(source, camera, backend, bar)
+    for item in source:
+        if model == "hdl":
+            idx, valid, fr = item
+        else:
+            idx, flow_px, valid = item
+            v = flow_px[..., 1]
+            fr = det.step(quantise_flow(v) if kind == "fixed" else v, valid)
         name = names[idx]
         stem = Path(name).stem
         if out is not None:
@@ -184,6 +193,35 @@ def detect_scene(scene: Path, camera_path=None, model="fixed", config="paper",
         if bar is not None:
             bar.update(1)
     return {"frames": n, "score": result, "written": written}
+
+
+def _hdl_detection(source, camera, backend, bar):
+    """The obstacle pipeline's hardware on the whole sequence (checked against the
+    integer model: a mismatch is an error); yields ``(index, valid, frame)``."""
+    from types import SimpleNamespace
+
+    from golden.obstacle import IntegerObstacleModel
+    from .obstacle_run import run_obstacles_hdl
+
+    items = [(idx, quantise_flow(flow_px[..., 1]), valid) for idx, flow_px, valid in source]
+    if not items:
+        return
+    if bar is not None:
+        bar.set_postfix_str(f"obstacle pipeline ({backend})")
+    h, w = items[0][1].shape
+    try:
+        result, got = run_obstacles_hdl([(v, ok) for _, v, ok in items], camera,
+                                        backend=backend)
+    except ValueError as exc:
+        raise CLIError(f"obstacle pipeline: {exc}") from None
+    if result["mismatches"]:
+        raise CLIError(f"the {backend} simulation of the obstacle pipeline disagrees with the "
+                       f"integer model ({result['mismatches']} mismatches, first: "
+                       f"{result['first_mismatches'][:1]})")
+    model = IntegerObstacleModel(camera, w, h)
+    for (idx, _, valid), g in zip(items, got):
+        yield idx, valid, SimpleNamespace(mask=g["mask"], yaw_rad_per_frame=model.yaw_of(g["rho"]),
+                                          speed_m_per_frame=model.speed_of(g["speed_k"]))
 
 
 def _score_frame(result, fr, valid, mask_dir, scene, stem, name, idx, cam, camera, params, shape):
@@ -265,7 +303,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
         bar.close()
     result = {"frames": frames, "scenes": [s.name for s in scenes], "model": model,
               "flow": flow, "config": cfg.name,
-              "obstacle_model": "float" if model == "float" else "fixed"}
+              "obstacle_model": {"float": "float", "hdl": "hdl"}.get(model, "fixed")}
     if overall is not None:
         result = {**overall.result(), **result, "per_scene": per_scene}
     return result

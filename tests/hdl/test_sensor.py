@@ -102,3 +102,59 @@ def test_sensor_recovers_from_damaged_frames():
     top = SensorAsStage(Sensor(CFG, W, H, store="onchip"))
     outs, _ = run_words(top, pix, n_out=len(repaired) * W * H, vblank_after=W * 10)
     check(outs, expected([np.array(f, np.uint8) for f in repaired], bad))
+
+
+# --------------------------------------------------------------------------
+# With the obstacle pipeline: the mask stream
+# --------------------------------------------------------------------------
+
+from golden.obstacle import Camera, ObstacleParams  # noqa: E402
+from sim.sensor_reference import expected_sensor_outputs  # noqa: E402
+
+MW, MH = 32, 20             # the flow's valid interior is 16 x 4
+CAMERA = Camera(focal_px=35.0, cx=15.5, cy=9.5, height_m=1.0, pitch_deg=12.0)
+OBSTACLE_PARAMS = ObstacleParams(spatial_size=3, spatial_min=5)
+
+
+class SensorMaskAsStage(wiring.Component):
+    """The sensor's video in and mask out as a stage top; the flow output always ready."""
+
+    def __init__(self, sensor):
+        self.sensor = sensor
+        super().__init__({"i": In(sensor.video.signature.flip()),
+                          "o": Out(sensor.mask.signature)})
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.sensor = self.sensor
+        wiring.connect(m, wiring.flipped(self.i), self.sensor.video)
+        wiring.connect(m, self.sensor.mask, wiring.flipped(self.o))
+        m.d.comb += self.sensor.flow.ready.eq(1)
+        return m
+
+
+def cv2_resize(frame):
+    import cv2
+    return cv2.resize(frame, (MW, MH), interpolation=cv2.INTER_LINEAR)
+
+
+def check_masks(outs, exp):
+    assert len(outs) == len(exp)
+    n_valid = 0
+    for k, e in enumerate(exp):
+        got = np.asarray(outs[k], np.int64)
+        assert ((got & 1).astype(bool) == e["mask"]).all(), k
+        assert (((got >> 1) & 1).astype(bool) == e["mask_pixel_valid"]).all(), k
+        n_valid += e["mask_valid"]
+    return n_valid
+
+
+def test_sensor_masks_match_the_golden_models():
+    frames = [cv2_resize(f) for f in frames_moving(12, seed=2)]
+    sensor = Sensor(CFG, MW, MH, store="onchip", camera=CAMERA, obstacle_params=OBSTACLE_PARAMS)
+    assert sensor.mask_window() == CFG.frames_needed + 3
+    outs, _ = run_frames(SensorMaskAsStage(sensor), frames, StallPattern(0.2, 0.2, 3),
+                         vblank=10)
+    exp = expected_sensor_outputs(frames, [False] * len(frames), CFG, CAMERA, OBSTACLE_PARAMS)
+    assert check_masks(outs, exp) == 12 - sensor.mask_window() + 1
+    assert any(e["mask_pixel_valid"].any() for e in exp)
