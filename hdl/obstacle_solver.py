@@ -21,6 +21,12 @@ __all__ = ["RowSolver", "row_results_layout", "MODE_FLOOR", "MODE_NO_FLOOR", "MO
 MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE = 0, 1, 2
 
 
+def _times(x, c):
+    """``x * c`` for a small constant ``c >= 0`` as shifts and adds (no multiplier)."""
+    terms = [x << k for k in range(c.bit_length()) if c >> k & 1]
+    return sum(terms[1:], terms[0]) if terms else 0
+
+
 def row_results_layout(w):
     """The results of one row (to the threshold stage): ``mode``, offset ``off``,
     normaliser ``d``, ``rot0 = beta * X_0`` and ``step = 2 beta``."""
@@ -178,7 +184,8 @@ class RowSolver(wiring.Component):
             with m.State("GATE_ROT"):
                 m.d.comb += mul(c["X0"], gp.bp)
                 dp = Mux(gp.p > 0, gp.p, 0) + sig
-                m.d.sync += [gp.lo.eq(-(dp * c["GATE_LO"])), gp.hi.eq(dp * c["GATE_HI"])]
+                m.d.sync += [gp.lo.eq(-_times(dp, c["GATE_LO"])),
+                             gp.hi.eq(_times(dp, c["GATE_HI"]))]
                 m.next = "GATE_ROT2"
             with m.State("GATE_ROT2"):
                 m.d.sync += gp.rot0.eq(prod)

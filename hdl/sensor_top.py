@@ -8,9 +8,15 @@ module's ports read as a Xilinx IP's do::
     m_axi_{awid, awaddr, awlen, ..., rready}                   AXI4 master (frame stores)
     s_axi_ctrl_{awaddr, ..., rready}                           AXI4-Lite registers
 
+    m_axis_mask_{tdata[7:0], tuser, tlast, tvalid, tready}     obstacle mask out
+
 TUSER is the start of frame, TLAST the end of line.  ``m_axis_flow_tdata``
 is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
 pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
+``m_axis_mask_tdata`` is 8 bits: bit 0 obstacle (0 where not valid), bit 1
+valid, the rest 0; the mask ports exist when the sensor has the obstacle
+pipeline (``camera``: ``"default"`` is :func:`default_camera` for the frame
+size, ``None`` none).
 """
 
 from amaranth.hdl import Module
@@ -19,9 +25,19 @@ from amaranth.lib.wiring import In, Out
 
 from .sensor import Sensor
 
-__all__ = ["SensorTop", "FLOW_TDATA_BITS"]
+__all__ = ["SensorTop", "FLOW_TDATA_BITS", "MASK_TDATA_BITS", "default_camera"]
 
 FLOW_TDATA_BITS = 40
+MASK_TDATA_BITS = 8
+
+
+def default_camera(width, height):
+    """The camera of the ready-made ground-vehicle scenes (:mod:`golden.scene`,
+    ``straight``) at this frame size: what exports and synthesis use unless
+    given a ``camera.json``."""
+    from golden.obstacle import Camera
+    from golden.scene import camera_info, scene_params
+    return Camera.from_dict(camera_info(scene_params("straight", width=width, height=height)))
 
 
 def _flat_members(signature, prefix):
@@ -33,8 +49,12 @@ def _flat_members(signature, prefix):
 class SensorTop(wiring.Component):
     """Flat-named ports around a :class:`Sensor` (same parameters)."""
 
-    def __init__(self, *args, **kwargs):
-        self.sensor = Sensor(*args, **kwargs)
+    def __init__(self, config="paper", max_width=640, max_height=480, store="external",
+                 data_width=256, camera="default", obstacle_params=None):
+        if isinstance(camera, str) and camera == "default":
+            camera = default_camera(max_width, max_height)
+        self.sensor = Sensor(config, max_width, max_height, store, data_width, camera,
+                             obstacle_params)
         s = self.sensor
         members = {
             "s_axis_video_tdata": In(8), "s_axis_video_tuser": In(1),
@@ -44,6 +64,12 @@ class SensorTop(wiring.Component):
             "m_axis_flow_tlast": Out(1), "m_axis_flow_tvalid": Out(1),
             "m_axis_flow_tready": In(1),
         }
+        if s.obstacles is not None:
+            members.update({
+                "m_axis_mask_tdata": Out(MASK_TDATA_BITS), "m_axis_mask_tuser": Out(1),
+                "m_axis_mask_tlast": Out(1), "m_axis_mask_tvalid": Out(1),
+                "m_axis_mask_tready": In(1),
+            })
         self._buses = []
         for attr, prefix in (("ctrl", "s_axi_ctrl_"), ("axi", "m_axi_")):
             if hasattr(s, attr):
@@ -72,6 +98,15 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
         ]
+        if s.obstacles is not None:
+            d = s.mask.payload.data
+            m.d.comb += [
+                self.m_axis_mask_tdata.eq(d.obstacle | (d.valid << 1)),
+                self.m_axis_mask_tuser.eq(s.mask.payload.sof),
+                self.m_axis_mask_tlast.eq(s.mask.payload.eol),
+                self.m_axis_mask_tvalid.eq(s.mask.valid),
+                s.mask.ready.eq(self.m_axis_mask_tready),
+            ]
         for attr, flat in self._buses:
             bus = getattr(s, attr)
             for port, name, d, _ in flat:

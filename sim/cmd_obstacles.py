@@ -166,8 +166,9 @@ def detect_scene(scene: Path, camera_path=None, model="fixed", config="paper",
     written = []
     n = 0
     out = Path(out) if out is not None else None
+    hardware = []
     if model == "hdl":
-        source = _hdl_detection(source, camera, backend, bar)
+        source = _hdl_detection(source, camera, backend, bar, hardware)
     for item in source:
         if model == "hdl":
             idx, valid, fr = item
@@ -192,12 +193,14 @@ def detect_scene(scene: Path, camera_path=None, model="fixed", config="paper",
         n += 1
         if bar is not None:
             bar.update(1)
-    return {"frames": n, "score": result, "written": written}
+    return {"frames": n, "score": result, "written": written,
+            "hardware": hardware[0] if hardware else None}
 
 
-def _hdl_detection(source, camera, backend, bar):
+def _hdl_detection(source, camera, backend, bar, hardware):
     """The obstacle pipeline's hardware on the whole sequence (checked against the
-    integer model: a mismatch is an error); yields ``(index, valid, frame)``."""
+    integer model: a mismatch is an error); yields ``(index, valid, frame)`` and
+    appends the simulation's statistics to ``hardware``."""
     from types import SimpleNamespace
 
     from golden.obstacle import IntegerObstacleModel
@@ -218,6 +221,8 @@ def _hdl_detection(source, camera, backend, bar):
         raise CLIError(f"the {backend} simulation of the obstacle pipeline disagrees with the "
                        f"integer model ({result['mismatches']} mismatches, first: "
                        f"{result['first_mismatches'][:1]})")
+    hardware.append({k: result[k] for k in ("mismatches", "pixels_per_clock",
+                                            "input_stall_cycles", "cycles", "frames")})
     model = IntegerObstacleModel(camera, w, h)
     for (idx, _, valid), g in zip(items, got):
         yield idx, valid, SimpleNamespace(mask=g["mask"], yaw_rad_per_frame=model.yaw_of(g["rho"]),
@@ -286,6 +291,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
     overall = ObstacleScore() if json_out else None
     per_scene = {}
     frames = 0
+    hw = []
     try:
         for s in scenes:
             sub_out = None if out is None else (Path(out) / s.name if many else Path(out))
@@ -295,6 +301,8 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
             r = detect_scene(s, camera, model, config, backend, flow, sub_out, sub_gt,
                              json_out, bar)
             frames += r["frames"]
+            if r["hardware"] is not None:
+                hw.append(r["hardware"])
             if overall is not None:
                 overall.merge(r["score"])
                 per_scene[s.name] = {k: v for k, v in r["score"].result().items()
@@ -304,6 +312,12 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
     result = {"frames": frames, "scenes": [s.name for s in scenes], "model": model,
               "flow": flow, "config": cfg.name,
               "obstacle_model": {"float": "float", "hdl": "hdl"}.get(model, "fixed")}
+    if hw:      # the obstacle pipeline's simulations, all scenes together
+        result["hardware"] = {
+            "backend": backend, "mismatches": sum(h["mismatches"] for h in hw),
+            "frames": sum(h["frames"] for h in hw), "cycles": sum(h["cycles"] for h in hw),
+            "input_stall_cycles": sum(h["input_stall_cycles"] for h in hw),
+            "pixels_per_clock": min(h["pixels_per_clock"] for h in hw)}
     if overall is not None:
         result = {**overall.result(), **result, "per_scene": per_scene}
     return result

@@ -6,8 +6,11 @@ longest topological path (in cells) and a per-module breakdown, with the use
 of the device's resources in percent.  Output files (Verilog, Yosys script and
 log, EDIF netlist, report.json) go to ``build/synth/<stage>_<family>_<W>x<H>/``.
 
-Stages: ``der``, ``ofc``, ``flow`` (hdl.stage_tops), ``sensor`` (hdl.sensor,
-when it exists), and ``der+ofc``: der and ofc with the frame stores outside
+Stages: ``der``, ``ofc``, ``flow`` (hdl.stage_tops), ``sensor`` (hdl.sensor:
+both pipelines, the obstacle pipeline unless ``--no-obstacles``, the AXI4
+frame stores, the registers), ``obstacles`` (the obstacle pipeline alone,
+:class:`hdl.obstacle_top.ObstacleTop`; its camera from ``--camera FILE``, by
+default :func:`hdl.sensor_top.default_camera`), and ``der+ofc``: der and ofc with the frame stores outside
 (``--store external``), synthesised separately and added, which is what a
 640x480 system needs (the frames live in external memory).  The default is
 ``sensor`` when hdl.sensor exists, else ``der+ofc``.
@@ -25,7 +28,7 @@ from .cli import CLIError
 
 __all__ = ["add_parser", "run_synth", "default_stage", "resolve_target", "format_report"]
 
-STAGE_CHOICES = ("der", "ofc", "flow", "sensor", "der+ofc")
+STAGE_CHOICES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
 
 
 def add_parser(sub):
@@ -39,6 +42,11 @@ def add_parser(sub):
     p.add_argument("--stage", help=f"one of {', '.join(STAGE_CHOICES)} (default: sensor if "
                                    "hdl.sensor exists, else der+ofc)")
     p.add_argument("--config", default="paper")
+    p.add_argument("--camera", metavar="FILE",
+                   help="camera.json of the obstacle pipeline (default: the ready-made "
+                        "scenes' camera at --width x --height)")
+    p.add_argument("--no-obstacles", action="store_true",
+                   help="sensor: without the obstacle pipeline")
     p.add_argument("--store", choices=("onchip", "external"),
                    help="frame stores of der / ofc (default external; flow: onchip)")
     p.add_argument("--yosys", default="auto",
@@ -83,10 +91,11 @@ def _parts(stage, store):
     """``[(part name, stage, store)]`` to synthesise for ``stage``."""
     if stage not in STAGE_CHOICES:
         raise CLIError(f"unknown stage {stage!r} (known: {', '.join(STAGE_CHOICES)})")
-    if stage == "sensor":
+    if stage in ("sensor", "obstacles"):
         if store is not None:
-            raise CLIError("--store applies to der / ofc / flow, not to the sensor")
-        return [("sensor", "sensor", None)]
+            what = "the sensor" if stage == "sensor" else "the obstacle pipeline"
+            raise CLIError(f"--store applies to der / ofc / flow, not to {what}")
+        return [(stage, stage, None)]
     if stage == "flow":
         if store == "external":
             raise CLIError("the flow stage has its derivative store inside; use "
@@ -98,12 +107,29 @@ def _parts(stage, store):
     return [(stage, stage, store)]
 
 
-def _build(stage, store, cfg, w, h):
-    if stage == "sensor":
-        mod = _sensor_module()
-        if mod is None:
-            raise CLIError("hdl.sensor does not exist yet; use --stage der+ofc")
-        return mod.build_sensor(cfg, w, h)
+def camera_or_error(path, w, h):
+    """The obstacle pipeline's camera: ``path`` (camera.json) or the default one."""
+    from golden.obstacle import Camera
+    from hdl.sensor_top import default_camera
+    if path is None:
+        return default_camera(w, h)
+    try:
+        return Camera.from_json(path)
+    except (OSError, ValueError) as exc:
+        raise CLIError(f"bad camera parameters {path}: {exc}") from None
+
+
+def _build(stage, store, cfg, w, h, camera=None, obstacles=True):
+    if stage in ("sensor", "obstacles"):
+        camera = camera_or_error(camera, w, h) if obstacles else None
+        try:
+            if stage == "obstacles":
+                from hdl.obstacle_top import ObstacleTop
+                return ObstacleTop(camera, w, h)
+            mod = _sensor_module()
+            return mod.build_sensor(cfg, w, h, camera=camera)
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
     from hdl.stage_tops import build_stage
     try:
         return build_stage(stage, cfg, w, h, store=store)
@@ -185,7 +211,8 @@ def run_synth(args):
     out = Path(args.out) if args.out else Path("build/synth") / f"{name}_{family}_{size}"
     reports = []
     for part, pstage, store in parts:
-        top = _build(pstage, store, cfg, args.width, args.height)
+        top = _build(pstage, store, cfg, args.width, args.height, args.camera,
+                     not args.no_obstacles)
         pdir = out / part if len(parts) > 1 else out
         print(f"synth: {part}{f' ({store} store)' if store else ''} for {family} {dev.name} with "
               f"{tool.kind} {tool.version} in {pdir} ...", file=sys.stderr, flush=True)

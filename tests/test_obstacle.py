@@ -294,6 +294,30 @@ def test_cli_json_scores_fixed(cli, scene_dir, capsys):
     assert r["yaw_error_rad_per_frame"] < 1e-3
 
 
+@pytest.mark.skipif(not all(shutil.which(t) for t in ("verilator", "g++", "make")),
+                    reason="verilator, g++ or make missing")
+def test_cli_hdl_detection_equals_the_integer_model(cli, scene_dir, tmp_path, capsys):
+    """--model hdl: the obstacle pipeline simulated in Verilator (checked against the
+    integer model inside), so its masks and scores are the fixed model's."""
+    from golden.images import list_frames, load_grey
+    outs = {}
+    for model in ("fixed", "hdl"):
+        out = tmp_path / model
+        assert cli(["obstacles", str(scene_dir / "near"), "--flow", "gt", "--model", model,
+                    "--backend", "verilator", "--out", str(out), "--json", "--quiet"]) == 0
+        outs[model] = (json.loads(capsys.readouterr().out), out)
+    (rf, of), (rh, oh) = outs["fixed"], outs["hdl"]
+    assert rh["obstacle_model"] == "hdl" and rh["hardware"]["mismatches"] == 0
+    assert rh["hardware"]["frames"] == 8
+    for k in ("precision", "recall", "object_recall", "floor_fp_rate",
+              "yaw_error_rad_per_frame"):
+        assert rh[k] == rf[k], k
+    names = [p.name for p in list_frames(of / "masks")]
+    assert names and names == [p.name for p in list_frames(oh / "masks")]
+    for n in names:
+        assert (load_grey(of / "masks" / n) == load_grey(oh / "masks" / n)).all(), n
+
+
 def test_cli_errors(cli, scene_dir, tmp_path, capsys):
     near = scene_dir / "near"
     assert "--out" in _fail(capsys, cli, "obstacles", str(near))
