@@ -29,8 +29,10 @@ BUILD = ROOT / "build" / "cocotb"
 TOP = "ridgeflow_sensor"
 
 CONFIG = "paper"
-WIDTH, HEIGHT = 25, 20          # driven frame size (frame_size register)
-MAX_WIDTH, MAX_HEIGHT = 32, 24  # the export's maxima (frame_size below them)
+# The export's maxima = the driven frame size: the obstacle pipeline is calibrated for
+# one frame size (hdl.sensor_top.default_camera at that size).
+WIDTH, HEIGHT = 32, 24          # driven frame size (frame_size register)
+MAX_WIDTH, MAX_HEIGHT = 32, 24  # the export's maxima
 DATA_WIDTH = 64
 VBLANK = 10                     # lines of vertical blanking between frames
 TIMESCALE = ("1ns", "1ps")

@@ -39,6 +39,8 @@ from golden.config import get_config
 from golden.frame_guard import guard_frames
 from golden.model import FlowModel
 from hdl.sensor import SENSOR_ID, STATUS_BITS
+from hdl.sensor_top import default_camera
+from sim.sensor_reference import expected_sensor_outputs
 from sim.stage_run import flow_words
 
 CFG = get_config(os.environ.get("RIDGEFLOW_CONFIG", "paper"))
@@ -50,6 +52,9 @@ MEM_BYTES = int(os.environ.get("RIDGEFLOW_MEM_BYTES", str(1 << 20)))
 VBLANK = int(os.environ.get("RIDGEFLOW_VBLANK", "10"))
 SEED = int(os.environ.get("RIDGEFLOW_SEED", "1"))
 N = CFG.frames_needed
+# The export's obstacle pipeline: the default camera at the maxima (= the driven size).
+CAMERA = default_camera(MAX_W, MAX_H)
+MASK_WINDOW = N + 3          # the flow window and the 2-of-3 vote's frames
 
 # cocotbext-axi 0.1.28 uses APIs deprecated in cocotb 2 (Task.kill, Edge, Event.data).
 warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.")
@@ -58,7 +63,8 @@ VALID_BIT = 32
 
 # Register byte addresses (hdl.sensor.REGISTERS).
 REG = {"id": 0x00, "max_size": 0x04, "control": 0x08, "frame_size": 0x0C, "status": 0x10,
-       "frames_in": 0x14, "frames_flow": 0x18, "frames_bad": 0x1C}
+       "frames_in": 0x14, "frames_flow": 0x18, "frames_bad": 0x1C, "frames_mask": 0x20,
+       "yaw": 0x24, "translation": 0x28}
 BIT = {name: 1 << i for i, name in enumerate(STATUS_BITS)}
 GUARD_BITS = BIT["short_line"] | BIT["long_line"] | BIT["missing_sof"] | BIT["early_end"]
 # Never expected in these runs: a pipeline error, an AXI error response / unknown ID /
@@ -108,6 +114,25 @@ def expected(pixels):
             st.valid[:] = False
         out.append(np.asarray(flow_words(st, CFG), np.uint64))
     return out, bad
+
+
+def expected_masks(pixels):
+    """Expected obstacle masks per output frame: (mask bits, pixel valid bits, whole window)."""
+    frames, bad = guard_frames(pixels, W, H)
+    frames = [np.array(f, np.uint8) for f in frames]
+    return [(e["mask"], e["mask_pixel_valid"], e["mask_valid"])
+            for e in expected_sensor_outputs(frames, bad, CFG, CAMERA)]
+
+
+def check_masks(got, exp):
+    """Bit-exact masks; returns the number of frames with a whole window."""
+    assert len(got) == len(exp), f"{len(got)} mask frames, expected {len(exp)}"
+    for k, (g, (mask, valid, _)) in enumerate(zip(got, exp)):
+        bad_mask = np.argwhere((g & 1).astype(bool) != mask)
+        bad_valid = np.argwhere(((g >> 1) & 1).astype(bool) != valid)
+        assert not len(bad_mask), f"mask frame {k}: obstacle bits differ at {bad_mask[:5].tolist()}"
+        assert not len(bad_valid), f"mask frame {k}: valid bits differ at {bad_valid[:5].tolist()}"
+    return sum(e[2] for e in exp)
 
 
 def check_frames(log, got, exp):
@@ -162,16 +187,20 @@ class Bench:
                                       dut.clk, dut.rst)
         self.sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_flow"),
                                   dut.clk, dut.rst, byte_lanes=1)
+        self.mask_sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_mask"),
+                                       dut.clk, dut.rst, byte_lanes=1)
         self.ram = AxiRam(AxiBus.from_prefix(dut, "m_axi"), dut.clk, dut.rst, size=MEM_BYTES)
         self.ctrl = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axi_ctrl"), dut.clk, dut.rst)
-        for obj in (self.source, self.sink, self.ram.write_if, self.ram.read_if,
+        for obj in (self.source, self.sink, self.mask_sink, self.ram.write_if, self.ram.read_if,
                     self.ctrl.write_if, self.ctrl.read_if):
             obj.log.setLevel(logging.WARNING)        # no line per frame / transfer
         if in_pause:
             self.source.set_pause_generator(random_pauses(seed * 7 + 1, in_pause))
         if out_pause:
             self.sink.set_pause_generator(random_pauses(seed * 7 + 2, out_pause))
+            self.mask_sink.set_pause_generator(random_pauses(seed * 7 + 3, out_pause))
         self.out_frames = []
+        self.mask_frames = []
         self.out_rows = 0          # rows of the frame being received
         self.pixels_sent = 0
         cocotb.start_soon(Clock(dut.clk, CLK_NS, unit="ns").start())
@@ -240,13 +269,15 @@ class Bench:
                 await ClockCycles(self.dut.clk, vblank * W)
         return pixels
 
-    async def receive(self, n_frames):
-        """Receive ``n_frames`` output frames of H lines x W words, checking the framing."""
-        while len(self.out_frames) < n_frames:
+    async def receive(self, n_frames, masks=False):
+        """Receive ``n_frames`` output frames of H lines x W words, checking the framing
+        (the flow, or with ``masks`` the obstacle masks)."""
+        sink, out = (self.mask_sink, self.mask_frames) if masks else (self.sink, self.out_frames)
+        while len(out) < n_frames:
             rows = []
             for y in range(H):
-                line = await self.sink.recv()
-                k = len(self.out_frames)
+                line = await sink.recv()
+                k = len(out)
                 assert len(line.tdata) == W, \
                     f"output frame {k} row {y}: {len(line.tdata)} words up to TLAST, expected {W}"
                 tuser = line.tuser if isinstance(line.tuser, list) else [line.tuser] * W
@@ -254,22 +285,28 @@ class Bench:
                 assert sof == ([0] if y == 0 else []), \
                     f"output frame {k} row {y}: TUSER at columns {sof}"
                 rows.append(line.tdata)
-                self.out_rows = y + 1
-            self.out_frames.append(np.array(rows, np.uint64))
-            self.out_rows = 0
+                if not masks:
+                    self.out_rows = y + 1
+            out.append(np.array(rows, np.uint64))
+            if not masks:
+                self.out_rows = 0
 
     async def run(self, frames_of_lines, n_out=None, timeout_cycles=None):
         """Drive the frames, collect the outputs (bounded time); returns the pixels sent."""
         flat = [p for lines in frames_of_lines for line in lines for p in line]
         n_out = len(guard_frames(flat, W, H)[0]) if n_out is None else n_out
         rx = cocotb.start_soon(self.receive(len(self.out_frames) + n_out))
+        rx_mask = cocotb.start_soon(self.receive(len(self.mask_frames) + n_out, masks=True))
         pixels = await self.send_frames(frames_of_lines)
         # After the last blanking the output should be (nearly) done; allow generously.
         await self.bounded(rx, timeout_cycles or (20 * (H + VBLANK) * W + 2000),
                            f"receiving {n_out} output frames")
+        await self.bounded(rx_mask, timeout_cycles or (20 * (H + VBLANK) * W + 2000),
+                           f"receiving {n_out} mask frames")
         # Nothing more comes out.
         await ClockCycles(self.dut.clk, 4 * W)
         assert self.sink.empty(), "output words beyond the expected frames"
+        assert self.mask_sink.empty(), "mask words beyond the expected frames"
         return pixels
 
     async def check_registers(self, n_in, n_bad, guard_bits, allowed=0):
@@ -351,6 +388,10 @@ async def run_damaged(dut, kind):
     # as None); the later ones valid again and bit-exact.
     assert all(v == 0 for v in valid[:d + N]), valid
     assert all(v > 0 for v in valid[d + N:]) and len(valid) >= d + N + 2, valid
+    # The masks: bit-exact; every one of these has the start-up or the damaged frame
+    # in its window, so all invalid.
+    assert check_masks(bench.mask_frames, expected_masks(flat)) == 0
+    assert not any(((g >> 1) & 1).any() for g in bench.mask_frames)
     # An early end: the guard pads the frame when the next TUSER comes, so that frame
     # follows with no blanking and the frame stores may hold it up (store_underrun).
     await bench.check_registers(len(exp), 1, bit,
@@ -364,17 +405,22 @@ TIMEOUT = dict(timeout_time=2, timeout_unit="ms")    # simulated time: a last-re
 
 @cocotb.test(**TIMEOUT)
 async def clean_stream(dut):
-    """Frames_needed + 2 clean frames under random pauses and back-pressure: bit-exact;
-    the start-up outputs have valid = 0 everywhere; registers and counters."""
+    """Mask window + 2 clean frames under random pauses and back-pressure: flow and
+    obstacle masks bit-exact; the start-up outputs have valid = 0 everywhere;
+    registers, counters and the ego-motion estimate."""
     bench = Bench(dut)
     await bench.setup()
-    frames = clean_frames(N + 2)
+    frames = clean_frames(MASK_WINDOW + 2)
     flat = await bench.run(frames)
     exp, bad = expected(flat)
     assert not any(bad)
     valid = check_frames(bench.log, bench.out_frames, exp)
     assert all(v == 0 for v in valid[:N - 1]) and all(v > 0 for v in valid[N - 1:]), valid
+    masks = expected_masks(flat)
+    assert check_masks(bench.mask_frames, masks) == len(exp) - MASK_WINDOW + 1
+    assert any(m[1].any() for m in masks)                 # valid mask pixels were compared
     await bench.check_registers(len(exp), 0, 0)
+    assert await bench.read("frames_mask") == len(exp)
 
 
 @cocotb.test(**TIMEOUT)
