@@ -24,6 +24,11 @@ the design once a cycle, not twice), and the generated model is patched so
 that the rising-edge ``eval()`` skips Verilator's input-combinational pass,
 redundant there (see :func:`_patch_ico`).
 
+The C++ testbench is a :class:`Harness` (:data:`STAGE_HARNESS`, ``harness.cpp``,
+by default): :mod:`sim.sensor_run` builds the whole sensor with its own
+(``sensor_harness.cpp``, with the C++ AXI4 memory ``axi_memory.h``) through the
+same :func:`build_model` and cache.
+
 Extra statistics: ``sim_seconds`` / ``sim_cycles_per_s`` (the cycle loop,
 timed inside the C++ harness, wall clock), ``sim_cpu_seconds`` (its CPU
 time: the steadier figure on a shared machine), ``build_seconds`` (time this
@@ -47,14 +52,16 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from .export import LINT_WAIVERS, ToolError, verilog_text
 from .pysim_backend import split_frames
 
-__all__ = ["Model", "HARNESS_DIR", "build_model", "run_frames", "frames_from_words",
-           "verilator_version", "verilog_ports", "bench_cycles_per_s", "MODEL_COUNTERS"]
+__all__ = ["Model", "Harness", "STAGE_HARNESS", "HARNESS_DIR", "build_model", "run_frames",
+           "frames_from_words", "verilator_version", "verilog_ports", "bench_cycles_per_s",
+           "MODEL_COUNTERS"]
 
 HARNESS_DIR = Path(__file__).resolve().parent / "verilator"
 HARNESS_SOURCES = ("harness.cpp", "stall.h")
@@ -122,12 +129,12 @@ class Model:
         return "error" in self.ports
 
 
-def _key(text, trace):
+def _key(text, trace, sources=HARNESS_SOURCES):
     h = hashlib.sha256()
     h.update(f"ridgeflow-verilator-model {_FORMAT} {_SOURCE_VERSION}\n".encode())
     h.update(verilator_version().encode())
     h.update(repr((BUILD_FLAGS, MAKE_FLAGS, bool(trace))).encode())
-    for src in HARNESS_SOURCES:
+    for src in sources:
         h.update(src.encode() + b"\0" + (HARNESS_DIR / src).read_bytes() + b"\0")
     h.update(text.encode())
     return h.hexdigest()
@@ -409,17 +416,51 @@ def _check_ports(ports, name):
                              f"harness moves at most 64 bits of data per pixel")
 
 
-def build_model(verilog, name=None, build_dir="build/verilator", trace=False) -> Model:
-    """Verilate and compile the exported top in file ``verilog`` (cached, see module doc)."""
+def _stage_defines(ports):
+    return {"RF_HAS_SIZE": int("frame_width" in ports and "frame_height" in ports),
+            "RF_HAS_ERROR": int("error" in ports)}
+
+
+@dataclass(frozen=True)
+class Harness:
+    """A C++ testbench (in :data:`HARNESS_DIR`) that :func:`build_model` compiles with a model.
+
+    Attributes
+    ----------
+    main : str
+        The source file compiled with the model (it includes ``rf_config.h``).
+    sources : tuple of str
+        Every file of the testbench, hashed into the model's cache key.
+    check_ports : callable
+        ``check_ports(ports, name)`` raises :class:`ValueError` when the top's ports
+        (``{port: (direction, width)}``) do not fit the testbench.
+    defines : callable
+        ``defines(ports)`` gives the ``{macro: value}`` that ``rf_config.h`` defines
+        besides ``RfTop`` and ``RF_SKIP_ICO``.
+    """
+    main: str
+    sources: tuple
+    check_ports: Callable
+    defines: Callable
+
+
+#: The generic stage testbench (``harness.cpp``) of :func:`run_frames`.
+STAGE_HARNESS = Harness("harness.cpp", HARNESS_SOURCES, _check_ports, _stage_defines)
+
+
+def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
+                harness=STAGE_HARNESS) -> Model:
+    """Verilate and compile the exported top in file ``verilog`` with ``harness``
+    (a :class:`Harness`, by default the stage testbench; cached, see module doc)."""
     verilog = Path(verilog)
     text = verilog.read_text()
     if name is None:
         m = re.search(r"^// ridgeflow-meta: .*\"name\": \"(\w+)\"", text, re.M)
         name = m.group(1) if m else verilog.stem
     ports = verilog_ports(text, name)
-    _check_ports(ports, name)
+    harness.check_ports(ports, name)
     vtext = verilator_source(text)
-    key = _key(vtext, trace)
+    key = _key(vtext, trace, harness.sources)
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     tag = f"{name}-{key[:16]}" + ("-trace" if trace else "")
@@ -450,7 +491,7 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False) ->
             src.write_text(vtext)
             cmd = ["verilator", *BUILD_FLAGS, *(["--trace"] if trace else []),
                    "--Mdir", str(mdir / "obj"), "--top-module", name, "-o", "rf_sim",
-                   str(HARNESS_DIR / "harness.cpp"), str(src)]
+                   str(HARNESS_DIR / harness.main), str(src)]
             make = ["make", "-C", str(mdir / "obj"), "-f", f"V{name}.mk", *MAKE_FLAGS, "rf_sim"]
             t0 = time.perf_counter()
             log = []
@@ -460,14 +501,13 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False) ->
             skip_ico = False
             if proc.returncode == 0:
                 skip_ico = _patch_ico(mdir / "obj", name)
+                defines = {**harness.defines(ports), "RF_SKIP_ICO": int(skip_ico)}
                 (mdir / "obj" / "rf_config.h").write_text(
                     "// Written by sim/verilator_backend.py: the model under test.\n"
                     "#pragma once\n"
                     f'#include "V{name}.h"\n'
                     f"typedef V{name} RfTop;\n"
-                    f"#define RF_HAS_SIZE {int('frame_width' in ports and 'frame_height' in ports)}\n"
-                    f"#define RF_HAS_ERROR {int('error' in ports)}\n"
-                    f"#define RF_SKIP_ICO {int(skip_ico)}\n")
+                    + "".join(f"#define {k} {v}\n" for k, v in defines.items()))
                 if runtime.exists():  # Verilator's own library, compiled once: make skips it
                     for obj in runtime.iterdir():
                         shutil.copyfile(obj, mdir / "obj" / obj.name)
