@@ -188,7 +188,7 @@ class ObstaclePipeline(wiring.Component):
             pix_fifo.r_en.eq(thr.pix.ready),
         ]
         fifos = {}
-        for name, src, dst, depth in (("sums", gate.sums, solver.sums, 2),
+        for name, src, dst, depth in (("sums", gate.sums, solver.sums, 4),
                                       ("params", solver.params, gate.params, 4),
                                       ("results", solver.results, thr.results, 4)):
             layout = src.payload.shape()

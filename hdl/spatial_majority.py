@@ -72,21 +72,25 @@ class SpatialMajority(wiring.Component):
         col_layout = data.StructLayout({"count": range(K + 1), "valid": 1, "row_ok": 1,
                                          "floor": 1})
 
+        def inside(at, d, size):
+            """Whether ``at + d`` is in ``[0, size)`` (``at`` already is)."""
+            if d < 0:
+                return at >= -d
+            if d > 0:
+                return at + d < size
+            return 1
+
         def column(window, pos):
             count = 0
             for k in range(K):
-                dy = k - r
-                inside = (pos.y + dy >= 0) & (pos.y + dy < pos.height)
-                count = count + (window[k].cand & inside)
+                count = count + (window[k].cand & inside(pos.y, k - r, pos.height))
             return {"count": count, "valid": window[r].valid, "row_ok": window[r].row_ok,
                     "floor": window[r].floor}
 
         def threshold(window, pos):
             total = 0
             for k in range(K):
-                dx = k - r
-                inside = (pos.x + dx >= 0) & (pos.x + dx < pos.width)
-                total = total + Mux(inside, window[k].count, 0)
+                total = total + Mux(inside(pos.x, k - r, pos.width), window[k].count, 0)
             return {"maj": total >= self.need, "valid": window[r].valid,
                     "row_ok": window[r].row_ok, "floor": window[r].floor}
 
