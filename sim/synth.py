@@ -258,12 +258,28 @@ def export_design(top_or_verilog, top_name, out_dir) -> Path:
         try:
             with warnings.catch_warnings():     # the wrapper of a rejected top
                 warnings.simplefilter("ignore", UnusedElaboratable)
-                return Path(export_verilog(src, top_name, out_dir)[0])
+                out = Path(export_verilog(src, top_name, out_dir)[0])
+            out.write_text(drop_zero_memory_inits(out.read_text()))
+            return out
         except TypeError:
             pass                       # not a pixel-stream stage top
     from amaranth.back import verilog
-    path.write_text(verilog.convert(src, name=top_name, emit_src=False))
+    path.write_text(drop_zero_memory_inits(verilog.convert(src, name=top_name, emit_src=False)))
     return path
+
+
+_ZERO_INIT = re.compile(
+    r"^  initial begin\n(?:    (?:\\\S+ |[A-Za-z_][\w$]*)\[\d+\] = \d+'[hdb]0+;\n)+  end\n", re.M)
+
+
+def drop_zero_memory_inits(text):
+    """Amaranth's Verilog without the ``initial`` blocks that set a memory to all zeros.
+
+    Block RAMs start at zero without them; with them Yosys reads one statement per
+    word (307,200 for the obstacle pipeline's temporal memory at 640x480) and spends
+    most of its time there.  Non-zero initialisers (ROMs) are kept.
+    """
+    return _ZERO_INIT.sub("", text)
 
 
 def synth_script(verilog_name, top_name, family, edif=True) -> str:

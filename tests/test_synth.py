@@ -356,3 +356,12 @@ def test_flat_breakdown():
     assert flat["core.window.line1"] == {"ffs": 8, "luts": 0}
     assert flat["core.window.skid"] == {"ffs": 44, "luts": 25}
     assert flat["core.window"]["ffs"] == 163 >= 8 + 8 + 44
+
+
+def test_zero_memory_inits_are_dropped_rom_inits_kept():
+    from sim.synth import drop_zero_memory_inits
+    text = ("module m;\n  reg [1:0] mem [2:0];\n  initial begin\n    mem[0] = 2'h0;\n"
+            "    mem[1] = 2'h0;\n    mem[2] = 2'h0;\n  end\n  reg [3:0] rom [1:0];\n"
+            "  initial begin\n    rom[0] = 4'h3;\n    rom[1] = 4'h0;\n  end\nendmodule\n")
+    out = drop_zero_memory_inits(text)
+    assert "mem[0]" not in out and "rom[0] = 4'h3;" in out and out.count("initial begin") == 1
