@@ -2,7 +2,11 @@
 
 Scores every configuration and golden model on the bundled Yosemite with the
 published protocol, and writes the flow of yos9 (colour PNG and .flo) next to
-the colour-coded ground truth, plus ``scores.json``.
+the colour-coded ground truth, plus ``scores.json``.  With ``--hardware`` it
+also simulates each configuration's flow core in Verilator on yos9's window
+(checked bit for bit against the integer model) and writes
+``yos9_<config>_hardware.png`` and ``yos9_<config>_hardware_vs_truth.png``
+(the hardware's flow, left, beside the ground truth, right).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ def add_parser(sub):
     p = sub.add_parser("demo", help="score and picture the bundled Yosemite",
                        description=__doc__)
     p.add_argument("--out", default="build/demo", help="output folder (default build/demo)")
+    p.add_argument("--hardware", action="store_true",
+                   help="also picture the flow of the simulated hardware (Verilator)")
     p.set_defaults(func=run_demo)
 
 
@@ -54,5 +60,14 @@ def run_demo(args):
         (_, flow, valid), = flow_fields(frames[i - half:i + half + 1], cfg, "fixed")
         write_flo(out / f"yos9_{name}_fixed.flo", flow)
         save_rgb_png(out / f"yos9_{name}_fixed.png", flow_to_rgb(flow, scale))
+        if args.hardware:
+            (_, hw, _), = flow_fields(frames[i - half:i + half + 1], cfg, "hdl", "verilator")
+            rgb = flow_to_rgb(hw, scale)
+            save_rgb_png(out / f"yos9_{name}_hardware.png", rgb)
+            gap = np.full((rgb.shape[0], 8, 3), 255, np.uint8)
+            save_rgb_png(out / f"yos9_{name}_hardware_vs_truth.png",
+                         np.concatenate([rgb, gap, flow_to_rgb(gt, scale)], axis=1))
+            print(f"{name:12s} hardware (Verilator): bit-exact with the integer model, "
+                  f"pictured in yos9_{name}_hardware_vs_truth.png")
     (out / "scores.json").write_text(json.dumps(scores, indent=2))
     print(f"pictures, flow fields and scores.json written to {out}/")
