@@ -108,8 +108,10 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
     w["mul_a"] = max(nb, w["SX"], sbits, w["Q"] + 1, _sbits(model.C2), 24, 20, 2 * sbits)
     w["mul_b"] = max(w["SXV"], w["SV"], w["SXX"] + 1, w["SX"], sbits, 20, nb + 20,
                      2 * sbits, 24, 13, nb + 13, 4 * sbits, _ubits(model.SEED_DEN) + 1)
-    w["t"] = w["mul_a"] + w["mul_b"] + 1
-    w["yaw_row"] = w["mul_a"] + w["mul_b"]
+    # The row fit's products and differences: |n SXV|, |SX SV| <= W^2 xmax vmax,
+    # n SXX, SX^2 <= W^2 xmax^2.
+    w["t"] = _sbits(2 * W * W * xmax * max(vmax, xmax)) + 1
+    w["yaw_row"] = _sbits(max(W * bmax * smax, W * smax * smax)) + 1
     for key in ("num", "den", "yaw_num", "yaw_den", "speed_num", "speed_den"):
         w[key] = mw[key] + 2
     w["div_n"] = max(w["t"] + 13, w["num"] + 12, w["yaw_num"] + 12, w["speed_num"] + 20,

@@ -1,6 +1,6 @@
 """Sequential signed division rounded half up: the hardware of :func:`golden.obstacle.round_div`."""
 
-from amaranth.hdl import Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -17,15 +17,19 @@ class RoundDivider(wiring.Component):
     qbits)``, because every clamped quotient is at least ``2**(qbits-1)``.  ``qbits`` is a run-time input, so one
     divider serves divisions of different widths.
 
-    A restoring divider on magnitudes: ``N = 2|n| + d`` is divided by ``2d``;
-    the first clock checks ``N >= 2d * 2**qbits`` (the clamp), then one clock
-    per quotient bit, most significant first.
+    A restoring long division on magnitudes: ``N = 2|n| + d`` is divided by
+    ``D = 2d``.  The first clocks latch the operands, take ``|n|`` and form
+    ``N``; the next checks the clamp (``N >> qbits >= D``) and loads the
+    remainder with ``N >> qbits``; then one clock per quotient bit brings
+    down the next bit of ``N`` and subtracts ``D`` where it fits.  Every
+    carry chain is one operand wide: the negation and the addition
+    ``n_bits + 2``, the loop's subtraction ``d_bits + 3``.
 
-    Latency: ``qbits + 2`` clocks from ``start`` to ``done`` (a one-clock
+    Latency: ``qbits + 4`` clocks from ``start`` to ``done`` (a one-clock
     pulse with ``q`` valid; ``q`` holds until the next ``start``).
     Throughput: one division at a time (``busy`` is high while it runs;
     ``start`` is ignored then).  ``d = 0`` is the caller's to avoid (the
-    result is then all ones).
+    result is then the clamp).
 
     Parameters
     ----------
@@ -61,34 +65,44 @@ class RoundDivider(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         nb, db, qb = self.n_bits, self.d_bits, self.max_qbits
-        rem = Signal(unsigned(max(nb + 1, db) + 1))  # 2|n| + d
-        dsh = Signal(unsigned(db + 1 + qb))           # 2d << bit
+        npw = max(nb + 1, db) + 1                     # N = 2|n| + d
+        n_in = Signal(signed(nb))
+        d_in = Signal(unsigned(db))
+        q_in = Signal(range(qb + 1))
+        mag = Signal(unsigned(nb))
+        big = Signal(unsigned(npw))                   # N
+        rem = Signal(unsigned(db + 1))                # < D
+        low = Signal(unsigned(qb))                    # N's low qbits bits, at the top
         quo = Signal(unsigned(qb))
         neg = Signal()
         step = Signal(range(qb + 1))
-        checking = Signal()
-        mag = Mux(self.n[-1], -self.n, self.n)
+        phase = Signal(range(4))                      # 0 magnitude, 1 N, 2 check, 3 loop
+        D = Cat(Const(0, 1), d_in)                    # 2d
         m.d.sync += self.done.eq(0)
         with m.If(~self.busy):
             with m.If(self.start):
-                m.d.sync += [
-                    rem.eq((mag << 1) + self.d),
-                    dsh.eq((self.d << 1) << self.qbits),
-                    neg.eq(self.n[-1]), quo.eq(0), step.eq(self.qbits),
-                    checking.eq(1), self.busy.eq(1),
-                ]
-        with m.Elif(checking):
-            m.d.sync += [checking.eq(0), dsh.eq(dsh >> 1)]
-            with m.If(rem >= dsh):                     # the quotient needs more than qbits bits
-                m.d.sync += [quo.eq(-1), step.eq(0)]
-            with m.If((rem >= dsh) | (step == 0)):
+                m.d.sync += [n_in.eq(self.n), d_in.eq(self.d), q_in.eq(self.qbits),
+                             phase.eq(0), self.busy.eq(1)]
+        with m.Elif(phase == 0):
+            m.d.sync += [mag.eq(Mux(n_in[-1], -n_in, n_in)), neg.eq(n_in[-1]), phase.eq(1)]
+        with m.Elif(phase == 1):
+            m.d.sync += [big.eq((mag << 1) + d_in), phase.eq(2)]
+        with m.Elif(phase == 2):
+            hi = big >> q_in
+            clamp = (hi[db + 1:] != 0) | (hi[:db + 1] >= D) if npw > db + 1 else hi >= D
+            m.d.sync += [rem.eq(hi[:db + 1]), low.eq(((big << qb) >> q_in)[:qb]),
+                         quo.eq(0), step.eq(q_in), phase.eq(3)]
+            with m.If(clamp):                          # the quotient needs more than qbits bits
+                m.d.sync += [quo.eq(-1), self.busy.eq(0), self.done.eq(1)]
+            with m.Elif(q_in == 0):
                 m.d.sync += [self.busy.eq(0), self.done.eq(1)]
         with m.Else():
-            m.d.sync += [dsh.eq(dsh >> 1), step.eq(step - 1)]
-            take = rem >= dsh
-            with m.If(take):
-                m.d.sync += rem.eq(rem - dsh)
-            m.d.sync += quo.eq((quo << 1) | take)
+            rem2 = Cat(low[-1], rem)                  # 2 rem + the next bit of N
+            diff = Signal(signed(db + 3))
+            m.d.comb += diff.eq(rem2 - D)
+            take = ~diff[-1]
+            m.d.sync += [rem.eq(Mux(take, diff[:db + 1], rem2[:db + 1])),
+                         quo.eq(Cat(take, quo[:-1])), low.eq(low << 1), step.eq(step - 1)]
             with m.If(step == 1):
                 m.d.sync += [self.busy.eq(0), self.done.eq(1)]
         m.d.comb += self.q.eq(Mux(neg, -quo, quo))

@@ -134,7 +134,7 @@ def test_round_divider_matches_round_div():
             while not ctx.get(dut.done):
                 await ctx.tick()
                 cycles += 1
-            assert cycles <= qb + 2
+            assert cycles <= qb + 4
             q = ctx.get(dut.q)
             assert saturate(q, qb) == saturate(round_div(n, d), qb), (n, d, qb, q)
             if abs(round_div(n, d)) < 1 << qb:
