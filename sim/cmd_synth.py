@@ -47,6 +47,10 @@ def add_parser(sub):
                         "scenes' camera at --width x --height)")
     p.add_argument("--no-obstacles", action="store_true",
                    help="sensor: without the obstacle pipeline")
+    p.add_argument("--data-width", type=int, default=256,
+                   help="sensor: AXI4 data width of the external frame stores (default 256; "
+                        "128 halves the block RAMs of their FIFOs on Virtex-4 and keeps one "
+                        "pixel per clock)")
     p.add_argument("--store", choices=("onchip", "external"),
                    help="frame stores of der / ofc (default external; flow: onchip)")
     p.add_argument("--yosys", default="auto",
@@ -119,7 +123,7 @@ def camera_or_error(path, w, h):
         raise CLIError(f"bad camera parameters {path}: {exc}") from None
 
 
-def _build(stage, store, cfg, w, h, camera=None, obstacles=True):
+def _build(stage, store, cfg, w, h, camera=None, obstacles=True, data_width=256):
     if stage in ("sensor", "obstacles"):
         camera = camera_or_error(camera, w, h) if obstacles else None
         try:
@@ -127,7 +131,7 @@ def _build(stage, store, cfg, w, h, camera=None, obstacles=True):
                 from hdl.obstacle_top import ObstacleTop
                 return ObstacleTop(camera, w, h)
             mod = _sensor_module()
-            return mod.build_sensor(cfg, w, h, camera=camera)
+            return mod.build_sensor(cfg, w, h, data_width=data_width, camera=camera)
         except ValueError as exc:
             raise CLIError(str(exc)) from None
     from hdl.stage_tops import build_stage
@@ -212,12 +216,14 @@ def run_synth(args):
     reports = []
     for part, pstage, store in parts:
         top = _build(pstage, store, cfg, args.width, args.height, args.camera,
-                     not args.no_obstacles)
+                     not args.no_obstacles, args.data_width)
         pdir = out / part if len(parts) > 1 else out
         print(f"synth: {part}{f' ({store} store)' if store else ''} for {family} {dev.name} with "
               f"{tool.kind} {tool.version} in {pdir} ...", file=sys.stderr, flush=True)
         info = {"stage": pstage, "store": store, "config": cfg.name,
                 "max_width": args.width, "max_height": args.height}
+        if pstage == "sensor":
+            info.update(data_width=args.data_width, obstacles=not args.no_obstacles)
         try:
             rep = synthesise(top, family, dev.name, f"{part}_top", pdir, yosys=tool,
                              timeout=args.timeout, edif=not args.no_edif, info=info)
