@@ -26,7 +26,9 @@ class LineBuffer(wiring.Component):
     its own and lives inside the clock-enable pipeline of the block that uses
     it (:class:`~hdl.window.VerticalWindow` chains ``taps - 1`` of them).  On
     every clock with ``en`` high it reads the word stored at ``addr`` into
-    ``r_data`` and writes ``w_data`` to the same address.  The read port is
+    ``r_data`` and, if ``w_en`` is high (the default when it is not driven),
+    writes ``w_data`` to the same address; with ``w_en`` low the word is kept,
+    so that it is read again one row later.  The read port is
     synchronous and **not** transparent (``transparent_for=()``), so the
     read returns the *old* word: with the enclosing block sweeping ``addr``
     over ``0 .. width-1`` once per row (its column counter), ``r_data`` is the
@@ -58,7 +60,9 @@ class LineBuffer(wiring.Component):
     Members
     -------
     en : ``In(1)``
-        Clock enable: read and write this clock.
+        Clock enable: read (and write, see ``w_en``) this clock.
+    w_en : ``In(1, init=1)``
+        Write enable, qualified by ``en``; 1 unless driven.
     addr : ``In(range(max_width))``
         Column address.
     w_data : ``In(shape)``
@@ -77,6 +81,7 @@ class LineBuffer(wiring.Component):
         self._max_width = max_width
         super().__init__({
             "en": In(1),
+            "w_en": In(1, init=1),
             "addr": In(range(max_width)),
             "w_data": In(shape),
             "r_data": Out(shape),
@@ -98,7 +103,7 @@ class LineBuffer(wiring.Component):
         m.d.comb += [
             rd.en.eq(self.en),
             rd.addr.eq(self.addr),
-            wr.en.eq(self.en),
+            wr.en.eq(self.en & self.w_en),
             wr.addr.eq(self.addr),
             wr.data.eq(self.w_data),
             self.r_data.eq(rd.data),

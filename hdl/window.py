@@ -24,7 +24,7 @@ blanking needed), have a :class:`~hdl.skid_buffer.SkidBuffer` on their input
 back-pressure.
 """
 
-from amaranth.hdl import Array, Cat, Const, Module, Mux, Shape, Signal, Value, signed
+from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -53,12 +53,18 @@ class HorizontalWindow(wiring.Component):
     """Horizontal ``taps``-pixel window with edge replication.
 
     The window is a shift register that runs continuously across row ends, so
-    a pixel's window is complete ``r`` pixels after it entered; a tap
-    multiplexer replaces the pixels of the neighbouring rows by the row's
-    edge pixel.  Row boundaries are found from the ``eol``/``sof`` flags, so
-    the block needs no geometry inputs and accepts any row width ``>= 1``
-    (the minimum width is 1; ``max_width`` only documents and checks the
-    limit of the pipeline it belongs to).  The data is copied unchanged.
+    a pixel's window is complete ``r`` pixels after it entered.  The output
+    taps are registers, each loaded through one 2:1 multiplexer whose inputs
+    and select are registers: a left tap takes its right neighbour's old value
+    (the window of the next pixel of a row is the old one shifted by one) or,
+    at a row start, the centre pixel; a right tap takes its shift-register
+    entry, or the row's last pixel (kept in a register) where that entry
+    belongs to the next row.  Row boundaries are found from the
+    ``eol``/``sof`` flags, so the block needs no geometry inputs and accepts
+    any row width ``>= 1`` (the minimum width is 1; ``max_width`` only
+    documents and checks the limit of the pipeline it belongs to); every row
+    must end with ``eol``, including a frame's last (:mod:`hdl.pixel`).  The
+    data is copied unchanged.
 
     Latency (from a transfer on ``i`` to the transfer on ``o`` with
     ``o.ready`` high): a pixel at column ``x`` goes out 2 clocks after the
@@ -71,9 +77,13 @@ class HorizontalWindow(wiring.Component):
 
     Throughput: one pixel per clock, sustained, rows back to back.
 
-    Resources: ``taps - 1`` pixel registers plus the output register
-    (``taps`` pixels), ``2 * r`` 2:1 multiplexers of the pixel width, and the
-    input skid buffer (2 pixels).
+    Resources: ``taps - 1`` pixel registers, the output register (``taps``
+    pixels), one more pixel register (the row's last pixel) and ``r + 1`` flag
+    registers; ``2 * r`` 2:1 multiplexers of the pixel width for the taps and
+    ``r - 1`` for the last pixel (about ``3 * r`` LUT4 per bit: 1,464 LUTs for
+    six 18-bit channels and 11 taps, the tensor x pass of ``improved`` on
+    Virtex-4, where a multiplexer chain from tap to tap took 2,098); the input
+    skid buffer (2 pixels).
 
     Parameters
     ----------
@@ -155,24 +165,36 @@ class HorizontalWindow(wiring.Component):
         e = [new] + sr
         centre = e[r]
 
-        # Right side (newer entries): e[r-j] is in the centre's row unless a row or frame
-        # boundary, or a bubble, lies between.  The replacement is the nearest in-row pixel.
-        right = [Value.cast(centre.data)]
-        blocked = Const(0)
-        for j in range(1, r + 1):
-            cand = e[r - j]
-            blocked = blocked | e[r - j + 1].eol | ~cand.real | cand.sof
-            b = Signal(name=f"right_blocked{j}")
-            m.d.comb += b.eq(blocked)
-            right.append(Mux(b, right[-1], cand.data))
-        left = [Value.cast(centre.data)]
-        blocked = Const(0)
-        for j in range(1, r + 1):
-            cand = e[r + j]
-            blocked = blocked | e[r + j - 1].sof | cand.eol | ~cand.real
-            b = Signal(name=f"left_blocked{j}")
-            m.d.comb += b.eq(blocked)
-            left.append(Mux(b, left[-1], cand.data))
+        # The output taps are registers that load on an advance, each through one 2:1
+        # multiplexer whose inputs and select are registers (synthesis would otherwise
+        # merge the select logic, or a chain of multiplexers from tap to tap, into wide
+        # multiplexers for every bit):
+        #  - left tap r - j: the new centre at a row start, else the old tap r - j + 1
+        #    (within a row the window of the new centre is the old one shifted by one);
+        #  - right tap r + j: e[r - j] if it is in the centre's row, else the row's last
+        #    pixel, which is then at most j - 1 pixels ahead of the centre: `last`.
+        # The selects and `last` of an advance are computed at the advance before, from
+        # the entries that will then be sr (e[k] now is e[k + 1] then).  The newest tap's
+        # select needs no term of the new input: a bubble follows an eol or a bubble, and
+        # a pixel with sof follows an eol (or a bubble, or nothing since reset).
+        out = self.o.payload.data
+        if r > 0:
+            row_start = Signal(init=1)          # the centre starts a row
+            last = Signal(self._shape, name="row_last")
+            blocked = [Signal(name=f"right_blocked{j}", init=1) for j in range(1, r + 1)]
+            nearest = Value.cast(e[0].data)
+            for k in range(1, r):
+                nearest = Mux(e[k].eol, e[k].data, nearest)
+            nxt = [Const(0)]
+            for j in range(1, r + 1):           # right tap j at the next advance
+                nxt.append(nxt[-1] | e[r - j].eol
+                           | (~e[r - j - 1].real | e[r - j - 1].sof if j < r else 0))
+            with m.If(advance):
+                m.d.sync += [
+                    row_start.eq(e[r - 1].sof | ~e[r].real | e[r].eol),
+                    last.eq(nearest),
+                ]
+                m.d.sync += [blocked[j - 1].eq(nxt[j]) for j in range(1, r + 1)]
 
         with m.If(ce):
             m.d.sync += self.o.valid.eq(0)
@@ -182,11 +204,13 @@ class HorizontalWindow(wiring.Component):
                     self.o.valid.eq(centre.real),
                     self.o.payload.sof.eq(centre.sof),
                     self.o.payload.eol.eq(centre.eol),
+                    out[r].eq(centre.data),
                 ]
-                for i in range(K):
-                    off = i - r
-                    value = left[-off] if off < 0 else right[off]
-                    m.d.sync += self.o.payload.data[i].eq(value)
+                for j in range(1, r + 1):
+                    m.d.sync += [
+                        out[r - j].eq(Mux(row_start, centre.data, out[r - j + 1])),
+                        out[r + j].eq(Mux(blocked[j - 1], last, e[r - j].data)),
+                    ]
 
         return m
 
@@ -196,9 +220,13 @@ class VerticalWindow(wiring.Component):
 
     A chain of :class:`~hdl.line_buffer.LineBuffer` s, one pipeline stage each,
     delays the stream by 1 .. ``taps - 1`` rows; when row ``y + r`` comes in,
-    the window of row ``y`` is complete, and a row multiplexer (selects
-    computed from the row counter and carried down the pipeline) replaces the
-    rows above the top or below the bottom by the edge row.
+    the window of row ``y`` is complete.  Bottom edge: in the flush rows the
+    first line buffer is not written, so it keeps the frame's last row, and the
+    newest row is replaced by its output; the other line buffers shift these
+    copies on, so every row below the frame reads as its last row.  Top edge:
+    the tap ``j`` rows above the centre takes the tap below it when row
+    ``y - j`` is above the frame (``r`` 2:1 multiplexers, registered selects
+    from the row counter).  No multiplexer picks among the ``taps`` rows.
 
     Geometry: the frame size comes from the ``width`` and ``height`` inputs
     (``1 <= width <= max_width``, ``1 <= height <= max_height``; the minimum
@@ -228,8 +256,10 @@ class VerticalWindow(wiring.Component):
     Resources: ``taps - 1`` line buffers (block RAMs, see
     :class:`~hdl.line_buffer.LineBuffer`: ``max_width`` words of the pixel
     width each), ``taps * (taps - 1) / 2`` pixel registers of pipeline skew,
-    the output register (``taps`` pixels) with ``taps`` row multiplexers,
-    column/row counters and the input skid buffer.
+    the output register (``taps`` pixels), ``r + 1`` 2:1 multiplexers of the
+    pixel width (975 LUTs for six 18-bit channels and 11 taps, the tensor y
+    pass of ``improved`` on Virtex-4, where one ``taps``-to-1 row multiplexer
+    per tap took 7,670), column/row counters and the input skid buffer.
 
     Parameters
     ----------
@@ -350,29 +380,28 @@ class VerticalWindow(wiring.Component):
         meta_layout = data.StructLayout({
             "valid": 1,     # an item (real or phantom) is in this stage
             "out": 1,       # the item produces an output pixel
+            "phantom": 1,   # a flush row (below the frame's last row)
             "sof": 1, "eol": 1,
             "col": range(self._max_width),
-            "sel": data.ArrayLayout(range(K), K),   # row lag of each tap
+            "top": max(r, 1),   # top[j-1]: output row < j (tap j rows up is above row 0)
         })
         meta0 = Signal(meta_layout)
         m.d.comb += [
             meta0.valid.eq(src_valid),
             meta0.out.eq(row >= r),
+            meta0.phantom.eq(flushing),
             meta0.sof.eq((row == r) & (col == 0)),
             meta0.eol.eq(last_col),
             meta0.col.eq(col),
         ]
-        # Row lag of tap i: row - clamp(row - 2r + i, 0, H - 1)
-        #                 = min(row, max(K - 1 - i, row - H + 1)).
-        below = Signal(signed(max(len(row), len(H)) + 2))
-        m.d.comb += below.eq(row - H + 1)
-        for i in range(K):
-            top = K - 1 - i
-            lag = Mux(below > top, below, top)
-            lag = Mux(row < lag, row, lag)
-            m.d.comb += meta0.sel[i].eq(lag)
+        for j in range(1, r + 1):
+            m.d.comb += meta0.top[j - 1].eq(row < r + j)
 
         # Stage s (1 .. K-1) holds lags 0 .. s-1 in registers and lag s in LineBuffer s.
+        # Bottom edge: LineBuffer 1 is not written in the flush rows, so it keeps the
+        # frame's last row, and lag 0 is replaced by its output there (stage 1); the
+        # other line buffers shift these copies down, so that lag k of pushed row n is
+        # row min(n - k, H - 1).  Top edge: the output multiplexer below.
         metas = [meta0]
         lags = [[Value.cast(src.payload.data)]]    # lags[s]: values of lag 0 .. s at stage s
         for s in range(1, K):
@@ -386,13 +415,27 @@ class VerticalWindow(wiring.Component):
                 lb.addr.eq(prev_meta.col),
                 lb.w_data.eq(prev_lags[s - 1]),
             ]
+            if s == 1:
+                m.d.comb += lb.w_en.eq(~prev_meta.phantom)
             with m.If(ce):
                 m.d.sync += meta.eq(prev_meta)
                 m.d.sync += [regs[k].eq(prev_lags[k]) for k in range(s)]
+            stage = [Value.cast(reg) for reg in regs] + [Value.cast(lb.r_data)]
+            if s == 1:
+                lag0 = Signal(self._shape, name="stage1_lag0_clamped")
+                m.d.comb += lag0.eq(Mux(meta.phantom, lb.r_data, regs[0]))
+                stage[0] = Value.cast(lag0)
             metas.append(meta)
-            lags.append([Value.cast(reg) for reg in regs] + [Value.cast(lb.r_data)])
+            lags.append(stage)
 
-        last_meta, last_lags = metas[-1], Array(lags[-1])
+        # Output: taps r .. K-1 (the centre and below) are lags r .. 0; tap r - j above
+        # the centre is lag r + j, or the tap below it when row y - j is above the frame.
+        last_meta, last_lags = metas[-1], lags[-1]
+        taps = [None] * K
+        for i in range(r, K):
+            taps[i] = last_lags[K - 1 - i]
+        for j in range(1, r + 1):
+            taps[r - j] = Mux(last_meta.top[j - 1], taps[r - j + 1], last_lags[r + j])
         with m.If(ce):
             m.d.sync += [
                 self.o.valid.eq(last_meta.valid & last_meta.out),
@@ -400,6 +443,6 @@ class VerticalWindow(wiring.Component):
                 self.o.payload.eol.eq(last_meta.eol),
             ]
             for i in range(K):
-                m.d.sync += self.o.payload.data[i].eq(last_lags[last_meta.sel[i]])
+                m.d.sync += self.o.payload.data[i].eq(taps[i])
 
         return m

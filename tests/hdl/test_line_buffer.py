@@ -97,3 +97,31 @@ def test_errors():
     with pytest.raises(TypeError,
                        match=r"^Line buffer shape must be a shape-like object, not 'x'$"):
         LineBuffer("x", 16)
+
+
+@pytest.mark.parametrize("width", [1, 3])
+def test_write_enable(width):
+    """With ``w_en`` low a row is read but not written: the row before it is read again
+    one row later (what VerticalWindow does in its flush rows)."""
+    dut = LineBuffer(unsigned(8), 4)
+    rows = [[10 * y + x for x in range(width)] for y in range(5)]
+    written = [True, True, False, False, True]
+    got = []
+
+    async def bench(ctx):
+        for y, row in enumerate(rows):
+            got.append([])
+            for x, v in enumerate(row):
+                ctx.set(dut.en, 1)
+                ctx.set(dut.w_en, written[y])
+                ctx.set(dut.addr, x)
+                ctx.set(dut.w_data, v)
+                await ctx.tick()
+                got[-1].append(ctx.get(dut.r_data))
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    assert got[1] == rows[0] and got[2] == rows[1]
+    assert got[3] == rows[1] and got[4] == rows[1]       # rows 2 and 3 were not written

@@ -74,6 +74,10 @@ CASES = [
     (5, [(16, 12)]),
     (7, [(2, 9), (6, 3)]),
     (7, [(11, 7)]),
+    # Wide windows (the tensor and velocity passes of ``improved``): every height
+    # from 1 to past the window, so that both edges meet in one window.
+    (11, [(1, 1), (3, 2), (4, 5), (2, 6), (5, 10), (6, 12), (3, 3)]),
+    (15, [(2, 7), (5, 12), (1, 3), (4, 8)]),
 ]
 
 
