@@ -23,7 +23,7 @@ from amaranth.hdl import Module, Mux, signed, unsigned
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
-from .fixed import round_shift
+from .fixed import const_dot, round_shift
 from .frame_store import stored_layout
 from .pixel import pixel_signature
 from .pixel_map import PixelMap
@@ -43,7 +43,9 @@ def clamp(value, limit):
 
 
 def derivative(values, cfg):
-    acc = sum(t * v for t, v in zip(cfg.derivative_taps, values) if t)
+    """The derivative mask on ``values`` (shifts and adds, no multiplier), rounded and
+    clamped to +-derivative_limit.  Combinational."""
+    acc = const_dot(values, cfg.derivative_taps)
     return clamp(round_shift(acc, cfg.derivative_shift), cfg.derivative_limit)
 
 

@@ -2,39 +2,20 @@
 
 import operator
 
-from amaranth.hdl import Cat, Const, Module, Shape, Signal, Value, signed
+from amaranth.hdl import Const, Module, Shape, Signal, signed
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from golden.fixedpoint import Interval
 
+from .adder_tree import pipelined_sum, tree_levels
+from .fixed import const_multiply, to_signed
 from .fixed import saturate as hw_saturate
-from .fixed import to_signed
 from .line_buffer import MAX_WIDTH_LIMIT, check_dimension
 from .pixel import pixel_signature
 from .window import MAX_TAPS, HorizontalWindow, VerticalWindow
 
 __all__ = ["FIR1D"]
-
-
-def _flat_sum(terms, width):
-    """``sum(terms)`` modulo ``2**width`` (the same bits as ``sum(terms)`` assigned to a
-    ``width``-bit signal), as a flat sum: every term sign- or zero-extended once to
-    ``width`` bits.  Amaranth widens each partial sum of ``sum(terms)`` by a bit, and a
-    cycle simulator extends each again.  The terms should be signals (an expression is
-    copied into each extension bit).  Combinational."""
-    parts = []
-    for t in map(Value.cast, terms):
-        if len(t) >= width:
-            parts.append(t[:width])
-        elif t.shape().signed and len(t):
-            parts.append(Cat(t, t[-1].replicate(width - len(t))))
-        else:
-            parts.append(Cat(t, Const(0, width - len(t))))
-    acc = parts[0]
-    for part in parts[1:]:
-        acc = (acc + part)[:width]
-    return acc
 
 
 def _channels(in_shape):
@@ -84,18 +65,24 @@ class FIR1D(wiring.Component):
     or unsigned); coefficients are integers (scale ``2**shift`` implied);
     products and the sum are exact (widths from interval arithmetic, no
     overflow possible); the output is ``signed(out_bits)``.  The rounding
-    constant ``2**(shift-1)`` is added in the adder stage.  When the output
+    constant ``2**(shift-1)`` is added in the adder tree.  When the output
     range provably fits in ``out_bits`` no saturation logic is built; with
     ``saturate=False`` it *must* fit, or the constructor raises.
 
     Pipeline (all stages share one clock enable, ``ce = ~o.valid | o.ready``):
     the window, a registered multiply stage (one product per non-zero
-    coefficient and channel, a DSP block each), a registered add stage (sum +
-    rounding constant; on 7 series the multiply-add can pack into DSP48E1
-    cascades), and the output register (shift and saturation).
+    coefficient and channel, a DSP block each), an adder tree of
+    :attr:`sum_levels` registered levels (:func:`~hdl.adder_tree.pipelined_sum`:
+    the products and the rounding constant added in pairs, every adder a carry
+    chain; one flat sum of many terms would become a carry-save tree that
+    costs about five times the LUTs on Virtex-4), and the output register
+    (shift and saturation).
 
-    Latency (transfer on ``i`` to transfer on ``o``): the window's plus 3
-    clocks, i.e. ``r + 5`` clocks for ``"x"`` and ``r`` rows + ``taps + 4``
+    Latency (transfer on ``i`` to transfer on ``o``): the window's plus
+    ``2 + L`` clocks, ``L`` = :attr:`sum_levels` = ``ceil(log2(n))`` (at
+    least 1) for ``n`` non-zero coefficients plus the rounding constant
+    (e.g. 3 for ``[3 3 4 3 3]`` with a shift, 4 for an 11-tap mask), i.e.
+    ``r + 4 + L`` clocks for ``"x"`` and ``r`` rows + ``taps + 3 + L``
     clocks for ``"y"`` at full rate (``r = (taps - 1) // 2``; see
     :attr:`latency`).  Throughput: one pixel per
     clock, rows back to back; a ``"y"`` pass flushes ``r`` rows after each
@@ -227,7 +214,13 @@ class FIR1D(wiring.Component):
     @property
     def latency(self):
         """Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the window's lag."""
-        return (2 if self._direction == "x" else self.taps + 1) + 3
+        return (2 if self._direction == "x" else self.taps + 1) + 2 + self.sum_levels
+
+    @property
+    def sum_levels(self):
+        """Register levels of the adder tree (:func:`~hdl.adder_tree.tree_levels` of the
+        non-zero coefficients, plus the rounding constant)."""
+        return tree_levels(sum(1 for c in self._coeffs if c) + (1 if self._bias else 0))
 
     def elaborate(self, platform):
         m = Module()
@@ -254,15 +247,17 @@ class FIR1D(wiring.Component):
         def out_field(key):
             return self.o.payload.data if key is None else self.o.payload.data[key]
 
-        # Stage 1: products.  Stage 2: sum + rounding constant.  Stage 3: shift, saturate.
-        v1, sof1, eol1 = Signal(), Signal(), Signal()
-        v2, sof2, eol2 = Signal(), Signal(), Signal()
+        # Stage 1: products.  Stages 2 .. 1 + sum_levels: adder tree of the products and
+        # the rounding constant.  Last stage: shift, saturate.
+        flags = [(win.o.valid, win.o.payload.sof, win.o.payload.eol)]
+        for k in range(1, 2 + self.sum_levels):
+            stage = (Signal(name=f"valid{k}"), Signal(name=f"sof{k}"), Signal(name=f"eol{k}"))
+            with m.If(ce):
+                m.d.sync += [a.eq(b) for a, b in zip(stage, flags[-1])]
+            flags.append(stage)
         with m.If(ce):
-            m.d.sync += [
-                v1.eq(win.o.valid), sof1.eq(win.o.payload.sof), eol1.eq(win.o.payload.eol),
-                v2.eq(v1), sof2.eq(sof1), eol2.eq(eol1),
-                self.o.valid.eq(v2), self.o.payload.sof.eq(sof2), self.o.payload.eol.eq(eol2),
-            ]
+            m.d.sync += [a.eq(b) for a, b in zip(
+                (self.o.valid, self.o.payload.sof, self.o.payload.eol), flags[-1])]
 
         for ch, (key, shape) in enumerate(zip(self._keys, self._shapes)):
             suffix = "" if key is None else f"_{key}"
@@ -274,12 +269,12 @@ class FIR1D(wiring.Component):
                 bits = in_range.scale(c).bits
                 p = Signal(signed(bits), name=f"prod{suffix}_{k}")
                 with m.If(ce):
-                    m.d.sync += p.eq(tap(k, key) * c)
-                products.append(p)
-            acc = Signal(signed(self._acc_ranges[ch].bits), name=f"acc{suffix}")
-            terms = products + ([Const(self._bias)] if self._bias else [])
-            with m.If(ce):
-                m.d.sync += acc.eq(_flat_sum(terms, len(acc)) if terms else 0)
+                    m.d.sync += p.eq(const_multiply(tap(k, key), c, width=bits))
+                products.append((p, in_range.scale(c)))
+            if self._bias:
+                bias = Interval(self._bias, self._bias)
+                products.append((Const(self._bias, signed(bias.bits)), bias))
+            acc, _ = pipelined_sum(m, ce, products, name=f"acc{suffix}")
             shifted = acc >> self._shift
             if self._saturate:
                 result = hw_saturate(shifted, self._out_bits)

@@ -12,11 +12,19 @@ add no registers (latency 0).  Place a register after them where timing needs
 one.  Their widths are exact (no bit is ever lost before the final
 saturation), so they agree bit for bit with the golden model for every input
 value of the given shapes.
+
+Multiplies by constants (:func:`const_multiply`, :func:`const_dot`) are built
+from shifts and adds of the canonical signed digit recoding of the constant
+(:func:`csd_digits`), so that synthesis maps them to carry chains and not to
+DSP48 / MULT18X18 blocks.
 """
 
-from amaranth.hdl import Cat, Const, Mux, Value, signed
+import operator
 
-__all__ = ["round_shift", "saturate", "to_signed", "value_bounds"]
+from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed
+
+__all__ = ["const_dot", "const_multiply", "csd_digits", "round_shift", "saturate",
+           "to_signed", "value_bounds"]
 
 
 def value_bounds(value):
@@ -113,3 +121,205 @@ def saturate(value, bits):
     if vlo < lo:
         result = Mux(value < lo, Const(lo, signed(bits)), result)
     return to_signed(result, bits)
+
+
+def _check_constant(constant):
+    if isinstance(constant, bool):
+        raise TypeError(f"Constant must be an integer, not {constant!r}")
+    try:
+        return operator.index(constant)
+    except TypeError:
+        raise TypeError(f"Constant must be an integer, not {constant!r}") from None
+
+
+def csd_digits(constant):
+    """Canonical signed digit recoding (non-adjacent form) of an integer.
+
+    Parameters
+    ----------
+    constant : int
+        Any integer, negative or zero included.
+
+    Returns
+    -------
+    list of (int, int)
+        ``(shift, sign)`` pairs, ``sign`` +1 or -1, shifts increasing and no
+        two adjacent, with ``sum(sign << shift) == constant``; the fewest
+        non-zero digits of any signed binary form (``7 -> 8 - 1``, ``6 -> 8 -
+        2``, ``-8 -> -8``, ``0 -> []``).  The digit of the largest shift has
+        the sign of ``constant``.
+
+    Raises
+    ------
+    TypeError
+        If ``constant`` is not an integer.
+    """
+    n = _check_constant(constant)
+    digits, s = [], 0
+    while n:
+        if n & 1:
+            d = 2 - (n & 3)         # +1 if n = 1 (mod 4), -1 if n = 3 (mod 4)
+            digits.append((s, d))
+            n -= d
+        n >>= 1
+        s += 1
+    return digits
+
+
+def _extend(value, width):
+    """``value`` sign- or zero-extended (or truncated) to ``width`` unsigned bits."""
+    if len(value) >= width:
+        return value if len(value) == width and not value.shape().signed else value[:width]
+    fill = value[-1] if value.shape().signed and len(value) else Const(0, 1)
+    return Cat(value, fill.replicate(width - len(value)))
+
+
+def _adder_digits(constant):
+    """:func:`csd_digits`, but a lowest ``4 - 1`` becomes ``2 + 1`` (as many digits,
+    and a lowest digit of +1 leaves the product's low bits to wires)."""
+    digits = csd_digits(constant)
+    if len(digits) >= 2 and digits[0][1] < 0 and digits[1] == (digits[0][0] + 2, 1):
+        s = digits[0][0]
+        digits[:2] = [(s, 1), (s + 1, 1)]
+    return digits
+
+
+def const_dot(values, constants, width=None):
+    """``sum(c * v for v, c in zip(values, constants))`` from shifts and adds.
+
+    Every constant is recoded into signed digits (:func:`csd_digits`, with a
+    lowest ``4 - 1`` taken as ``2 + 1``: as many digits, and a lowest digit of
+    +1 leaves the low bits of the result to wires); each digit is the value
+    shifted left, and all of them go into one sum, additions first (from the
+    lowest shift up), then subtractions.  A power-of-two constant is a shift,
+    ``1`` a wire, ``0`` no term at all; ``7 v = 8 v - v`` costs one adder.
+    Low bits that are zero in every term (the common power-of-two factor of the
+    constants) are wired, not added.  One or two terms (one adder at most: a
+    multiply by any constant of two signed digits) are plain Amaranth
+    arithmetic, which a cycle simulator evaluates with one sign extension per
+    operand; more terms are a flat sum modulo ``2**width``, every term extended
+    once to the result width (after Yosys' ``alumacc`` that costs fewer LUTs
+    than a chain of widening partial sums).
+
+    Fixed-point formats: integers; the constants have no implied scale (apply
+    one with :func:`round_shift` afterwards).
+
+    Parameters
+    ----------
+    values : sequence of value-like
+        Signed or unsigned integer values.
+    constants : sequence of int
+        As many integer constants as ``values``, any sign.
+    width : int or None
+        ``None`` for the exact result (the smallest width of the result's
+        signedness that holds the range of the sum over every input value);
+        otherwise the result's width, ``>= 1``: the sum modulo ``2**width``,
+        the same bits as assigning the exact sum to a signal of that width.
+
+    Returns
+    -------
+    :class:`~amaranth.hdl.Value`
+        Signed if any value is signed or any constant negative, else
+        unsigned.  Combinational, latency 0.
+
+    Raises
+    ------
+    TypeError
+        If a constant is not an integer.
+    ValueError
+        If ``values`` and ``constants`` differ in length, or ``width`` is not a
+        positive integer.
+    """
+    values = [Value.cast(v) for v in values]
+    constants = [_check_constant(c) for c in constants]
+    if len(values) != len(constants):
+        raise ValueError(f"Need one constant per value, not {len(constants)} constants for "
+                         f"{len(values)} values")
+    if width is not None and (not isinstance(width, int) or isinstance(width, bool)
+                              or width < 1):
+        raise ValueError(f"Width must be a positive integer, not {width!r}")
+    is_signed = any(v.shape().signed or c < 0 for v, c in zip(values, constants))
+    pairs = [(v, c) for v, c in zip(values, constants) if c and len(v)]
+    if width is None:
+        lo = hi = 0
+        for v, c in pairs:
+            vlo, vhi = value_bounds(v)
+            lo += min(vlo * c, vhi * c)
+            hi += max(vlo * c, vhi * c)
+        if is_signed:
+            width = max((~lo).bit_length() if lo < 0 else lo.bit_length(),
+                        (~hi).bit_length() if hi < 0 else hi.bit_length()) + 1
+        else:
+            width = max(hi.bit_length(), 1)
+    shape = Shape(width, is_signed)
+    # (shift, sign, value); digits at or above ``width`` add nothing modulo 2**width.
+    terms = sorted(((s, d, v) for v, c in pairs for s, d in _adder_digits(c) if s < width),
+                   key=lambda t: t[0])
+    if not terms:
+        return Const(0, shape)
+    low = terms[0][0]
+    n = width - low
+    if len(terms) <= 2:
+        # One adder at most: plain Amaranth arithmetic (exact; a cycle simulator
+        # sign-extends each operand in one operation), wrapped or extended to n bits.
+        (d0, v0), *rest = [(d, v << (s - low) if s > low else v) for s, d, v in terms]
+        acc = v0 if d0 > 0 else -v0
+        for d1, v1 in rest:
+            acc = v1 - v0 if d0 < 0 < d1 else acc + v1 if d1 > 0 else acc - v1
+        if len(acc) > n:
+            acc = acc[:n]
+        elif len(acc) < n:
+            acc = _extend(acc, n)
+    else:
+        # A flat sum modulo 2**n: every term extended once to n bits, every partial
+        # sum n bits wide (a chain of widening partial sums costs more LUTs).
+        def term(s, v):
+            return Cat(Const(0, s - low), _extend(v, n - s + low)) if s > low \
+                else _extend(v, n)
+
+        plus = [term(s, v) for s, d, v in terms if d > 0]
+        minus = [term(s, v) for s, d, v in terms if d < 0]
+        acc = plus[0] if plus else (Const(0, n) - minus.pop(0))[:n]
+        for t in plus[1:]:
+            acc = (acc + t)[:n]
+        for t in minus:
+            acc = (acc - t)[:n]
+    if low:
+        acc = Cat(Const(0, low), acc)
+    if acc.shape() == shape:
+        return acc
+    return acc.as_signed() if is_signed else acc.as_unsigned()
+
+
+def const_multiply(value, constant, width=None):
+    """``value * constant`` from shifts and adds: :func:`const_dot` of one term.
+
+    ``constant`` is recoded into signed digits (:func:`csd_digits`): ``7 v =
+    8 v - v`` (one adder), ``3 v = 2 v + v``, ``5 v = 4 v + v``, ``6 v = (2 v +
+    v) << 1``; a power of two is a shift, ``1`` a wire, ``0`` the constant 0.
+
+    Parameters
+    ----------
+    value : value-like
+        Signed or unsigned integer value.
+    constant : int
+        Integer constant, any sign.
+    width : int or None
+        ``None`` for the exact product; otherwise the result's width, ``>= 1``
+        (the product modulo ``2**width``).
+
+    Returns
+    -------
+    :class:`~amaranth.hdl.Value`
+        Signed if ``value`` is signed or ``constant`` negative, else unsigned;
+        exact (by default) for every value of ``value``'s shape.
+        Combinational, latency 0.
+
+    Raises
+    ------
+    TypeError
+        If ``constant`` is not an integer.
+    ValueError
+        If ``width`` is not a positive integer.
+    """
+    return const_dot([value], [constant], width)

@@ -21,8 +21,9 @@ sim``).  Throughput: one pixel per clock; each vertical pass flushes its last
 rows in the vertical blanking after the frame (8 rows in all: keep at least
 10 lines of blanking).  Minimum frame width: :attr:`min_width` (the ridge
 loop).  Multipliers: six tensor products (registered operands and
-products), the ridge estimator's (see :mod:`hdl.ridge`), and the constant taps
-of the FIR passes.
+products) and the ridge estimator's (see :mod:`hdl.ridge`); every multiply by a
+mask tap (temporal, spatial, tensor and velocity masks) is built from shifts and
+adds (:func:`~hdl.fixed.const_dot`), no DSP block.
 """
 
 from amaranth.hdl import Module, signed
@@ -34,7 +35,7 @@ from golden.stages import TENSOR_PAIRS
 from .chain import connect_chain
 from .derivatives import derivative_layout
 from .fir import FIR1D
-from .fixed import round_shift, saturate
+from .fixed import const_dot, round_shift, saturate
 from .frame_store import stored_layout
 from .pixel import pixel_signature
 from .pixel_map import PixelMap
@@ -96,7 +97,7 @@ class FlowPipeline(wiring.Component):
 
         def temporal(d):
             sets = [d] if cfg.derivative_sets == 1 else [d[k] for k in range(len(ttaps))]
-            return [saturate(sum(t * s[ch] for t, s in zip(ttaps, sets) if t), cfg.temporal_bits)
+            return [saturate(const_dot([s[ch] for s in sets], ttaps), cfg.temporal_bits)
                     for ch in CHANNELS]
 
         blocks = []
@@ -134,8 +135,8 @@ class FlowPipeline(wiring.Component):
         blocks.append(("velocity_xwin", HorizontalWindow(rl, K, W)))
         blocks.append(("velocity_x", PixelMap(
             data.ArrayLayout(rl, K), vx_shape,
-            lambda w: {"u": sum(t * w[k].u for k, t in enumerate(vt) if t),
-                       "v": sum(t * w[k].v for k, t in enumerate(vt) if t),
+            lambda w: {"u": const_dot([w[k].u for k in range(K)], vt),
+                       "v": const_dot([w[k].v for k in range(K)], vt),
                        "valid": w[c].valid})))
         blocks.append(("velocity_ywin", VerticalWindow(vx_shape, K, W, H)))
         B = cfg.border
@@ -143,9 +144,9 @@ class FlowPipeline(wiring.Component):
         def output(w, pos):
             inside = ((pos.x >= B) & (pos.y >= B) & (pos.x + B < pos.width)
                       & (pos.y + B < pos.height))
-            return {"u": round_shift(sum(t * w[k].u for k, t in enumerate(vt) if t),
+            return {"u": round_shift(const_dot([w[k].u for k in range(K)], vt),
                                      cfg.output_shift),
-                    "v": round_shift(sum(t * w[k].v for k, t in enumerate(vt) if t),
+                    "v": round_shift(const_dot([w[k].v for k in range(K)], vt),
                                      cfg.output_shift),
                     "valid": w[c].valid & inside}
         blocks.append(("velocity_y", PixelMap(data.ArrayLayout(vx_shape, K), flow_layout(cfg),

@@ -18,7 +18,8 @@ accepted after a reset).
 Latency: :attr:`latency` clocks at full rate (2 pre-loop stages, the loop,
 the output register, and the input skid buffer).  Throughput: one pixel per
 clock.  Multiplies are registered on both sides (operands and products) so
-that Yosys can map them to DSP48 / MULT18X18 blocks.
+that Yosys can map them to DSP48 / MULT18X18 blocks; the constant multiply of
+the ridge term K (:func:`ridge_k`) is built from shifts and adds instead.
 
 Fixed-point formats: T signed 16 bit (3 fraction bits); thetaN s4.4; RSS 34
 bit; K unsigned 16 bit; A1, A2 18 bit; det 36 bit; numerators 34 bit; raw
@@ -30,10 +31,12 @@ from amaranth.lib import data, fifo, wiring
 from amaranth.lib.wiring import In, Out
 
 from .divider import FlowDivider
+from .fixed import const_multiply
 from .pixel import pixel_signature
 from .skid_buffer import SkidBuffer
 
-__all__ = ["RidgeFlow", "tensor_layout", "raw_flow_layout", "loop_latency", "min_width"]
+__all__ = ["RidgeFlow", "tensor_layout", "raw_flow_layout", "loop_latency", "min_width",
+           "ridge_k"]
 
 #: Write-to-read latency of the feedback FIFO (lib.fifo.SyncFIFOBuffered), in clocks.
 FIFO_LATENCY = 3
@@ -48,6 +51,39 @@ def loop_latency(cfg) -> int:
 def min_width(cfg) -> int:
     """Narrowest frame the row feedback loop supports."""
     return loop_latency(cfg) + FIFO_LATENCY
+
+
+def ridge_k(rss, cfg):
+    """The ridge term ``K = min((max(rss, 0) * mul) >> shift, k_max)``, ``(mul, shift) =
+    cfg.k_scale``, exactly as :func:`golden.ridge.ridge_flow_fixed` computes it.
+
+    No multiplier: the product is built from shifts and adds
+    (:func:`~hdl.fixed.const_multiply`; paper: ``73 r = 64 r + 8 r + r``), and only
+    its low ``shift + k_max.bit_length()`` bits, all that an unclamped K needs.
+    The clamp compares ``max(rss, 0)`` with the constant ``ceil((k_max + 1) *
+    2**shift / mul)`` (``K > k_max`` exactly when ``max(rss, 0)`` reaches it), in
+    parallel with the adders instead of after them.
+
+    Parameters
+    ----------
+    rss : value-like
+        The residual sum of squares, a signed (or unsigned) integer.
+    cfg : golden.config.FlowConfig
+
+    Returns
+    -------
+    :class:`~amaranth.hdl.Value`
+        K, ``unsigned(max(k_max.bit_length(), 1))``.  Combinational, latency 0.
+    """
+    mul, shift = cfg.k_scale
+    kmax = cfg.k_max
+    kbits = max(kmax.bit_length(), 1)
+    rss = Value.cast(rss)
+    # max(rss, 0), unsigned: the sign bit clears the others (no comparator).
+    r = Mux(rss[-1], 0, rss[:-1]) if rss.shape().signed else rss
+    limit = -(-((kmax + 1) << shift) // mul)
+    kraw = const_multiply(r, mul, width=shift + kbits)[shift:]
+    return Mux(r >= limit, Const(kmax, kbits), kraw)
 
 
 def tensor_layout(cfg):
@@ -110,7 +146,6 @@ class RidgeFlow(wiring.Component):
         cfg = self.config
         f, fn = cfg.flow_frac_bits, cfg.neighbour_frac_bits
         flow_bits = cfg.intervals["flow"].bits
-        mul, shift = cfg.k_scale
 
         m.submodules.skid = skid = SkidBuffer(self.i.payload.shape())
         wiring.connect(m, wiring.flipped(self.i), skid.i)
@@ -243,11 +278,8 @@ class RidgeFlow(wiring.Component):
         # L5: K
         st5 = carry(st4, 5, drop=("gate",))
         T_5 = group_list(T_4, "t_l5", live=(0, 1, 4, 5))
-        kmax = cfg.k_max
-        kraw = (Mux(rss < 0, 0, rss).as_unsigned() * mul) >> shift
-        kval = Mux(kraw > kmax, kmax, kraw)
-        k = reg(Mux(st4["gate"], kval, 0) if cfg.ridge else Const(0, 1), "k",
-                unsigned(max(kmax.bit_length(), 1)))
+        k = reg(Mux(st4["gate"], ridge_k(rss, cfg), 0) if cfg.ridge else Const(0, 1), "k",
+                unsigned(max(cfg.k_max.bit_length(), 1)))
         # L6: A1, A2
         st6 = carry(st5, 6)
         T_6 = group_list(T_5, "t_l6", live=(4, 5))

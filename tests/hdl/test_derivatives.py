@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+from amaranth.back import rtlil
 
 from golden.config import CONFIGS
+from hdl.derivatives import Derivatives
 from sim.stage_run import run_stage
 
 
@@ -37,3 +39,9 @@ def test_der_with_numpy_frame_store_model_equals_on_chip_store():
     b, got_b = run_stage("der", frames, CONFIGS["paper"], stall=0.3, seed=1)
     assert a["mismatches"] == 0 and b["mismatches"] == 0
     assert all((got_a[n] == got_b[n]).all() for n in range(4, 6))
+
+
+@pytest.mark.parametrize("cfg", ["paper", "improved"])
+def test_no_multiplier_cells(cfg):
+    """The derivative taps (paper: +-1, +-8; improved: +-17, +-136) are shifts and adds."""
+    assert "cell $mul " not in rtlil.convert(Derivatives(CONFIGS[cfg], 16, 8))

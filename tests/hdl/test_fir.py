@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+from amaranth.back import rtlil
 from amaranth.hdl import signed, unsigned
 from amaranth.lib import data
 
@@ -84,6 +85,12 @@ CASES = [
     ([1, -3, 1], signed(8), 1, 8, (-128, 128), [(6, 4)]),                  # negative halves
     ([3], signed(6), 1, 5, (-32, 32), [(4, 3)]),                           # one tap
     ([1, 6, 15, 20, 15, 6, 1], unsigned(8), 6, 8, (0, 256), [(16, 12)]),   # 7 taps, 255 -> 127
+    ([3, 3, 4, 3, 3], signed(9), 2, 11, (-256, 256), [(8, 5)]),            # paper spatial
+    ([5, 6, 5], signed(14), 3, 15, (-8192, 8192), [(7, 4)]),               # paper tensor
+    ([1, 2, 2, 4, 4, 4, 4, 4, 2, 2, 1], signed(18), 5, 18, (-1 << 17, 1 << 17),
+     [(13, 12), (3, 2)]),                                                  # improved tensor
+    ([-7, 0, 5, 16, -1, 73, -6], unsigned(8), 2, 12, (0, 256), [(9, 6)]),  # mixed constants
+    ([-7, 0, 5, 16, -1, 73, -6], signed(6), 0, 10, (-32, 32), [(9, 6)]),
 ]
 
 
@@ -144,12 +151,15 @@ def test_ranges_and_ports():
     assert [(r.lo, r.hi) for r in fir.out_ranges] == [(-255, 255)]
     fir = FIR1D([1, 4, 6, 4, 1], unsigned(8), 4, 8, "y", max_width=640, max_height=480)
     assert fir.can_saturate                       # 255 rounds to 255 > 127
-    assert fir.latency == 9 and fir.taps == 5
+    assert fir.sum_levels == 3                    # 5 products + rounding constant
+    assert fir.latency == 11 and fir.taps == 5
     assert fir.o.payload.data.shape() == signed(8)
     assert len(fir.width) == 10 and len(fir.height) == 9
     fir = FIR1D([1, 2, 1], DERIV, 2, 9, "x")
     assert fir.out_shape == data.StructLayout({"x": signed(9), "y": signed(9), "t": signed(9)})
-    assert fir.latency == 5
+    assert fir.sum_levels == 2 and fir.latency == 6
+    assert FIR1D([0, 4, 0], DERIV, 0, 9, "x").sum_levels == 1
+    assert FIR1D([1] * 11, DERIV, 5, 9, "y", 64, 48).latency == 12 + 2 + 4
     fir = FIR1D([1, 2, 1], TENSOR, 2, 12, "y", 64, 48)
     assert fir.out_shape == data.ArrayLayout(signed(12), 6)
 
@@ -189,3 +199,28 @@ def test_errors():
     with pytest.raises(ValueError, match=r"^Output range \[0, 255\] does not fit in signed\(8\); "
                                          r"use saturate=True or a wider output$"):
         FIR1D([1, 2, 1], u8, 2, 8, saturate=False)
+
+
+@pytest.mark.parametrize("in_shape", [unsigned(8), signed(6)])
+@pytest.mark.parametrize("direction", ["x", "y"])
+def test_constant_taps_at_the_extremes(in_shape, direction):
+    """Shift-and-add products of negative, zero, power-of-two and odd taps, on the
+    extreme input values (where a sign extension or a carry would go wrong)."""
+    coeffs = [-7, 0, 5, 16, -1, 73, -6]
+    lo = -(1 << (in_shape.width - 1)) if in_shape.signed else 0
+    hi = (1 << (in_shape.width - 1)) - 1 if in_shape.signed else (1 << in_shape.width) - 1
+    rng = np.random.default_rng(21)
+    frames = [rng.choice([lo, lo + 1, -1 if in_shape.signed else 1, 0, hi - 1, hi],
+                         (6, 9)).tolist() for _ in range(2)]
+    for shift, out_bits in ((0, 16), (3, 8)):
+        got = rtl_fir(frames, coeffs, in_shape, shift, out_bits, direction, seed=2)
+        assert got == ref_fir(frames, coeffs, shift, out_bits, direction)
+
+
+def test_no_multiplier_cells():
+    """The constant taps are shifts and adds: no $mul cell for Yosys to map to a DSP."""
+    fir = FIR1D([-7, 0, 5, 16, -1, 73, -6], TENSOR, 3, 16, "y", max_width=16, max_height=8)
+    text = rtlil.convert(fir)
+    assert "cell $mul " not in text
+    # -7 = 1 - 8 and -6 = 2 - 8: a subtraction each, -1 a negation, per channel.
+    assert text.count("cell $sub ") >= 6 * 2 and text.count("cell $neg ") >= 6

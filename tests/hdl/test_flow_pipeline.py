@@ -3,8 +3,10 @@
 import cv2
 import numpy as np
 import pytest
+from amaranth.back import rtlil
 
 from golden.config import CONFIGS
+from hdl.flow_pipeline import FlowPipeline
 from sim.stage_run import run_stage
 
 
@@ -33,3 +35,12 @@ def test_ofc_with_numpy_derivative_store():
     frames = moving_texture(7, 10, 26, seed=3)
     r, _ = run_stage("ofc", frames, CONFIGS["paper"], stall=0.3, seed=4, store="external")
     assert r["mismatches"] == 0 and r["frames"] == 1
+
+
+@pytest.mark.parametrize("cfg", ["paper", "improved"])
+def test_only_variable_multiplies(cfg):
+    """The six tensor products and the solution's 15 products (without the ridge the
+    RSS products are elaborated but unused); every mask tap (temporal, spatial,
+    tensor, velocity) and the ridge term's constant are shifts and adds."""
+    text = rtlil.convert(FlowPipeline(CONFIGS[cfg], 32, 16))
+    assert text.count("cell $mul ") == 6 + 15

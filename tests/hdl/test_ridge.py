@@ -1,12 +1,16 @@
 """RidgeFlow against golden.ridge.ridge_flow_fixed, bit for bit, with stalls."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
-
+from amaranth.back import rtlil
+from amaranth.hdl import Module, Signal, signed
+from amaranth.sim import Simulator
 
 from golden.config import CONFIGS
 from golden.ridge import ridge_flow_fixed
-from hdl.ridge import RidgeFlow
+from hdl.ridge import RidgeFlow, ridge_k
 from sim.pysim_stream import frames_to_payloads, payloads_to_frames, run_stream
 
 
@@ -71,3 +75,37 @@ def test_min_width_is_checked():
     assert dut.min_width == 24
     with pytest.raises(ValueError, match="max_width must be at least 24"):
         RidgeFlow(cfg, 16, 8)
+
+
+@pytest.mark.parametrize("k_max", [None, 1000, 0])
+def test_ridge_k_exact_at_the_clamp(k_max):
+    """K from shifts and adds and the clamp from a compare on RSS, against the formula
+    of golden.ridge; around the clamp's threshold, both ends of the range, at random."""
+    cfg = CONFIGS["paper"] if k_max is None else replace(CONFIGS["paper"], k_max=k_max)
+    mul, shift = cfg.k_scale
+    bits = cfg.intervals["rss"].bits
+    m = Module()
+    rss = Signal(signed(bits))
+    k = Signal(ridge_k(rss, cfg).shape())
+    m.d.comb += k.eq(ridge_k(rss, cfg))
+    edge = -(-((cfg.k_max + 1) << shift) // mul)
+    lo, hi = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+    rng = np.random.default_rng(7)
+    values = [lo, lo + 1, -1, 0, 1, 2, hi - 1, hi, *range(edge - 40, edge + 40),
+              *(int(x) for x in rng.integers(lo, hi, 300, endpoint=True)),
+              *(int(x) for x in rng.integers(0, 3 * edge, 300))]
+
+    async def bench(ctx):
+        for x in values:
+            ctx.set(rss, x)
+            assert ctx.get(k) == min((max(x, 0) * mul) >> shift, cfg.k_max), x
+
+    sim = Simulator(m)
+    sim.add_testbench(bench)
+    sim.run()
+
+
+def test_ridge_multipliers_are_the_variable_ones():
+    """15 variable multiplies (T and thetaN products, A1*A2, T5*A2, T6*A1); K has none."""
+    text = rtlil.convert(RidgeFlow(CONFIGS["paper"], 32, 8))
+    assert text.count("cell $mul ") == 15
