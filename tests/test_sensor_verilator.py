@@ -1,6 +1,6 @@
 """The whole sensor in Verilator with the C++ AXI4 memory (``ridgeflow sim --stage sensor``).
 
-One small sensor (96x48 frames: rows of at least about 80 pixels leave the
+One small sensor (128x48 frames: rows of at least about 100 pixels leave the
 obstacle pipeline time for its per-row solver, so the sensor keeps one pixel per
 clock) is built once into ``build/verilator`` (cached like the other models:
 about 20-60 s the first time, nothing afterwards); each run of 9 Yosemite frames
@@ -20,7 +20,7 @@ needs_tools = pytest.mark.skipif(
     not all(shutil.which(t) for t in ("verilator", "g++", "make")),
     reason="verilator, g++ or make missing")
 
-RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "96x48",
+RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "128x48",
        "--frames", "0:9", "--json", "--quiet"]
 
 
@@ -38,7 +38,7 @@ def test_sensor_bit_exact(capsys, argv):
     rc, r = sensor_json(capsys, *argv)
     assert r["mismatches"] == 0 and rc == 0, r["first_mismatches"]
     assert r["frames"] == 3 and r["startup_frames"] == 6 and r["input_frames"] == 9
-    assert r["pixels"] == 9 * 96 * 48 and r["errors"] == []
+    assert r["pixels"] == 9 * 128 * 48 and r["errors"] == []
     assert r["registers"]["frames_in"] == r["registers"]["frames_flow"] == 9
     if r["has_mask"]:
         assert r["mask_mismatches"] == 0 and r["mask_frames"] == 9
