@@ -45,10 +45,10 @@ class RowSolver(wiring.Component):
     and speed sums; rows without floor: ``beta`` from the previous frame's
     ``rho``), and an end step (``rho`` and ``K`` of the frame).
 
-    Latency: a floor row's results and next gate are ready about
-    ``85 + 4 * 13`` clocks after its sums (three divisions of 20, 24 and 13
-    quotient bits, 17 products); a frame's estimates about 60 clocks after its
-    last row.  Throughput: one row at a time; the input side waits for the
+    Latency: a floor row's results and next gate are ready about 90 clocks
+    after its sums (three divisions of 20, 24 and 13 quotient bits, about 17
+    products and the hand-overs); a frame's estimates about 60 clocks after
+    its last row.  Throughput: one row at a time; the input side waits for the
     gates, so rows narrower than the solver's step time run below one pixel per
     clock (the output stays exact).
 
