@@ -194,7 +194,10 @@ def const_dot(values, constants, width=None):
     lowest shift up), then subtractions.  A power-of-two constant is a shift,
     ``1`` a wire, ``0`` no term at all; ``7 v = 8 v - v`` costs one adder.
     Low bits that are zero in every term (the common power-of-two factor of the
-    constants) are wired, not added.  One or two terms (one adder at most: a
+    constants) are wired, not added.  Values whose constants have the same
+    magnitude of more than one digit are added or subtracted first and
+    multiplied once (``17 a - 136 b + 136 d - 17 e = 17 (a - e) + 136 (d -
+    b)``).  One or two terms (one adder at most: a
     multiply by any constant of two signed digits) are plain Amaranth
     arithmetic, which a cycle simulator evaluates with one sign extension per
     operand; more terms are a flat sum modulo ``2**width``, every term extended
@@ -251,6 +254,21 @@ def const_dot(values, constants, width=None):
                         (~hi).bit_length() if hi < 0 else hi.bit_length()) + 1
         else:
             width = max(hi.bit_length(), 1)
+    # Values whose constants have the same magnitude of several digits are added (or
+    # subtracted) first and multiplied once: 17 a - 17 b = 17 (a - b).
+    groups = {}
+    for v, c in pairs:
+        groups.setdefault(abs(c), []).append((v, c))
+    grouped = any(len(g) > 1 and len(csd_digits(m)) > 1 for m, g in groups.items())
+    if grouped:
+        pairs = []
+        for m, g in groups.items():
+            if len(g) > 1 and len(csd_digits(m)) > 1:
+                g = sorted(g, key=lambda vc: vc[1] < 0)     # a positive one first
+                lead = g[0][1]
+                pairs.append((const_dot([v for v, _ in g], [c // lead for _, c in g]), lead))
+            else:
+                pairs += g
     shape = Shape(width, is_signed)
     # (shift, sign, value); digits at or above ``width`` add nothing modulo 2**width.
     terms = sorted(((s, d, v) for v, c in pairs for s, d in _adder_digits(c) if s < width),
@@ -259,16 +277,20 @@ def const_dot(values, constants, width=None):
         return Const(0, shape)
     low = terms[0][0]
     n = width - low
-    if len(terms) <= 2:
-        # One adder at most: plain Amaranth arithmetic (exact; a cycle simulator
-        # sign-extends each operand in one operation), wrapped or extended to n bits.
+    if len(terms) <= 2 or grouped:
+        # One adder at most, or terms that are expressions (the grouped sums, which a
+        # copy of their sign bit would copy whole): plain Amaranth arithmetic, every
+        # partial sum wrapped to n bits (a cycle simulator sign-extends an operand in
+        # one operation).
         (d0, v0), *rest = [(d, v << (s - low) if s > low else v) for s, d, v in terms]
-        acc = v0 if d0 > 0 else -v0
-        for d1, v1 in rest:
-            acc = v1 - v0 if d0 < 0 < d1 else acc + v1 if d1 > 0 else acc - v1
-        if len(acc) > n:
-            acc = acc[:n]
-        elif len(acc) < n:
+
+        def wrap(x):
+            return x[:n] if len(x) > n else x   # a narrower sum is exact and keeps its sign
+
+        acc = wrap(v0 if d0 > 0 else -v0)
+        for k, (d1, v1) in enumerate(rest):
+            acc = wrap(v1 - v0 if k == 0 and d0 < 0 < d1 else acc + v1 if d1 > 0 else acc - v1)
+        if len(acc) < n:
             acc = _extend(acc, n)
     else:
         # A flat sum modulo 2**n: every term extended once to n bits, every partial

@@ -219,6 +219,10 @@ def test_const_multiply_builds_no_multiplier():
     ((signed(4), signed(4), signed(4)), (-1, -2, -4)),
     ((unsigned(4), unsigned(4)), (0, 0)),
     ((signed(3), signed(3), signed(3)), (2, 4, 2)),
+    # Equal magnitudes of several digits are grouped: 17 (a - e) + 136 (d - b).
+    ((unsigned(3), unsigned(3), unsigned(3), unsigned(3), unsigned(3)), (17, -136, 0, 136, -17)),
+    ((signed(3), unsigned(2), signed(4), signed(2)), (-3, -3, 3, 5)),
+    ((signed(4), signed(4), signed(4)), (-7, -7, -7)),
 ])
 def test_const_dot(shapes, constants):
     sigs = [Signal(s) for s in shapes]
@@ -230,6 +234,9 @@ def test_const_dot(shapes, constants):
                 tuple(max(all_values(s)) for s in shapes)]
     is_signed = any(s.signed for s in shapes) or any(c < 0 for c in constants)
     assert exact.shape().signed == is_signed and narrow.shape().signed == is_signed
+    lo = sum(min(c * min(all_values(s)), c * max(all_values(s))) for s, c in zip(shapes, constants))
+    hi = sum(max(c * min(all_values(s)), c * max(all_values(s))) for s, c in zip(shapes, constants))
+    assert len(exact) == (gold.signed_bits_for(lo, hi) if is_signed else max(hi.bit_length(), 1))
     for vec, (g, n) in zip(vectors, evaluate(sigs, [exact, narrow], vectors)):
         want = sum(x * c for x, c in zip(vec, constants))
         assert g == want and n == wrap(want, 4, is_signed), vec
