@@ -71,7 +71,8 @@ class FIR1D(wiring.Component):
 
     Pipeline (all stages share one clock enable, ``ce = ~o.valid | o.ready``):
     the window, a registered multiply stage (one product per non-zero
-    coefficient and channel, a DSP block each), an adder tree of
+    coefficient and channel, shifts and adds of the coefficient's signed
+    digits, :func:`~hdl.fixed.const_multiply`: no DSP block), an adder tree of
     :attr:`sum_levels` registered levels (:func:`~hdl.adder_tree.pipelined_sum`:
     the products and the rounding constant added in pairs, every adder a carry
     chain; one flat sum of many terms would become a carry-save tree that
