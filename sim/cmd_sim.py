@@ -173,16 +173,7 @@ def run_sim(args):
         raise CLIError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")
     h, w = frames[0].shape
-    if args.stage != "der":
-        from hdl.ridge import min_width
-        min_w = min_width(cfg)
-        if w < min_w:
-            raise CLIError(f"frames {w} pixels wide are narrower than the flow pipeline's "
-                           f"minimum width {min_w}")
-    max_size = (args.max_width or w, args.max_height or h)
-    if max_size[0] < w or max_size[1] < h:
-        raise CLIError(f"--max-width/--max-height {max_size[0]}x{max_size[1]} are smaller "
-                       f"than the {w}x{h} frames")
+    _, _, max_size = _check_size(args, cfg, frames, flow=args.stage != "der")
     bar = None
     if not args.quiet:
         bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
@@ -219,14 +210,15 @@ def run_sim(args):
     return 1 if result["mismatches"] else 0
 
 
-def _check_size(args, cfg, frames):
-    """(w, h, max size) of the frames, checked as for the flow stage."""
-    from hdl.ridge import min_width
+def _check_size(args, cfg, frames, flow=True):
+    """(w, h, max size) of the frames; ``flow``: also the flow pipeline's minimum width."""
     h, w = frames[0].shape
-    min_w = min_width(cfg)
-    if w < min_w:
-        raise CLIError(f"frames {w} pixels wide are narrower than the flow pipeline's "
-                       f"minimum width {min_w}")
+    if flow:
+        from hdl.ridge import min_width
+        min_w = min_width(cfg)
+        if w < min_w:
+            raise CLIError(f"frames {w} pixels wide are narrower than the flow pipeline's "
+                           f"minimum width {min_w}")
     max_size = (args.max_width or w, args.max_height or h)
     if max_size[0] < w or max_size[1] < h:
         raise CLIError(f"--max-width/--max-height {max_size[0]}x{max_size[1]} are smaller "

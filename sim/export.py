@@ -292,6 +292,20 @@ def _fast_memories():
         rtlil.ModuleEmitter.emit_memory = _ORIGINAL_EMIT_MEMORY
 
 
+_ZERO_INIT = re.compile(
+    r"^  initial begin\n(?:    (?:\\\S+ |[A-Za-z_][\w$]*)\[\d+\] = \d+'[hdb]0+;\n)+  end\n", re.M)
+
+
+def drop_zero_memory_inits(text):
+    """Amaranth's Verilog without the ``initial`` blocks that set a memory to all zeros.
+
+    Block RAMs start at zero without them (and Verilator builds with
+    ``--x-initial 0``); with them Yosys reads, and Verilator compiles, one statement per
+    word (307,200 for the obstacle pipeline's temporal memory at 640x480) and spends
+    most of its time there.  Non-zero initialisers (ROMs) are kept.
+    """
+    return _ZERO_INIT.sub("", text)
+
 def verilog_text(top, name, family="generic", info=None):
     """The Verilog text of ``top`` wrapped by :class:`AXISWrapper`, with the header.
 

@@ -250,6 +250,7 @@ def export_design(top_or_verilog, top_name, out_dir) -> Path:
         path.write_text(src)
         return path
     from amaranth.hdl import UnusedElaboratable
+    from .export import drop_zero_memory_inits
     try:
         from .export import export_verilog
     except ImportError:
@@ -267,19 +268,6 @@ def export_design(top_or_verilog, top_name, out_dir) -> Path:
     path.write_text(drop_zero_memory_inits(verilog.convert(src, name=top_name, emit_src=False)))
     return path
 
-
-_ZERO_INIT = re.compile(
-    r"^  initial begin\n(?:    (?:\\\S+ |[A-Za-z_][\w$]*)\[\d+\] = \d+'[hdb]0+;\n)+  end\n", re.M)
-
-
-def drop_zero_memory_inits(text):
-    """Amaranth's Verilog without the ``initial`` blocks that set a memory to all zeros.
-
-    Block RAMs start at zero without them; with them Yosys reads one statement per
-    word (307,200 for the obstacle pipeline's temporal memory at 640x480) and spends
-    most of its time there.  Non-zero initialisers (ROMs) are kept.
-    """
-    return _ZERO_INIT.sub("", text)
 
 
 def synth_script(verilog_name, top_name, family, edif=True) -> str:

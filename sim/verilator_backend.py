@@ -56,7 +56,7 @@ from typing import Callable
 
 import numpy as np
 
-from .export import LINT_WAIVERS, ToolError, verilog_text
+from .export import LINT_WAIVERS, ToolError, drop_zero_memory_inits, verilog_text
 from .pysim_backend import split_frames
 
 __all__ = ["Model", "Harness", "STAGE_HARNESS", "HARNESS_DIR", "build_model", "run_frames",
@@ -174,11 +174,10 @@ def _save_runtime(runtime, obj_dir):
 #: Version of :func:`verilator_source` (part of the cache key).
 _SOURCE_VERSION = 2
 
-# Yosys' `initial begin mem[0] = 8'h00; ... end`: a memory initialised to all zeros
-# (Amaranth writes one even for `init=[]`).  Verilator compiles it into one statement
-# per word, most of a large frame store's build time; --x-initial 0 gives the same zeros.
-_ZERO_INIT = re.compile(
-    r"^  initial begin\n(?:    (?:\\\S+ |[A-Za-z_][\w$]*)\[\d+\] = \d+'[hdb]0+;\n)+  end\n", re.M)
+# A memory initialised to all zeros (`initial begin mem[0] = 8'h00; ... end`, which
+# Amaranth writes even for `init=[]`) is dropped by sim.export.drop_zero_memory_inits:
+# Verilator compiles it into one statement per word, most of a large frame store's build
+# time; --x-initial 0 gives the same zeros.
 # Amaranth's sync logic: `always @* begin $N = ...; if (rst) begin $N = C; end end` computes
 # the next value, `always @(posedge clk) q <= $N;` stores it.
 _COMB_RESET = re.compile(
@@ -353,7 +352,7 @@ def verilator_source(text):
       each edge, so all of the design ran twice a cycle, and every register kept a
       next-value copy.
     """
-    text = _ZERO_INIT.sub("", text)
+    text = drop_zero_memory_inits(text)
     text = _CONCAT.sub(_replicate_runs, text)
     return _MODULE.sub(lambda m: _fold_resets(_clock_next_values(m.group(0))), text)
 

@@ -359,7 +359,7 @@ def test_flat_breakdown():
 
 
 def test_zero_memory_inits_are_dropped_rom_inits_kept():
-    from sim.synth import drop_zero_memory_inits
+    from sim.export import drop_zero_memory_inits
     text = ("module m;\n  reg [1:0] mem [2:0];\n  initial begin\n    mem[0] = 2'h0;\n"
             "    mem[1] = 2'h0;\n    mem[2] = 2'h0;\n  end\n  reg [3:0] rom [1:0];\n"
             "  initial begin\n    rom[0] = 4'h3;\n    rom[1] = 4'h0;\n  end\nendmodule\n")
