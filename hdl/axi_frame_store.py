@@ -1,7 +1,8 @@
-"""The flow core's frame stores in external memory, behind one AXI4 master port.
+"""The sensor's frame stores in external memory, behind one AXI4 master port.
 
-:class:`ExternalFrameStores` holds both stores of the sensor (camera -> raw
-store -> DER -> derivative store -> OFC) in one memory; each store presents
+:class:`ExternalFrameStores` holds the stores of the sensor (camera -> raw
+store -> DER -> derivative store -> OFC, and, with the obstacle pipeline,
+its spatial majority -> history store -> temporal vote) in one memory; each store presents
 the interface of :class:`~hdl.frame_store.OnChipFrameStore` (input ``*_i`` of
 the current frame, output ``*_o`` of :func:`~hdl.frame_store.stored_layout`:
 ``data[0]`` the oldest stored frame ... ``data[depth - 1]`` the previous one,
@@ -18,6 +19,8 @@ without gaps from the slot's start; slot sizes are rounded up to 4 KB::
     base_raw + s * slot_raw   s = 0 .. raw_depth      raw frames, 1 byte per pixel
     base_der + s * slot_der   s = 0 .. der_depth      derivative sets, 4 bytes per pixel
                                                       (gx, gy, gt, 0: the 24-bit set padded)
+    base_hist + s * slot_hist s = 0 .. hist_depth     vote history (majority pixels),
+                                                      1 byte per pixel, after the others
 
 Frame ``n`` of a store (counted from its first frame) is written to slot
 ``n mod (depth + 1)``, while the store's read channel ``k`` (``k = 1 ..
@@ -31,11 +34,14 @@ beat, if partial, is written with only its pixels' byte strobes set.
 Channels and ordering
 ---------------------
 Six read channels by default (raw t-1 .. t-4: ``ARID`` 0..3, der t-1 .. t-2:
-``ARID`` 4..5), each with a prefetch FIFO of ``prefetch_bursts`` bursts; a
-channel requests a burst only when its FIFO has room for it besides the bursts
-already requested, so the read data is never held (``RREADY`` = 1) and the
-outstanding reads are bounded by the FIFOs (``prefetch_bursts`` per channel).
-Two write channels (raw: ``AWID`` 0, der: ``AWID`` 1) with a write buffer of
+``ARID`` 4..5; the history store's follow), each with a prefetch FIFO of
+``prefetch_bursts`` bursts, all of them regions of one memory
+(:class:`~hdl.shared_read_buffer.SharedReadBuffer`: at 256 bits a FIFO of
+its own would take 8 RAMB16 whatever its depth); a channel requests a burst
+only when its FIFO has room for it besides the bursts already requested, so
+the read data is never held (``RREADY`` = 1) and the outstanding reads are
+bounded by the FIFOs (``prefetch_bursts`` per channel).  One write channel
+per store (raw: ``AWID`` 0, der: ``AWID`` 1, hist: 2) with a write buffer of
 ``write_bursts`` bursts each, issuing full bursts as soon as they are
 buffered and a final partial burst at a frame's end.  AR and AW/W are
 arbitrated round robin (:class:`~hdl.axi_arbiter.AXI4Arbiter`).
@@ -143,12 +149,15 @@ store gets the camera's blanking less DER's flush of its last rows (2 rows +
 
 Resources
 ---------
-FIFO memory: ``(6 * prefetch_bursts + 2 * write_bursts) * burst_beats``
-beats of ``data_width`` bits (plus ``data_width / 8`` strobe bits per write
-beat): 448 beats with the defaults (14.3 KB at 256 bits), in block RAM; logic:
-8 burst counters, the lane multiplexers of the stores (``data_width / 8``
-8-bit lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier
-(``width * height``).
+FIFO memory: the read FIFOs in one memory of ``readers * prefetch_bursts *
+burst_beats`` beats of ``data_width`` bits (384 with the defaults: 4 RAMB16
+at 128 bits, 8 at 256 on Virtex-4, with two staged beats per channel in
+registers), and one write buffer of ``write_bursts * burst_beats`` beats
+(plus ``data_width / 8`` strobe bits per beat) per store, each in block RAM
+of the bus width (4 RAMB16 at 128 bits, 8 at 256); logic: the burst
+counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
+lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *
+height``).
 
 Status
 ------
@@ -166,11 +175,12 @@ from amaranth.lib.wiring import In, Out
 
 from .axi4 import AXI4Signature, burst_layout, write_beat_layout
 from .axi_arbiter import AXI4Arbiter
-from .burst_reader import BurstReader, read_data_signature
+from .burst_reader import BurstReader
 from .burst_writer import BurstWriter
 from .derivatives import derivative_layout
 from .frame_store import stored_layout
 from .pixel import pixel_layout, pixel_signature
+from .shared_read_buffer import SharedReadBuffer
 from .skid_buffer import SkidBuffer
 
 __all__ = ["ExternalFrameStores", "AxiFrameStore", "slot_bytes"]
@@ -214,7 +224,9 @@ class AxiFrameStore(wiring.Component):
         Pixels per frame (``width * height``).
     ar : Out(stream.Signature(burst_layout(addr_width))).array(depth)
         ``ar[k - 1]``: the read channel of frame t-k.
-    r : In(read_data_signature(data_width)).array(depth)
+    beats : In(stream.Signature(unsigned(data_width))).array(depth)
+        ``beats[k - 1]``: channel t-k's prefetched beats (its region of the
+        :class:`~hdl.shared_read_buffer.SharedReadBuffer`), taken in lockstep.
     aw : Out(stream.Signature(burst_layout(addr_width)))
     w : Out(stream.Signature(write_beat_layout(data_width)))
     b : In(1)
@@ -227,8 +239,6 @@ class AxiFrameStore(wiring.Component):
         previous frame not yet acknowledged).
     sync_error : Out(1)
         Sticky: an input ``sof`` not at the counted frame start.
-    overflow : Out(1)
-        Sticky: a read FIFO overflowed (a memory fault).
     clear : In(1)
         Clears the sticky flags.
     """
@@ -249,7 +259,7 @@ class AxiFrameStore(wiring.Component):
             "o": Out(pixel_signature(stored_layout(shape, depth))),
             "npix": In(range(max_pixels + 1)),
             "ar": Out(stream.Signature(burst_layout(addr_width))).array(depth),
-            "r": In(read_data_signature(data_width)).array(depth),
+            "beats": In(stream.Signature(unsigned(data_width))).array(depth),
             "aw": Out(stream.Signature(burst_layout(addr_width))),
             "w": Out(stream.Signature(write_beat_layout(data_width))),
             "b": In(1),
@@ -257,7 +267,6 @@ class AxiFrameStore(wiring.Component):
             "underrun": Out(depth),
             "write_stall": Out(1),
             "sync_error": Out(1),
-            "overflow": Out(1),
             "clear": In(1),
         })
 
@@ -278,7 +287,7 @@ class AxiFrameStore(wiring.Component):
                              max_beats=self.max_beats)
             m.submodules[f"reader_t{k}"] = rd
             wiring.connect(m, rd.ar, wiring.flipped(self.ar[k - 1]))
-            wiring.connect(m, wiring.flipped(self.r[k - 1]), rd.r)
+            m.d.comb += rd.pop.eq(self.beats[k - 1].valid & self.beats[k - 1].ready)
             readers.append(rd)
         m.submodules.writer = wr = BurstWriter(data_width=self.data_width,
                                                addr_width=self.addr_width, burst_beats=B,
@@ -286,7 +295,6 @@ class AxiFrameStore(wiring.Component):
         wiring.connect(m, wr.aw, wiring.flipped(self.aw))
         wiring.connect(m, wr.w, wiring.flipped(self.w))
         m.d.comb += wr.b.eq(self.b)
-        m.d.comb += self.overflow.eq(Cat(rd.overflow for rd in readers).any())
 
         m.submodules.skid = skid = SkidBuffer(pixel_layout(self._shape))
         wiring.connect(m, wiring.flipped(self.i), skid.i)
@@ -351,14 +359,14 @@ class AxiFrameStore(wiring.Component):
 
         ce = Signal()
         go = Signal()
-        have = Cat(rd.o.valid for rd in readers).all()
+        have = Cat(b.valid for b in self.beats).all()
         m.d.comb += [
             ce.eq(~self.o.valid | self.o.ready),
             go.eq(ce & running & skid.o.valid & have & wr.i.ready),
             skid.o.ready.eq(go),
         ]
-        for rd in readers:
-            m.d.comb += rd.o.ready.eq(go & pop)
+        for b in self.beats:
+            m.d.comb += b.ready.eq(go & pop)
 
         # Write side: the current pixel into its lane of the beat being packed.
         pixel_lane = Cat(cur, Const(0, lane_bits - bits)) if lane_bits > bits else cur
@@ -379,7 +387,7 @@ class AxiFrameStore(wiring.Component):
                 m.d.sync += running.eq(0)
 
         # Output: stored pixels (oldest first) and the current one.
-        stored = [readers[k - 1].o.payload.word_select(lane, lane_bits)[:bits]
+        stored = [self.beats[k - 1].payload.word_select(lane, lane_bits)[:bits]
                   for k in range(D, 0, -1)]
         with m.If(ce):
             m.d.sync += self.o.valid.eq(go)
@@ -392,8 +400,8 @@ class AxiFrameStore(wiring.Component):
         with m.If(self.clear):
             m.d.sync += [self.underrun.eq(0), self.write_stall.eq(0), self.sync_error.eq(0)]
         with m.Else():
-            for k, rd in enumerate(readers):
-                with m.If(waiting & running & ~rd.o.valid):
+            for k, b in enumerate(self.beats):
+                with m.If(waiting & running & ~b.valid):
                     m.d.sync += self.underrun[k].eq(1)
             with m.If(waiting & (~running | ~wr.i.ready)):
                 m.d.sync += self.write_stall.eq(1)
@@ -403,7 +411,7 @@ class AxiFrameStore(wiring.Component):
 
 
 class ExternalFrameStores(wiring.Component):
-    """The raw-frame store and the derivative store of the flow core, on one AXI4 port.
+    """The raw-frame store, the derivative store and the vote history store, on one AXI4 port.
 
     Parameters
     ----------
@@ -415,7 +423,7 @@ class ExternalFrameStores(wiring.Component):
         AXI address width, 12..64; the stores must fit below ``2 ** addr_width``.
     id_width : int
         AXI ID width; enough for one ID per read channel
-        (``raw_depth + der_depth`` IDs).
+        (``raw_depth + der_depth + hist_depth`` IDs).
     base_raw : int
         Byte address of the raw store's slot 0 (4 KB aligned).
     base_der : int or None
@@ -434,6 +442,13 @@ class ExternalFrameStores(wiring.Component):
         Stored frames per store: 4 raw frames (the derivative taps minus one),
         2 derivative sets (``derivative_sets - 1``; 0 leaves the derivative
         store out, for configurations without temporal smoothing).
+    hist_depth : int
+        Frames of the obstacle pipeline's vote history (``temporal_frames -
+        1``; 0, the default: no history store).  Its pixels are
+        ``hist_shape`` (at most 8 bits, one byte each in memory), in slots
+        right after the derivative store's (or the raw store's).
+    hist_shape : shape-like
+        Pixel of the history store (:func:`~hdl.spatial_majority.majority_layout`).
 
     Members
     -------
@@ -445,17 +460,21 @@ class ExternalFrameStores(wiring.Component):
         The derivative sets from :class:`~hdl.derivatives.Derivatives`.
     der_o : Out(pixel_signature(stored_layout(derivative_layout(), der_depth)))
         D(t-2) .. D(t) in lockstep: to :class:`~hdl.flow_pipeline.FlowPipeline`.
+    hist_i, hist_o : with ``hist_depth``
+        The vote's input pixels, and the same with the ``hist_depth`` frames
+        before (:func:`~hdl.frame_store.stored_layout`), to
+        :class:`~hdl.temporal_vote.TemporalVote`.
     width, height : In(range(max + 1))
-        Frame size (both stores), constant while running.
+        Frame size (all stores), constant while running.
     axi : Out(AXI4Signature(addr_width=..., data_width=..., id_width=...))
         AXI4 master.
-    raw_frames, der_frames : Out(16)
+    raw_frames, der_frames, hist_frames : Out(16)
         Frames completely written (and acknowledged) per store.
-    underrun : Out(raw_depth + der_depth)
-        Sticky per read channel: bits 0..3 raw t-1..t-4, bits 4..5 der t-1..t-2.
-    write_stall : Out(2)
-        Sticky per store (bit 0 raw, bit 1 der).
-    sync_error : Out(2)
+    underrun : Out(raw_depth + der_depth + hist_depth)
+        Sticky per read channel, ``ARID`` order: raw t-1..t-4, der t-1.., hist t-1..
+    write_stall : Out(stores)
+        Sticky per store (bit 0 raw, bit 1 der, then hist; ``AWID`` order).
+    sync_error : Out(stores)
         Sticky per store: an input ``sof`` where the pixel count did not expect it.
     axi_error : Out(1)
         Sticky: an error response, an unknown ID, or read data beyond the request.
@@ -465,7 +484,7 @@ class ExternalFrameStores(wiring.Component):
 
     def __init__(self, max_width, max_height, data_width=256, addr_width=32, id_width=4,
                  base_raw=0, base_der=None, burst_beats=16, prefetch_bursts=4, write_bursts=2,
-                 *, raw_depth=4, der_depth=2):
+                 *, raw_depth=4, der_depth=2, hist_depth=0, hist_shape=None):
         for name, v in (("max_width", max_width), ("max_height", max_height)):
             if not isinstance(v, int) or not 1 <= v <= 4096:
                 raise ValueError(f"{name} must be an integer in [1, 4096], not {v!r}")
@@ -477,7 +496,17 @@ class ExternalFrameStores(wiring.Component):
             raise ValueError(f"raw_depth must be a positive integer, not {raw_depth!r}")
         if not isinstance(der_depth, int) or der_depth < 0:
             raise ValueError(f"der_depth must be a non-negative integer, not {der_depth!r}")
-        readers = raw_depth + der_depth
+        if not isinstance(hist_depth, int) or hist_depth < 0:
+            raise ValueError(f"hist_depth must be a non-negative integer, not {hist_depth!r}")
+        if hist_depth:
+            try:
+                hist_bits = Shape.cast(hist_shape).width
+            except TypeError:
+                raise TypeError(f"hist_shape must be a shape-like object, not {hist_shape!r}") \
+                    from None
+            if not 1 <= hist_bits <= 8:
+                raise ValueError(f"hist_shape must be 1 to 8 bits wide, not {hist_bits}")
+        readers = raw_depth + der_depth + hist_depth
         if not isinstance(id_width, int) or not 1 <= id_width <= 16 or 2 ** id_width < readers:
             raise ValueError(f"id_width must be an integer in [1, 16] giving at least "
                              f"{readers} IDs (one per read channel), not {id_width!r}")
@@ -495,9 +524,11 @@ class ExternalFrameStores(wiring.Component):
         self.data_width, self.addr_width, self.id_width = data_width, addr_width, id_width
         self.burst_beats = burst_beats
         self.prefetch_bursts, self.write_bursts = prefetch_bursts, write_bursts
-        self.raw_depth, self.der_depth = raw_depth, der_depth
+        self.raw_depth, self.der_depth, self.hist_depth = raw_depth, der_depth, hist_depth
+        self.hist_shape = hist_shape
         self.slot_raw = slot_bytes(max_width, max_height, 1)
         self.slot_der = slot_bytes(max_width, max_height, 4)
+        self.slot_hist = slot_bytes(max_width, max_height, 1)
         for name, v in (("base_raw", base_raw), ("base_der", base_der)):
             if v is None and name == "base_der":
                 continue
@@ -509,16 +540,21 @@ class ExternalFrameStores(wiring.Component):
         regions = [("raw", base_raw, (raw_depth + 1) * self.slot_raw)]
         if der_depth:
             regions.append(("der", base_der, (der_depth + 1) * self.slot_der))
+        self.base_hist = None
+        if hist_depth:
+            self.base_hist = max(start + size for _, start, size in regions)
+            regions.append(("hist", self.base_hist, (hist_depth + 1) * self.slot_hist))
         for name, start, size in regions:
             if start + size > 2 ** addr_width:
                 raise ValueError(f"the {name} store [{start:#x}, {start + size:#x}) does not fit "
                                  f"in {addr_width} address bits")
-        if len(regions) == 2:
-            (_, a, na), (_, b, nb) = regions
+        if der_depth:
+            (_, a, na), (_, b, nb) = regions[:2]
             if a < b + nb and b < a + na:
                 raise ValueError(f"the raw store [{a:#x}, {a + na:#x}) and the derivative store "
                                  f"[{b:#x}, {b + nb:#x}) overlap")
         self.regions = {name: (start, size) for name, start, size in regions}
+        self.store_names = [name for name, _, _ in regions]
 
         members = {
             "raw_i": In(pixel_signature(unsigned(8))),
@@ -529,19 +565,23 @@ class ExternalFrameStores(wiring.Component):
                 "der_i": In(pixel_signature(derivative_layout())),
                 "der_o": Out(pixel_signature(stored_layout(derivative_layout(), der_depth))),
             })
+        if hist_depth:
+            members.update({
+                "hist_i": In(pixel_signature(hist_shape)),
+                "hist_o": Out(pixel_signature(stored_layout(hist_shape, hist_depth))),
+            })
         members.update({
             "width": In(range(max_width + 1)),
             "height": In(range(max_height + 1)),
             "axi": Out(AXI4Signature(addr_width=addr_width, data_width=data_width,
                                      id_width=id_width)),
-            "raw_frames": Out(16),
         })
-        if der_depth:
-            members["der_frames"] = Out(16)
+        for name in self.store_names:
+            members[f"{name}_frames"] = Out(16)
         members.update({
             "underrun": Out(readers),
-            "write_stall": Out(2 if der_depth else 1),
-            "sync_error": Out(2 if der_depth else 1),
+            "write_stall": Out(len(regions)),
+            "sync_error": Out(len(regions)),
             "axi_error": Out(1),
             "clear": In(1),
         })
@@ -564,10 +604,38 @@ class ExternalFrameStores(wiring.Component):
             stores.append(("der", AxiFrameStore(shape=derivative_layout(), depth=self.der_depth,
                                                 lane_bytes=4, base=self.base_der,
                                                 slot_bytes=self.slot_der, **common)))
+        if self.hist_depth:
+            stores.append(("hist", AxiFrameStore(shape=self.hist_shape, depth=self.hist_depth,
+                                                 lane_bytes=1, base=self.base_hist,
+                                                 slot_bytes=self.slot_hist, **common)))
+        readers = self.raw_depth + self.der_depth + self.hist_depth
         m.submodules.arbiter = arb = AXI4Arbiter(
-            readers=self.raw_depth + self.der_depth, writers=len(stores),
+            readers=readers, writers=len(stores),
             addr_width=self.addr_width, data_width=self.data_width, id_width=self.id_width)
         wiring.connect(m, arb.axi, wiring.flipped(self.axi))
+        # Every read channel's prefetch FIFO, in one memory written from R by RID.
+        # Its channels by falling rate (its fixed priorities): the derivative
+        # channels (4 bytes per pixel) first, then the others (1 byte) in ARID order.
+        m.submodules.prefetch = buf = SharedReadBuffer(
+            channels=readers, data_width=self.data_width,
+            fifo_beats=self.prefetch_bursts * self.burst_beats)
+        R, D = self.raw_depth, self.der_depth
+
+        def channel_of(read_id):
+            if R <= read_id < R + D:
+                return read_id - R
+            return read_id + D if read_id < R else read_id
+
+        arid = self.axi.rid
+        m.d.comb += [
+            buf.w.valid.eq(self.axi.rvalid & (arid < readers)),
+            buf.w.payload.data.eq(self.axi.rdata),
+            buf.clear.eq(self.clear),
+        ]
+        with m.Switch(arid):
+            for k in range(readers):
+                with m.Case(k):
+                    m.d.comb += buf.w.payload.channel.eq(channel_of(k))
 
         # Frame size in pixels, registered (one multiplier, off the pixel path).
         npix = Signal(range(max_pixels + 1))
@@ -581,7 +649,7 @@ class ExternalFrameStores(wiring.Component):
             m.d.comb += [st.npix.eq(npix), st.clear.eq(self.clear)]
             for k in range(st.depth):
                 wiring.connect(m, st.ar[k], arb.ar[rid + k])
-                wiring.connect(m, arb.r[rid + k], st.r[k])
+                wiring.connect(m, buf.o[channel_of(rid + k)], st.beats[k])
                 m.d.comb += self.underrun[rid + k].eq(st.underrun[k])
             rid += st.depth
             wiring.connect(m, st.aw, arb.aw[w_id])
@@ -590,7 +658,6 @@ class ExternalFrameStores(wiring.Component):
                          getattr(self, f"{name}_frames").eq(st.frames),
                          self.write_stall[w_id].eq(st.write_stall),
                          self.sync_error[w_id].eq(st.sync_error)]
-        overflow = Cat(st.overflow for _, st in stores).any()
         m.d.comb += [arb.clear.eq(self.clear),
-                     self.axi_error.eq(arb.error | overflow)]
+                     self.axi_error.eq(arb.error | buf.overflow)]
         return m

@@ -1,27 +1,28 @@
-"""A read channel: a run of beats fetched by bursts into a prefetch FIFO.
+"""A read channel's requests: a run of beats fetched by bursts, with credits.
 
-:class:`BurstReader` reads ``beats`` consecutive data beats starting at a
+:class:`BurstReader` requests ``beats`` consecutive data beats starting at a
 burst-aligned byte address, as bursts of ``burst_beats`` beats (the last one
-shorter when ``beats`` is not a multiple), and offers them in order on ``o``.
-Bursts are requested only while the FIFO has room for a whole burst besides
-what is already requested (credit flow control): the data of every
-outstanding burst has a place in the FIFO, so the read data channel is never
-held (``r`` has no ``ready``), and the number of outstanding bursts is
-bounded by the FIFO: at most ``fifo_beats // burst_beats``.
+shorter when ``beats`` is not a multiple).  The data goes into the channel's
+prefetch FIFO, a region of :class:`~hdl.shared_read_buffer.SharedReadBuffer`
+of ``fifo_beats`` beats; the consumer takes the beats from there and tells
+the reader each one (``pop``).  Bursts are requested only while the FIFO has
+room for a whole burst besides what is already requested and not yet popped
+(credit flow control): the data of every outstanding burst has a place, so
+the read data channel is never held (``RREADY`` = 1), and the number of
+outstanding bursts is bounded: at most ``fifo_beats // burst_beats``.
 
-The requests go to an arbiter (:class:`~hdl.axi_arbiter.ReadArbiter`), which
-gives every reader its own AXI ID and routes the read data back by ``RID``;
+The requests go to an arbiter (:class:`~hdl.axi_arbiter.AXI4Arbiter`), which
+gives every reader its own AXI ID; the read data is routed by ``RID``, and
 bursts of one ID return in order (AXI4), so the FIFO receives the run in order.
 
-Throughput: one beat per clock on ``o`` once the data is in.  A reader keeps
-``fifo_beats - burst_beats`` beats requested ahead of the consumer, which
-covers a round trip (request, memory latency, data) of that many beats at one
-beat per clock, proportionally more at lower consumption rates.
+A reader keeps up to ``fifo_beats - burst_beats`` beats requested ahead of
+the consumer, which covers a round trip (request, memory latency, data) of
+that many beats at one beat per clock, proportionally more at lower
+consumption rates.
 """
 
 from amaranth.hdl import Module, Mux, Signal, unsigned
 from amaranth.lib import stream, wiring
-from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
 from .axi4 import burst_layout
@@ -35,7 +36,7 @@ def read_data_signature(data_width):
 
 
 class BurstReader(wiring.Component):
-    """Fetch runs of beats by bursts into a FIFO.
+    """Request runs of beats by bursts, within the credits of a FIFO of ``fifo_beats``.
 
     Parameters
     ----------
@@ -63,13 +64,8 @@ class BurstReader(wiring.Component):
         Bursts of the run are still to be requested.
     ar : Out(stream.Signature(burst_layout(addr_width)))
         Burst requests: byte address and ``AxLEN``.
-    r : In(read_data_signature(data_width))
-        Read data of this reader's bursts, in order.
-    o : Out(stream.Signature(unsigned(data_width)))
-        The run's beats, in order.
-    overflow : Out(1)
-        Sticky: a beat arrived at a full FIFO (more data than requested: a
-        memory or routing fault; cannot happen with a correct slave).
+    pop : In(1)
+        The consumer took one beat of this channel from the FIFO this clock.
     """
 
     def __init__(self, *, data_width, addr_width, burst_beats, fifo_beats, max_beats):
@@ -90,26 +86,13 @@ class BurstReader(wiring.Component):
             "beats": In(range(max_beats + 1)),
             "busy": Out(1),
             "ar": Out(stream.Signature(burst_layout(addr_width))),
-            "r": In(read_data_signature(data_width)),
-            "o": Out(stream.Signature(unsigned(data_width))),
-            "overflow": Out(1),
+            "pop": In(1),
         })
 
     def elaborate(self, platform):
         m = Module()
         B = self.burst_beats
         burst_bytes = B * self.data_width // 8
-
-        m.submodules.fifo = fifo = SyncFIFOBuffered(width=self.data_width, depth=self.fifo_beats)
-        m.d.comb += [
-            fifo.w_data.eq(self.r.payload),
-            fifo.w_en.eq(self.r.valid),
-            self.o.valid.eq(fifo.r_rdy),
-            self.o.payload.eq(fifo.r_data),
-            fifo.r_en.eq(self.o.ready),
-        ]
-        with m.If(self.r.valid & ~fifo.w_rdy):
-            m.d.sync += self.overflow.eq(1)
 
         remaining = Signal(range(self.max_beats + 1))
         cursor = Signal(self.addr_width)
@@ -124,8 +107,7 @@ class BurstReader(wiring.Component):
             self.ar.payload.len.eq(length - 1),
         ]
         issued = self.ar.valid & self.ar.ready
-        popped = self.o.valid & self.o.ready
-        m.d.sync += reserved.eq(reserved + Mux(issued, length, 0) - popped)
+        m.d.sync += reserved.eq(reserved + Mux(issued, length, 0) - self.pop)
         with m.If(self.start):
             m.d.sync += [cursor.eq(self.addr), remaining.eq(self.beats)]
         with m.Elif(issued):

@@ -52,7 +52,8 @@ from .obstacle_gate import RowGate, obstacle_input_layout, stored_pixel_layout
 from .obstacle_solver import RowSolver
 from .obstacle_threshold import ResidualThreshold, candidate_layout
 from .pixel import pixel_signature
-from .spatial_majority import SpatialMajority
+from .frame_store import stored_layout
+from .spatial_majority import SpatialMajority, majority_layout
 from .temporal_vote import TemporalVote, mask_layout
 
 __all__ = ["ObstaclePipeline", "obstacle_widths", "obstacle_constants"]
@@ -130,6 +131,12 @@ class ObstaclePipeline(wiring.Component):
     width, height : int
         The frame size (elaboration constants).
     params : golden.obstacle.ObstacleParams, optional
+    history : "onchip" or "external"
+        Where the temporal vote keeps its history (:class:`~hdl.temporal_vote.TemporalVote`):
+        on chip (38 RAMB16 at 640x480), or in an external frame store between
+        ``hist_o`` and ``hist_i`` (the sensor's
+        :class:`~hdl.axi_frame_store.ExternalFrameStores`, ``hist_depth =
+        temporal_frames - 1``).
 
     Members
     -------
@@ -148,9 +155,13 @@ class ObstaclePipeline(wiring.Component):
     error : Out(1)
         Sticky: an internal hand-over overflowed (cannot happen with frames of
         the elaboration size).
+    hist_o : Out(pixel_signature(majority_layout())), with ``history="external"``
+        The spatial majority stream, to the history store.
+    hist_i : In(pixel_signature(stored_layout(majority_layout(), temporal_frames - 1)))
+        The same from the history store, with the previous frames' pixels.
     """
 
-    def __init__(self, camera, width, height, params=None):
+    def __init__(self, camera, width, height, params=None, history="onchip"):
         if not isinstance(camera, Camera):
             raise TypeError(f"camera must be a golden.obstacle.Camera, not {camera!r}")
         check_dimension("width", width, minimum=8)
@@ -163,13 +174,23 @@ class ObstaclePipeline(wiring.Component):
                              "(focal length too short for the frame width)")
         self.widths = obstacle_widths(self.model)
         self.consts = obstacle_constants(self.model)
-        super().__init__({
+        if history not in ("onchip", "external"):
+            raise ValueError(f"history must be 'onchip' or 'external', not {history!r}")
+        if history == "external" and self.params.temporal_frames < 2:
+            raise ValueError("an external history needs at least 2 temporal frames")
+        self.history = history
+        members = {
             "i": In(pixel_signature(obstacle_input_layout())),
             "o": Out(pixel_signature(mask_layout())),
             "rho": Out(signed(24)), "speed_k": Out(signed(self.widths["K"])),
             "rho_known": Out(1), "speed_known": Out(1), "estimate": Out(1),
             "error": Out(1),
-        })
+        }
+        if history == "external":
+            members["hist_o"] = Out(pixel_signature(majority_layout()))
+            members["hist_i"] = In(pixel_signature(
+                stored_layout(majority_layout(), self.params.temporal_frames - 1)))
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -204,10 +225,15 @@ class ObstaclePipeline(wiring.Component):
 
         m.submodules.majority = maj = SpatialMajority(
             candidate_layout(), p.spatial_size, p.spatial_min, W, H)
-        m.submodules.vote = vote = TemporalVote(p.temporal_frames, p.temporal_min, W, H)
+        m.submodules.vote = vote = TemporalVote(p.temporal_frames, p.temporal_min, W, H,
+                                                history=self.history)
         wiring.connect(m, thr.o, maj.i)
         m.d.comb += [maj.width.eq(W), maj.height.eq(H)]
-        wiring.connect(m, maj.o, vote.i)
+        if self.history == "external":
+            wiring.connect(m, maj.o, wiring.flipped(self.hist_o))
+            wiring.connect(m, wiring.flipped(self.hist_i), vote.i)
+        else:
+            wiring.connect(m, maj.o, vote.i)
         wiring.connect(m, vote.o, wiring.flipped(self.o))
         m.d.comb += [
             self.rho.eq(solver.rho), self.speed_k.eq(solver.speed_k),

@@ -7,6 +7,10 @@
                                                            `-> obstacle pipeline
                                                                -> FrameValidity -> mask out
 
+(with external stores, the obstacle pipeline's temporal vote keeps its
+history in a third store there: ``temporal_frames - 1`` majority frames of
+one byte per pixel instead of 38 RAMB16 at 640x480)
+
 The frame stores are either :class:`~hdl.axi_frame_store.ExternalFrameStores`
 (one AXI4 master port, frames in external memory: what a 640x480 system
 needs) or the on-chip stores of :mod:`hdl.stage_tops` (small frames).  An
@@ -40,7 +44,7 @@ from .frame_validity import FrameValidity
 from .pixel import pixel_signature
 from .derivatives import derivative_layout
 
-__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor"]
+__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor", "sensor_stores"]
 
 SENSOR_ID = 0x52464C57          # "RFLW"
 
@@ -74,6 +78,27 @@ def registers(max_width, max_height):
 
 
 REGISTERS = registers(640, 480)
+
+
+def sensor_stores(config, max_width, max_height, data_width=256, obstacle_params=None,
+                  obstacles=False):
+    """The sensor's :class:`~hdl.axi_frame_store.ExternalFrameStores` (for its memory map).
+
+    Raw frames, derivative sets and, with the obstacle pipeline
+    (``obstacles``), the temporal vote's history (``temporal_frames - 1``
+    majority frames, one byte per pixel).
+    """
+    from golden.obstacle import ObstacleParams
+    from .axi_frame_store import ExternalFrameStores
+    from .spatial_majority import majority_layout
+    if not isinstance(config, FlowConfig):
+        config = get_config(config)
+    hist = 0
+    if obstacles:
+        hist = (obstacle_params or ObstacleParams()).temporal_frames - 1
+    return ExternalFrameStores(max_width, max_height, data_width=data_width,
+                               der_depth=config.derivative_sets - 1, hist_depth=hist,
+                               hist_shape=majority_layout() if hist else None)
 
 
 class Sensor(wiring.Component):
@@ -123,13 +148,16 @@ class Sensor(wiring.Component):
         if camera is not None:
             from .obstacle import ObstaclePipeline
             from .temporal_vote import mask_layout
-            self.obstacles = ObstaclePipeline(camera, max_width, max_height, obstacle_params)
+            # With external stores the vote's history is one more store there.
+            history = "external" if store == "external" and \
+                (obstacle_params is None or obstacle_params.temporal_frames > 1) else "onchip"
+            self.obstacles = ObstaclePipeline(camera, max_width, max_height, obstacle_params,
+                                              history=history)
             members["mask"] = Out(pixel_signature(mask_layout()))
         if store == "external":
-            from .axi_frame_store import ExternalFrameStores
-            self._stores = ExternalFrameStores(
-                max_width, max_height, data_width=data_width,
-                der_depth=config.derivative_sets - 1)
+            self._stores = sensor_stores(
+                config, max_width, max_height, data_width, obstacle_params,
+                obstacles=self.obstacles is not None and self.obstacles.history == "external")
             members["axi"] = Out(self._stores.axi.signature)
         super().__init__(members)
 
@@ -235,6 +263,9 @@ class Sensor(wiring.Component):
         wiring.connect(m, fv.o, fork.i)
         wiring.connect(m, fork.o0, wiring.flipped(self.flow))
         m.submodules.obstacles = obs = self.obstacles
+        if obs.history == "external":
+            wiring.connect(m, obs.hist_o, self._stores.hist_i)
+            wiring.connect(m, self._stores.hist_o, obs.hist_i)
         f = fork.o1.payload
         m.d.comb += [
             obs.i.valid.eq(fork.o1.valid), fork.o1.ready.eq(obs.i.ready),

@@ -327,7 +327,7 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     masks : list
         Mask frames ((H', W') uint64 words) when the top has a mask stream.
     """
-    from hdl.axi_frame_store import ExternalFrameStores
+    from hdl.sensor import sensor_stores
     check_sensor_parameters(data_width, mem_latency, mem_outstanding, mem_stall)
     if not frames:
         raise ValueError("no frames to run")
@@ -338,8 +338,6 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     if mw < w or mh < h:
         raise ValueError(f"the maxima {mw}x{mh} are smaller than the {w}x{h} frames")
     t0 = time.perf_counter()
-    stores = ExternalFrameStores(mw, mh, data_width=data_width,
-                                 der_depth=cfg.derivative_sets - 1)
     verilog, name = sensor_verilog_file(cfg, mw, mh, data_width, build_dir)
     t_build = time.perf_counter()
     model = build_model(verilog, name, build_dir, trace=vcd is not None,
@@ -350,6 +348,7 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     if has_mask and (w, h) != (mw, mh):
         raise ValueError(f"the sensor with the obstacle pipeline takes frames of the size it "
                          f"is calibrated for, {mw}x{mh}, not {w}x{h}")
+    stores = sensor_stores(cfg, mw, mh, data_width, obstacles=has_mask)
     from .stall import StallPattern
     pattern = StallPattern(stall, stall, seed)
     n = sum(int(f.size) for f in frames)

@@ -33,7 +33,7 @@ CONFIG = "paper"
 # one frame size (hdl.sensor_top.default_camera at that size).
 WIDTH, HEIGHT = 32, 24          # driven frame size (frame_size register)
 MAX_WIDTH, MAX_HEIGHT = 32, 24  # the export's maxima
-DATA_WIDTH = 64
+DATA_WIDTH = 128               # 0.75 read beats per pixel: the bus keeps up at full rate
 VBLANK = 10                     # lines of vertical blanking between frames
 TIMESCALE = ("1ns", "1ps")
 # The runner compiles with -g2012; a later -g2005 wins.  Needed: in SystemVerilog mode a
@@ -66,11 +66,8 @@ def _key():
 
 
 def _memory_bytes():
-    from golden.config import get_config
-    from hdl.axi_frame_store import ExternalFrameStores
-    cfg = get_config(CONFIG)
-    return ExternalFrameStores(MAX_WIDTH, MAX_HEIGHT, data_width=DATA_WIDTH,
-                               der_depth=cfg.derivative_sets - 1).memory_bytes
+    from hdl.sensor import sensor_stores
+    return sensor_stores(CONFIG, MAX_WIDTH, MAX_HEIGHT, DATA_WIDTH, obstacles=True).memory_bytes
 
 
 @pytest.fixture(scope="module")

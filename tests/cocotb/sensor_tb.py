@@ -466,7 +466,7 @@ async def disabled_input_dropped(dut):
     for name in ("frames_in", "frames_flow", "frames_bad", "status"):
         assert await bench.read(name) == 0, name
     await bench.write("control", 1)
-    # Enabled: random pauses again (at full rate the 64-bit memory bus cannot keep up).
+    # Enabled: random pauses again.
     bench.source.set_pause_generator(random_pauses(SEED * 7 + 3, 0.3))
     frames = clean_frames(N + 1)
     flat = await bench.run(frames)

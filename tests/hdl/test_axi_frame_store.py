@@ -18,11 +18,12 @@ import sys
 
 import numpy as np
 import pytest
-from amaranth.hdl import Cat, Module, Signal, Value
+from amaranth.hdl import Cat, Module, Signal, Value, unsigned
 from amaranth.sim import Simulator
 
 from hdl.axi4 import AXI4Signature
 from hdl.axi_frame_store import ExternalFrameStores, slot_bytes
+from hdl.spatial_majority import majority_layout
 from sim.axi_memory_model import AxiMemoryModel, AxiProtocolError
 from sim.stage_run import numpy_store
 
@@ -224,6 +225,10 @@ def random_frames(seed, n, h, w):
     (dict(addr_width=14), r"the raw store \[0x0, 0x5000\) does not fit in 14 address bits"),
     (dict(raw_depth=0), r"raw_depth must be a positive integer, not 0"),
     (dict(der_depth=-1), r"der_depth must be a non-negative integer, not -1"),
+    (dict(hist_depth=-1), r"hist_depth must be a non-negative integer, not -1"),
+    (dict(hist_depth=2, hist_shape=unsigned(9)), r"hist_shape must be 1 to 8 bits wide, not 9"),
+    (dict(hist_depth=2, hist_shape=1, id_width=2), r"id_width must be an integer in \[1, 16\] giving at "
+                                     r"least 8 IDs"),
 ])
 def test_parameters_are_checked(kwargs, message):
     args = dict(max_width=32, max_height=8)
@@ -243,6 +248,15 @@ def test_memory_layout():
     assert odd.regions == {"raw": (0x10000000, 5 * 4096), "der": (0x20000000, 3 * 4096)}
     single = ExternalFrameStores(32, 8, der_depth=0, id_width=2)
     assert not hasattr(single, "der_i") and len(single.underrun) == 4
+    # The vote history: 2 frames of one byte per pixel after the derivative store.
+    hist = ExternalFrameStores(640, 480, hist_depth=2, hist_shape=majority_layout())
+    assert hist.slot_hist == 307200
+    assert hist.regions["hist"] == (5222400, 3 * 307200)
+    assert hist.memory_bytes == 5222400 + 3 * 307200
+    assert len(hist.underrun) == 8 and len(hist.write_stall) == 3
+    assert len(hist.hist_o.payload.data.as_value()) == 3 * 4
+    with pytest.raises(TypeError, match="hist_shape must be a shape-like object, not None"):
+        ExternalFrameStores(32, 8, hist_depth=2)
 
 
 def test_signature_ports():
