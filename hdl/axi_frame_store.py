@@ -36,7 +36,7 @@ Channels and ordering
 Six read channels by default (raw t-1 .. t-4: ``ARID`` 0..3, der t-1 .. t-2:
 ``ARID`` 4..5; the history store's follow), each with a prefetch FIFO of
 ``prefetch_bursts`` bursts, all of them regions of one memory
-(:class:`~hdl.shared_read_buffer.SharedReadBuffer`: at 256 bits a FIFO of
+(:class:`~hdl.shared_fifos.SharedFIFOs`: at 256 bits a FIFO of
 its own would take 8 RAMB16 whatever its depth); a channel requests a burst
 only when its FIFO has room for it besides the bursts already requested, so
 the read data is never held (``RREADY`` = 1) and the outstanding reads are
@@ -180,7 +180,7 @@ from .burst_writer import BurstWriter
 from .derivatives import derivative_layout
 from .frame_store import stored_layout
 from .pixel import pixel_layout, pixel_signature
-from .shared_read_buffer import SharedReadBuffer
+from .shared_fifos import SharedFIFOs, SharedWriteFront
 from .skid_buffer import SkidBuffer
 
 __all__ = ["ExternalFrameStores", "AxiFrameStore", "slot_bytes"]
@@ -226,7 +226,15 @@ class AxiFrameStore(wiring.Component):
         ``ar[k - 1]``: the read channel of frame t-k.
     beats : In(stream.Signature(unsigned(data_width))).array(depth)
         ``beats[k - 1]``: channel t-k's prefetched beats (its region of the
-        :class:`~hdl.shared_read_buffer.SharedReadBuffer`), taken in lockstep.
+        :class:`~hdl.shared_fifos.SharedFIFOs`), taken in lockstep.
+    wq : Out(stream.Signature(unsigned(data_width + data_width // 8)))
+        Packed beats (data, then strobes) into this store's write buffer (its
+        region of the write :class:`~hdl.shared_fifos.SharedFIFOs`, through
+        :class:`~hdl.shared_fifos.SharedWriteFront`).
+    wq_room : In(1)
+        The write buffer is not full.
+    wbeats : In(stream.Signature(unsigned(data_width + data_width // 8)))
+        The write buffer's output, to this store's writer.
     aw : Out(stream.Signature(burst_layout(addr_width)))
     w : Out(stream.Signature(write_beat_layout(data_width)))
     b : In(1)
@@ -260,6 +268,9 @@ class AxiFrameStore(wiring.Component):
             "npix": In(range(max_pixels + 1)),
             "ar": Out(stream.Signature(burst_layout(addr_width))).array(depth),
             "beats": In(stream.Signature(unsigned(data_width))).array(depth),
+            "wq": Out(stream.Signature(unsigned(data_width + data_width // 8))),
+            "wq_room": In(1),
+            "wbeats": In(stream.Signature(unsigned(data_width + data_width // 8))),
             "aw": Out(stream.Signature(burst_layout(addr_width))),
             "w": Out(stream.Signature(write_beat_layout(data_width))),
             "b": In(1),
@@ -295,6 +306,7 @@ class AxiFrameStore(wiring.Component):
         wiring.connect(m, wr.aw, wiring.flipped(self.aw))
         wiring.connect(m, wr.w, wiring.flipped(self.w))
         m.d.comb += wr.b.eq(self.b)
+        wiring.connect(m, wiring.flipped(self.wbeats), wr.beats)
 
         m.submodules.skid = skid = SkidBuffer(pixel_layout(self._shape))
         wiring.connect(m, wiring.flipped(self.i), skid.i)
@@ -359,10 +371,14 @@ class AxiFrameStore(wiring.Component):
 
         ce = Signal()
         go = Signal()
+        base = Signal()                 # the pixel may pass, as far as all else goes
         have = Cat(b.valid for b in self.beats).all()
         m.d.comb += [
             ce.eq(~self.o.valid | self.o.ready),
-            go.eq(ce & running & skid.o.valid & have & wr.i.ready),
+            base.eq(ce & running & skid.o.valid & have),
+            # A completed beat goes to the write buffer in the same clock (the
+            # write front takes one store per clock: the others wait).
+            go.eq(base & (~pop | self.wq.ready)),
             skid.o.ready.eq(go),
         ]
         for b in self.beats:
@@ -374,10 +390,10 @@ class AxiFrameStore(wiring.Component):
         ones = Const((1 << self.lane_bytes) - 1, self.lane_bytes)
         strb = [ones] + [Mux(j <= lane, ones, 0) for j in range(1, P)]
         m.d.comb += [
-            wr.i.valid.eq(go & pop),
-            wr.i.payload.data.eq(Cat(*beat)),
-            wr.i.payload.strb.eq(Cat(*strb)),
-            wr.i.payload.last.eq(frame_end),
+            self.wq.valid.eq(base & pop),
+            self.wq.payload.eq(Cat(*beat, *strb)),
+            wr.pushed.eq(go & pop),
+            wr.pushed_last.eq(frame_end),
         ]
         with m.If(go):
             m.d.sync += [acc.word_select(lane, lane_bits).eq(pixel_lane),
@@ -403,7 +419,7 @@ class AxiFrameStore(wiring.Component):
             for k, b in enumerate(self.beats):
                 with m.If(waiting & running & ~b.valid):
                     m.d.sync += self.underrun[k].eq(1)
-            with m.If(waiting & (~running | ~wr.i.ready)):
+            with m.If(waiting & (~running | ~self.wq_room)):
                 m.d.sync += self.write_stall.eq(1)
             with m.If(go & (p.sof != (count == 0))):
                 m.d.sync += self.sync_error.eq(1)
@@ -616,8 +632,8 @@ class ExternalFrameStores(wiring.Component):
         # Every read channel's prefetch FIFO, in one memory written from R by RID.
         # Its channels by falling rate (its fixed priorities): the derivative
         # channels (4 bytes per pixel) first, then the others (1 byte) in ARID order.
-        m.submodules.prefetch = buf = SharedReadBuffer(
-            channels=readers, data_width=self.data_width,
+        m.submodules.prefetch = buf = SharedFIFOs(
+            channels=readers, width=self.data_width,
             fifo_beats=self.prefetch_bursts * self.burst_beats)
         R, D = self.raw_depth, self.der_depth
 
@@ -636,6 +652,25 @@ class ExternalFrameStores(wiring.Component):
             for k in range(readers):
                 with m.Case(k):
                     m.d.comb += buf.w.payload.channel.eq(channel_of(k))
+
+        # Every store's write buffer, in one memory, filled through a fixed-priority
+        # front (one store per clock) in the same order by rate: der, raw, hist.
+        names = [name for name, _ in stores]
+        order = ([names.index("der")] if "der" in names else []) + \
+            [i for i, n in enumerate(names) if n != "der"]
+        beat_bits = self.data_width + self.data_width // 8
+        m.submodules.write_front = front = SharedWriteFront(channels=len(stores),
+                                                            width=beat_bits)
+        m.submodules.write_buffer = wbuf = SharedFIFOs(
+            channels=len(stores), width=beat_bits,
+            fifo_beats=self.write_bursts * self.burst_beats, stages=1)
+        wiring.connect(m, front.o, wbuf.w)
+        m.d.comb += [front.room.eq(wbuf.room), wbuf.clear.eq(self.clear)]
+        for w_id, (_, st) in enumerate(stores):
+            c = order.index(w_id)
+            wiring.connect(m, st.wq, front.i[c])
+            wiring.connect(m, wbuf.o[c], st.wbeats)
+            m.d.comb += st.wq_room.eq(wbuf.room[c])
 
         # Frame size in pixels, registered (one multiplier, off the pixel path).
         npix = Signal(range(max_pixels + 1))
@@ -659,5 +694,5 @@ class ExternalFrameStores(wiring.Component):
                          self.write_stall[w_id].eq(st.write_stall),
                          self.sync_error[w_id].eq(st.sync_error)]
         m.d.comb += [arb.clear.eq(self.clear),
-                     self.axi_error.eq(arb.error | buf.overflow)]
+                     self.axi_error.eq(arb.error | buf.overflow | wbuf.overflow)]
         return m

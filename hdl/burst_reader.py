@@ -3,7 +3,7 @@
 :class:`BurstReader` requests ``beats`` consecutive data beats starting at a
 burst-aligned byte address, as bursts of ``burst_beats`` beats (the last one
 shorter when ``beats`` is not a multiple).  The data goes into the channel's
-prefetch FIFO, a region of :class:`~hdl.shared_read_buffer.SharedReadBuffer`
+prefetch FIFO, a region of :class:`~hdl.shared_fifos.SharedFIFOs`
 of ``fifo_beats`` beats; the consumer takes the beats from there and tells
 the reader each one (``pop``).  Bursts are requested only while the FIFO has
 room for a whole burst besides what is already requested and not yet popped

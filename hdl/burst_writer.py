@@ -1,11 +1,13 @@
 """A write channel: a run of beats written by bursts from a write buffer.
 
-:class:`BurstWriter` takes data beats (``data``, byte enables ``strb``,
-``last`` on the run's final beat) into a FIFO and writes them to consecutive
-addresses from the run's start address: a full burst of ``burst_beats``
-beats as soon as that many beats wait in the buffer, and, after the run's
-final beat, the rest as one shorter burst (its strobes, e.g. a partial final
-beat, as given).  Bursts follow each other at multiples of the burst size from
+:class:`BurstWriter` writes the data beats (``data``, byte enables ``strb``)
+of its write buffer -- a region of :class:`~hdl.shared_fifos.SharedFIFOs`
+that the producer fills, telling the writer each beat (``pushed``, and
+``pushed_last`` with the run's final beat) -- to consecutive addresses from
+the run's start address: a full burst of ``burst_beats`` beats as soon as
+that many beats wait in the buffer, and, after the run's final beat, the
+rest as one shorter burst (its strobes, e.g. a partial final beat, as
+given).  Bursts follow each other at multiples of the burst size from
 a burst-aligned start, so none crosses a boundary of its own size (nor a 4 KB
 boundary, when the burst is at most 4 KB).
 
@@ -19,12 +21,13 @@ The AW request and the W beats go to an arbiter
 passes exactly that burst's W beats; this writer presents W beats only for a
 granted burst and counts ``WLAST`` itself.
 
-Throughput: one beat per clock in, one beat per clock out while a burst runs.
+Throughput: as the buffer delivers (one beat every two clocks from a
+single-stage :class:`~hdl.shared_fifos.SharedFIFOs`), the W beats of a
+granted burst follow at that rate.
 """
 
-from amaranth.hdl import Cat, Module, Mux, Signal
+from amaranth.hdl import Module, Mux, Signal, unsigned
 from amaranth.lib import stream, wiring
-from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
 from .axi4 import burst_layout, write_beat_layout
@@ -33,7 +36,7 @@ __all__ = ["BurstWriter"]
 
 
 class BurstWriter(wiring.Component):
-    """Write runs of beats by bursts from a FIFO.
+    """Write runs of beats by bursts from a write buffer of at least one burst.
 
     Parameters
     ----------
@@ -42,7 +45,8 @@ class BurstWriter(wiring.Component):
     burst_beats : int
         Beats of a full burst (a power of two, 1..256).
     fifo_beats : int
-        Write buffer depth in beats, at least one burst.
+        Write buffer depth in beats, at least one burst (the producer stops
+        when the buffer is full, so ``pending`` never exceeds it).
 
     Members
     -------
@@ -51,8 +55,12 @@ class BurstWriter(wiring.Component):
         beat, after ``complete``).
     addr : In(addr_width)
         Byte address of the run's first beat, burst-aligned.
-    i : In(stream.Signature(write_beat_layout(data_width)))
-        Beats; ``last`` marks the run's final beat.
+    pushed : In(1)
+        A beat entered the write buffer this clock.
+    pushed_last : In(1)
+        ... and it is the run's final beat.
+    beats : In(stream.Signature(unsigned(data_width + data_width // 8)))
+        The write buffer's output: ``data`` then ``strb`` of each beat.
     aw : Out(stream.Signature(burst_layout(addr_width)))
     w : Out(stream.Signature(write_beat_layout(data_width)))
         The W beats of the granted burst, ``last`` = ``WLAST``.
@@ -78,7 +86,9 @@ class BurstWriter(wiring.Component):
         super().__init__({
             "start": In(1),
             "addr": In(addr_width),
-            "i": In(stream.Signature(write_beat_layout(data_width))),
+            "pushed": In(1),
+            "pushed_last": In(1),
+            "beats": In(stream.Signature(unsigned(data_width + data_width // 8))),
             "aw": Out(stream.Signature(burst_layout(addr_width))),
             "w": Out(stream.Signature(write_beat_layout(data_width))),
             "b": In(1),
@@ -92,13 +102,7 @@ class BurstWriter(wiring.Component):
         DW, DB = self.data_width, self.data_width // 8
         burst_bytes = B * DB
 
-        m.submodules.fifo = fifo = SyncFIFOBuffered(width=DW + DB, depth=self.fifo_beats)
-        m.d.comb += [
-            fifo.w_data.eq(Cat(self.i.payload.data, self.i.payload.strb)),
-            fifo.w_en.eq(self.i.valid),
-            self.i.ready.eq(fifo.w_rdy),
-        ]
-        pushed = self.i.valid & fifo.w_rdy
+        pushed = self.pushed
 
         # Beats in the buffer not yet claimed by an AW; the run's final beat
         # is among them ("flush"): then the rest goes out as a short burst.
@@ -114,11 +118,11 @@ class BurstWriter(wiring.Component):
         w_left = Signal(range(B + 1))   # beats of the granted burst still to send
 
         m.d.comb += [
-            self.w.valid.eq(w_active & fifo.r_rdy),
-            self.w.payload.data.eq(fifo.r_data[:DW]),
-            self.w.payload.strb.eq(fifo.r_data[DW:]),
+            self.w.valid.eq(w_active & self.beats.valid),
+            self.w.payload.data.eq(self.beats.payload[:DW]),
+            self.w.payload.strb.eq(self.beats.payload[DW:]),
             self.w.payload.last.eq(w_left == 1),
-            fifo.r_en.eq(w_active & self.w.ready),
+            self.beats.ready.eq(w_active & self.w.ready),
         ]
         w_end = self.w.valid & self.w.ready & self.w.payload.last
         with m.If(self.w.valid & self.w.ready):
@@ -135,7 +139,7 @@ class BurstWriter(wiring.Component):
         ]
         granted = self.aw.valid & self.aw.ready
         m.d.sync += pending.eq(pending - Mux(granted, length, 0) + pushed)
-        with m.If(pushed & self.i.payload.last):
+        with m.If(pushed & self.pushed_last):
             m.d.sync += flush.eq(1)
         with m.If(granted):
             m.d.sync += [cursor.eq(cursor + burst_bytes), w_active.eq(1), w_left.eq(length)]
