@@ -70,7 +70,7 @@ Named configurations
     4.7 MiB; ``paper``: 80, 2.9 MiB), traffic 160 bits per pixel (``paper``:
     112); invalid border 15 pixels; 6 lines of vertical blanking suffice (the
     harness gives 10; 5 are enough); the output lags the input by 15 rows plus
-    131 clocks.  The hardware of ``hdl/`` elaborates it unchanged and matches
+    101 clocks.  The hardware of ``hdl/`` elaborates it unchanged and matches
     the integer model bit for bit (``ridgeflow sim yosemite --stage flow
     --backend verilator --config improved``: 7 flow fields, 0 mismatches,
     ``pixels_per_clock`` 1.0, also under ``--stall 0.3``).

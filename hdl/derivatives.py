@@ -13,7 +13,8 @@ Structure: PixelMap (gt, centre pixel) -> VerticalWindow(5) on {pixel, gt}
 -> PixelMap (gy) -> HorizontalWindow(5) on {pixel, gy, gt} -> PixelMap (gx).
 The derivative taps come from the configuration (any odd mask up to 15).
 
-Latency: ``r`` rows + about ``2 r + 16`` clocks (r = 2); the vertical window
+Latency: ``r`` rows + about ``2 r + 12`` clocks (r = 2: 2 rows + 16 clocks,
+``ridgeflow sim --stage der``); the vertical window
 flushes its last ``r`` rows after each frame, in the vertical blanking.
 Throughput: one pixel per clock.  Memory: ``len(taps) - 1`` line buffers of
 16 bits (pixel and gt).

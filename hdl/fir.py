@@ -77,17 +77,28 @@ class FIR1D(wiring.Component):
     the products and the rounding constant added in pairs, every adder a carry
     chain; one flat sum of many terms would become a carry-save tree that
     costs about five times the LUTs on Virtex-4), and the output register
-    (shift and saturation).
+    (shift and saturation).  When every non-zero coefficient is a positive
+    power of two (:attr:`shift_only`, e.g. ``[1 2 4 4 4 2 1]``), the products
+    are the window's output register shifted, wires: the multiply stage is
+    left out (its registers would be shifted copies of that register: 1,191
+    FFs in each tensor pass of ``improved`` on Virtex-4) and the first adder
+    level adds the shifted taps.
 
-    Latency (transfer on ``i`` to transfer on ``o``): the window's plus
-    ``2 + L`` clocks, ``L`` = :attr:`sum_levels` = ``ceil(log2(n))`` (at
-    least 1) for ``n`` non-zero coefficients plus the rounding constant
-    (e.g. 3 for ``[3 3 4 3 3]`` with a shift, 4 for an 11-tap mask), i.e.
-    ``r + 4 + L`` clocks for ``"x"`` and ``r`` rows + ``taps + 3 + L``
-    clocks for ``"y"`` at full rate (``r = (taps - 1) // 2``; see
-    :attr:`latency`).  Throughput: one pixel per
-    clock, rows back to back; a ``"y"`` pass flushes ``r`` rows after each
-    frame by itself (see :class:`~hdl.window.VerticalWindow`).
+    Latency (transfer on ``i`` to transfer on ``o``): the window's
+    (:attr:`HorizontalWindow.latency <hdl.window.HorizontalWindow.latency>` = 2,
+    :attr:`VerticalWindow.latency <hdl.window.VerticalWindow.latency>` = 3, 2 for
+    one tap) plus ``P + L + 1`` clocks, ``P`` = 1 for the multiply stage (0 if
+    :attr:`shift_only`), ``L`` = :attr:`sum_levels` = ``ceil(log2(n))`` (at
+    least 1) for ``n`` non-zero coefficients plus the rounding constant (e.g.
+    3 for ``[3 3 4 3 3]`` with a shift, 4 for an 11-tap mask), i.e. ``r + 3 +
+    P + L`` clocks for ``"x"`` and ``r`` rows + ``4 + P + L`` clocks for
+    ``"y"`` (one less for one tap) at full rate (``r = (taps - 1) // 2``; see
+    :attr:`latency`): e.g. ``r + 7`` clocks and ``r`` rows + 8 clocks for the
+    11-tap tensor mask of ``improved`` (``[1 2 2 4 4 4 4 4 2 2 1]``, a shift,
+    ``P`` = 0, ``L`` = 4).
+    Throughput: one pixel per clock, rows back to back (half rate for frames
+    of width 1 in ``"y"``); a ``"y"`` pass flushes ``r`` rows after each frame
+    by itself (see :class:`~hdl.window.VerticalWindow`).
 
     Parameters
     ----------
@@ -213,9 +224,19 @@ class FIR1D(wiring.Component):
         return list(self._out_ranges)
 
     @property
+    def shift_only(self):
+        """Whether every non-zero coefficient is a positive power of two: the products
+        are then shifted window taps, wires, and get no register stage of their own."""
+        return all(c > 0 and c & (c - 1) == 0 for c in self._coeffs if c)
+
+    @property
     def latency(self):
         """Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the window's lag."""
-        return (2 if self._direction == "x" else self.taps + 1) + 2 + self.sum_levels
+        if self._direction == "x":
+            window = HorizontalWindow.latency
+        else:
+            window = VerticalWindow.latency_of(self.taps)
+        return window + (1 if self.shift_only else 2) + self.sum_levels
 
     @property
     def sum_levels(self):
@@ -248,10 +269,12 @@ class FIR1D(wiring.Component):
         def out_field(key):
             return self.o.payload.data if key is None else self.o.payload.data[key]
 
-        # Stage 1: products.  Stages 2 .. 1 + sum_levels: adder tree of the products and
-        # the rounding constant.  Last stage: shift, saturate.
+        # Stage 1: products (none if they are all shifts of the window's output register).
+        # Then sum_levels stages: adder tree of the products and the rounding constant.
+        # Last stage: shift, saturate.
+        product_stages = 0 if self.shift_only else 1
         flags = [(win.o.valid, win.o.payload.sof, win.o.payload.eol)]
-        for k in range(1, 2 + self.sum_levels):
+        for k in range(1, 1 + product_stages + self.sum_levels):
             stage = (Signal(name=f"valid{k}"), Signal(name=f"sof{k}"), Signal(name=f"eol{k}"))
             with m.If(ce):
                 m.d.sync += [a.eq(b) for a, b in zip(stage, flags[-1])]
@@ -268,9 +291,13 @@ class FIR1D(wiring.Component):
                 if c == 0:
                     continue
                 bits = in_range.scale(c).bits
+                product = const_multiply(tap(k, key), c, width=bits)
                 p = Signal(signed(bits), name=f"prod{suffix}_{k}")
-                with m.If(ce):
-                    m.d.sync += p.eq(const_multiply(tap(k, key), c, width=bits))
+                if product_stages:
+                    with m.If(ce):
+                        m.d.sync += p.eq(product)
+                else:
+                    m.d.comb += p.eq(product)       # a shifted tap: a wire into the tree
                 products.append((p, in_range.scale(c)))
             if self._bias:
                 bias = Interval(self._bias, self._bias)

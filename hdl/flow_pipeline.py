@@ -16,14 +16,16 @@ flag, exactly :meth:`golden.model.FlowModel.flow_from_derivatives`:
    VerticalWindow + exact sums, one rounding and the valid flag (interior of
    the frame, ``config.border`` pixels, and the raw flow's own flag).
 
-Latency: 8 rows plus about 80 clocks (``paper``; measured by ``ridgeflow
-sim``).  Throughput: one pixel per clock; each vertical pass flushes its last
-rows in the vertical blanking after the frame (8 rows in all: keep at least
-10 lines of blanking).  Minimum frame width: :attr:`min_width` (the ridge
-loop).  Multipliers: six tensor products (registered operands and
-products) and the ridge estimator's (see :mod:`hdl.ridge`); every multiply by a
-mask tap (temporal, spatial, tensor and velocity masks) is built from shifts and
-adds (:func:`~hdl.fixed.const_dot`), no DSP block.
+Latency: 6 rows plus 78 clocks for ``paper``, 13 rows plus 85 clocks for
+``improved`` (first input to first output of ``ridgeflow sim --stage ofc``,
+measured at 64- and 128-pixel rows).  Throughput: one pixel per clock; each
+vertical pass flushes its last rows in the vertical blanking after the frame
+(8 rows in all: keep at least 10 lines of blanking).  Minimum frame width:
+:attr:`min_width` (the ridge loop).  Multipliers: six tensor products
+(registered operands and products) and the ridge estimator's (see
+:mod:`hdl.ridge`); every multiply by a mask tap (temporal, spatial, tensor and
+velocity masks) is built from shifts and adds (:func:`~hdl.fixed.const_dot`),
+no DSP block.
 """
 
 from amaranth.hdl import Module, signed

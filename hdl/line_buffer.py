@@ -35,10 +35,19 @@ class LineBuffer(wiring.Component):
     value the same column had one row earlier, for any ``width`` from 1 to
     ``max_width``.  Non-transparent ports also infer cleanly in Vivado and ISE.
 
+    With ``separate_w_addr=True`` the write goes to its own address input,
+    ``w_addr``, instead of ``addr`` (still on a clock with ``en`` and ``w_en``
+    high).  :class:`~hdl.window.VerticalWindow` uses it to write a line
+    buffer one clock late, at the previous clock's column, with the
+    ``r_data`` of the line buffer before it in the chain.  A read of an
+    address written on the same clock returns the old word; a read on a later
+    clock returns the new one.
+
     Words are stored unchanged (any shape, no fixed-point interpretation).
 
     Latency: 1 clock (``r_data`` is valid after the clock edge with ``en``
-    high, and holds while ``en`` is low).  Throughput: one read and one write
+    high, and holds while ``en`` is low; a write is visible to reads on later
+    clocks).  Throughput: one read and one write
     per clock.  The memory starts uninitialised (``init=[]``, zero in
     simulation); the enclosing block never uses a word before writing it in
     the current frame.
@@ -56,6 +65,9 @@ class LineBuffer(wiring.Component):
         Shape of a stored word (a pixel's data, possibly a struct).
     max_width : int
         Number of words (the largest row width), ``1 <= max_width <= 4096``.
+    separate_w_addr : bool
+        Write at ``w_addr`` rather than at ``addr`` (default ``False``: one
+        address for the read and the write, and no ``w_addr`` member).
 
     Members
     -------
@@ -64,28 +76,36 @@ class LineBuffer(wiring.Component):
     w_en : ``In(1, init=1)``
         Write enable, qualified by ``en``; 1 unless driven.
     addr : ``In(range(max_width))``
-        Column address.
+        Column address (of the read, and of the write unless ``separate_w_addr``).
+    w_addr : ``In(range(max_width))``
+        Write address; only with ``separate_w_addr=True``.
     w_data : ``In(shape)``
-        Word to store at ``addr``.
+        Word to store at ``addr`` (or ``w_addr``).
     r_data : ``Out(shape)``
         Word read from ``addr`` (registered).
     """
 
-    def __init__(self, shape, max_width):
+    def __init__(self, shape, max_width, *, separate_w_addr=False):
         try:
             Shape.cast(shape)
         except TypeError as e:
             raise TypeError(f"Line buffer shape must be a shape-like object, not {shape!r}") from e
         check_dimension("max_width", max_width)
+        if not isinstance(separate_w_addr, bool):
+            raise TypeError(f"separate_w_addr must be a bool, not {separate_w_addr!r}")
         self._shape = shape
         self._max_width = max_width
-        super().__init__({
+        self._separate_w_addr = separate_w_addr
+        members = {
             "en": In(1),
             "w_en": In(1, init=1),
             "addr": In(range(max_width)),
-            "w_data": In(shape),
-            "r_data": Out(shape),
-        })
+        }
+        if separate_w_addr:
+            members["w_addr"] = In(range(max_width))
+        members["w_data"] = In(shape)
+        members["r_data"] = Out(shape)
+        super().__init__(members)
 
     @property
     def shape(self):
@@ -94,6 +114,10 @@ class LineBuffer(wiring.Component):
     @property
     def max_width(self):
         return self._max_width
+
+    @property
+    def separate_w_addr(self):
+        return self._separate_w_addr
 
     def elaborate(self, platform):
         m = Module()
@@ -104,7 +128,7 @@ class LineBuffer(wiring.Component):
             rd.en.eq(self.en),
             rd.addr.eq(self.addr),
             wr.en.eq(self.en & self.w_en),
-            wr.addr.eq(self.addr),
+            wr.addr.eq(self.w_addr if self._separate_w_addr else self.addr),
             wr.data.eq(self.w_data),
             self.r_data.eq(rd.data),
         ]

@@ -218,15 +218,23 @@ class HorizontalWindow(wiring.Component):
 class VerticalWindow(wiring.Component):
     """Vertical ``taps``-row window with edge replication, on ``taps - 1`` line buffers.
 
-    A chain of :class:`~hdl.line_buffer.LineBuffer` s, one pipeline stage each,
-    delays the stream by 1 .. ``taps - 1`` rows; when row ``y + r`` comes in,
-    the window of row ``y`` is complete.  Bottom edge: in the flush rows the
-    first line buffer is not written, so it keeps the frame's last row, and the
-    newest row is replaced by its output; the other line buffers shift these
-    copies on, so every row below the frame reads as its last row.  Top edge:
-    the tap ``j`` rows above the centre takes the tap below it when row
-    ``y - j`` is above the frame (``r`` 2:1 multiplexers, registered selects
-    from the row counter).  No multiplexer picks among the ``taps`` rows.
+    A chain of :class:`~hdl.line_buffer.LineBuffer` s delays the stream by 1
+    .. ``taps - 1`` rows; when row ``y + r`` comes in, the window of row ``y``
+    is complete.  All line buffers are read in the same clock at the same
+    column, so their outputs are the ``taps - 1`` older rows of that column
+    at once, with no pipeline skew to register: line buffer 1 is written with
+    the input pixel at that column in that clock (the read returns the old
+    word), line buffer ``k >= 2`` one clock later, at the previous clock's
+    column, with the output of line buffer ``k - 1`` (``separate_w_addr``).
+    Column ``x`` is read again ``width - 1`` clocks after that write, so the
+    block runs frames of width 1 over 2 internal columns (below).  Bottom
+    edge: in the flush rows the first line buffer is not written, so it keeps
+    the frame's last row, and the newest row is replaced by its output; the
+    other line buffers shift these copies on, so every row below the frame
+    reads as its last row.  Top edge: the tap ``j`` rows above the centre
+    takes the tap below it when row ``y - j`` is above the frame (``r`` 2:1
+    multiplexers, registered selects from the row counter).  No multiplexer
+    picks among the ``taps`` rows.
 
     Geometry: the frame size comes from the ``width`` and ``height`` inputs
     (``1 <= width <= max_width``, ``1 <= height <= max_height``; the minimum
@@ -238,28 +246,42 @@ class VerticalWindow(wiring.Component):
     used (a well-formed input has them where the geometry says).
 
     Latency (from a transfer on ``i`` to the transfer on ``o`` with
-    ``o.ready`` high): output pixel ``(y, x)`` goes out ``taps + 1`` clocks
-    after input pixel ``(y + r, x)`` came in (1 of them in the input skid
-    buffer), i.e. ``r`` rows plus ``taps + 1`` clocks at full rate.  For the
-    last ``r`` rows there is no input row ``y + r``: after the frame's last
-    pixel, the block **flushes** by itself, stepping through ``r`` phantom
-    rows (``r * width`` clocks, starting 1 clock after the last pixel came
-    in) with ``i.ready`` low once its 2-entry input skid buffer is full.  The
-    next frame's pixels wait meanwhile, so a source with at least
-    ``r * width`` clocks (``r`` lines) of vertical blanking is never stalled.
-    A frame is completely out ``r * width + taps + 1`` clocks after its last
-    pixel came in.
+    ``o.ready`` high): output pixel ``(y, x)`` goes out :attr:`latency` = 3
+    clocks (2 for ``taps = 1``) after input pixel ``(y + r, x)`` came in (1 of
+    them in the input skid buffer, 1 the line buffer read, 1 the output
+    register), i.e. ``r`` rows plus 3 clocks at full rate, whatever ``taps``
+    (width >= 2).
+    For the last ``r`` rows there is no input row ``y + r``: after the frame's
+    last pixel, the block **flushes** by itself, stepping through ``r``
+    phantom rows (``r * width`` clocks, starting 1 clock after the last pixel
+    came in) with ``i.ready`` low once its 2-entry input skid buffer is full.
+    The next frame's pixels wait meanwhile, so a source with at least ``r *
+    width`` clocks (``r`` lines) of vertical blanking is never stalled.  A
+    frame is completely out ``r * width + 3`` clocks after its last pixel
+    came in.
 
     Throughput: one pixel per clock, sustained, rows back to back; between
-    frames, ``r * width`` clocks of flush.
+    frames, ``r * width`` clocks of flush.  Frames of width 1 (``taps > 1``)
+    run at half rate: every row has a second, phantom column that takes no
+    input pixel (``i.ready`` low once the skid buffer is full), makes no line
+    buffer access and gives no output, so that the delayed write of column 0
+    comes before its next read; such a frame takes ``2 * height`` clocks plus
+    a flush of ``2 * r``, and a pixel may wait up to 2 more clocks in the
+    skid buffer than the latency above.  The output values do not change.
 
     Resources: ``taps - 1`` line buffers (block RAMs, see
     :class:`~hdl.line_buffer.LineBuffer`: ``max_width`` words of the pixel
-    width each), ``taps * (taps - 1) / 2`` pixel registers of pipeline skew,
-    the output register (``taps`` pixels), ``r + 1`` 2:1 multiplexers of the
-    pixel width (975 LUTs for six 18-bit channels and 11 taps, the tensor y
-    pass of ``improved`` on Virtex-4, where one ``taps``-to-1 row multiplexer
-    per tap took 7,670), column/row counters and the input skid buffer.
+    width each; their read registers are those of the RAM), ``taps + 1``
+    pixel registers (the output register of ``taps`` pixels and the newest
+    row's pixel, which waits one clock for the line buffer outputs), one
+    register of the item's flags and column, ``r + 1`` 2:1 multiplexers of
+    the pixel width, column/row counters and the input skid buffer (2 pixels
+    with the geometry).  For six 18-bit channels and 11 taps, the tensor y
+    pass of ``improved``, on Virtex-4 (``ridgeflow synth --stage ofc``):
+    1,619 FFs and 1,141 LUTs with the skid buffer (260 FFs, 134 LUTs), 60
+    RAMB16.  The former chain of one pipeline stage per line buffer carried
+    ``taps * (taps - 1) / 2`` pixel registers of skew: 7,611 FFs; one
+    ``taps``-to-1 row multiplexer per tap took 7,670 LUTs.
 
     Parameters
     ----------
@@ -305,10 +327,15 @@ class VerticalWindow(wiring.Component):
     max_width = property(lambda self: self._max_width)
     max_height = property(lambda self: self._max_height)
 
+    @staticmethod
+    def latency_of(taps):
+        """:attr:`latency` of a window of ``taps`` rows: 3 clocks (2 for one row)."""
+        return 3 if taps > 1 else 2
+
     @property
     def latency(self):
         """Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the ``r``-row lag."""
-        return self._taps + 1
+        return self.latency_of(self._taps)
 
     def elaborate(self, platform):
         m = Module()
@@ -337,30 +364,51 @@ class VerticalWindow(wiring.Component):
         m.d.comb += ce.eq(~self.o.valid | self.o.ready)
 
         # Source stage: real pixels, or phantom pixels while flushing the last r rows.
-        col = Signal(range(self._max_width))
+        # With line buffers, a frame of width 1 runs over 2 internal columns: column 1
+        # (`pad`) takes no input pixel, makes no line buffer access and no output; it
+        # only separates the delayed writes of column 0 from its next read.
+        padded = K > 1
+        col = Signal(range(max(self._max_width, 2) if padded else self._max_width))
         row = Signal(range(self._max_height + r))   # pushed row; output row is row - r
         flushing = Signal()
         w_cur = Signal(W_shape)
         h_cur = Signal(H_shape)
+        narrow = Signal()                           # the frame is 1 pixel wide
         start = Signal()
         W = Signal(W_shape)
         H = Signal(H_shape)
+        pad = Signal()
         src_valid = Signal()
         advance = Signal()
         last_col = Signal()
+        wrap = Signal()
         m.d.comb += [
             start.eq((col == 0) & (row == 0) & ~flushing),
             W.eq(Mux(start, src.payload.width, w_cur)),
             H.eq(Mux(start, src.payload.height, h_cur)),
-            src_valid.eq(flushing | src.valid),
-            src.ready.eq(ce & ~flushing),
-            advance.eq(ce & src_valid),
+            src_valid.eq((flushing | src.valid) & ~pad),
+            src.ready.eq(ce & ~flushing & ~pad),
+            advance.eq(ce & (src_valid | pad)),
             last_col.eq(col + 1 == W),
         ]
+        if padded:
+            # Column 1 exists only in 1-pixel-wide frames.  Column 0 never wraps (a frame
+            # of width 1 goes on to the pad column); at any other column the frame's
+            # first pixel is past, so w_cur and narrow are those of the frame.
+            m.d.comb += [
+                pad.eq(narrow & col[0]),
+                wrap.eq((col != 0) & ((col + 1 == w_cur) | narrow)),
+            ]
+        else:
+            m.d.comb += wrap.eq(last_col)
         with m.If(advance):
             with m.If(start):
-                m.d.sync += [w_cur.eq(src.payload.width), h_cur.eq(src.payload.height)]
-            with m.If(last_col):
+                m.d.sync += [
+                    w_cur.eq(src.payload.width),
+                    h_cur.eq(src.payload.height),
+                    narrow.eq(src.payload.width == 1),
+                ]
+            with m.If(wrap):
                 m.d.sync += col.eq(0)
                 with m.If(flushing):
                     with m.If(row + 1 == H + r):
@@ -397,45 +445,56 @@ class VerticalWindow(wiring.Component):
         for j in range(1, r + 1):
             m.d.comb += meta0.top[j - 1].eq(row < r + j)
 
-        # Stage s (1 .. K-1) holds lags 0 .. s-1 in registers and lag s in LineBuffer s.
-        # Bottom edge: LineBuffer 1 is not written in the flush rows, so it keeps the
-        # frame's last row, and lag 0 is replaced by its output there (stage 1); the
-        # other line buffers shift these copies down, so that lag k of pushed row n is
-        # row min(n - k, H - 1).  Top edge: the output multiplexer below.
-        metas = [meta0]
-        lags = [[Value.cast(src.payload.data)]]    # lags[s]: values of lag 0 .. s at stage s
-        for s in range(1, K):
-            lb = LineBuffer(self._shape, self._max_width)
-            m.submodules[f"line{s}"] = lb
-            meta = Signal(meta_layout, name=f"meta{s}")
-            regs = [Signal(self._shape, name=f"stage{s}_lag{k}") for k in range(s)]
-            prev_meta, prev_lags = metas[-1], lags[-1]
-            m.d.comb += [
-                lb.en.eq(ce & prev_meta.valid),
-                lb.addr.eq(prev_meta.col),
-                lb.w_data.eq(prev_lags[s - 1]),
-            ]
-            if s == 1:
-                m.d.comb += lb.w_en.eq(~prev_meta.phantom)
+        if K == 1:
+            last_meta, lags = meta0, [Value.cast(src.payload.data)]
+        else:
+            # Stage 1: every line buffer is read in the same clock, at the item's column;
+            # LineBuffer k's r_data is lag k.  LineBuffer 1 is written with the input
+            # pixel at that column in that clock (read old, then write); LineBuffer k >= 2
+            # one clock later (at the next clock with ce: every item leaves stage 1 then),
+            # at the column of the item in stage 1, with LineBuffer k-1's r_data, i.e.
+            # with lag k - 1 of that item.  Column x is read again W - 1 >= 1 clocks of ce
+            # later (the pad column if W = 1), so lag k of pushed row n is lag k - 1 of
+            # row n - 1.  Bottom edge: LineBuffer 1 is not written in the flush rows, so
+            # it keeps the frame's last row, and lag 0 is replaced by its output there;
+            # the other line buffers go on shifting these copies, so that lag k of pushed
+            # row n is row min(n - k, H - 1).  Top edge: the output multiplexers below.
+            meta1 = Signal(meta_layout, name="meta1")
+            lag0 = Signal(self._shape, name="lag0")
             with m.If(ce):
-                m.d.sync += meta.eq(prev_meta)
-                m.d.sync += [regs[k].eq(prev_lags[k]) for k in range(s)]
-            stage = [Value.cast(reg) for reg in regs] + [Value.cast(lb.r_data)]
-            if s == 1:
-                lag0 = Signal(self._shape, name="stage1_lag0_clamped")
-                m.d.comb += lag0.eq(Mux(meta.phantom, lb.r_data, regs[0]))
-                stage[0] = Value.cast(lag0)
-            metas.append(meta)
-            lags.append(stage)
+                m.d.sync += [meta1.eq(meta0), lag0.eq(src.payload.data)]
+            lbs = []
+            for k in range(1, K):
+                lb = LineBuffer(self._shape, self._max_width, separate_w_addr=k > 1)
+                m.submodules[f"line{k}"] = lb
+                if k == 1:
+                    m.d.comb += [
+                        lb.en.eq(ce & meta0.valid),
+                        lb.w_en.eq(~meta0.phantom),
+                        lb.addr.eq(meta0.col),
+                        lb.w_data.eq(src.payload.data),
+                    ]
+                else:
+                    m.d.comb += [
+                        lb.en.eq(ce & (meta0.valid | meta1.valid)),
+                        lb.w_en.eq(meta1.valid),
+                        lb.addr.eq(meta0.col),
+                        lb.w_addr.eq(meta1.col),
+                        lb.w_data.eq(lbs[-1].r_data),
+                    ]
+                lbs.append(lb)
+            lag0_clamped = Signal(self._shape, name="lag0_clamped")
+            m.d.comb += lag0_clamped.eq(Mux(meta1.phantom, lbs[0].r_data, lag0))
+            last_meta = meta1
+            lags = [Value.cast(lag0_clamped)] + [Value.cast(lb.r_data) for lb in lbs]
 
         # Output: taps r .. K-1 (the centre and below) are lags r .. 0; tap r - j above
         # the centre is lag r + j, or the tap below it when row y - j is above the frame.
-        last_meta, last_lags = metas[-1], lags[-1]
         taps = [None] * K
         for i in range(r, K):
-            taps[i] = last_lags[K - 1 - i]
+            taps[i] = lags[K - 1 - i]
         for j in range(1, r + 1):
-            taps[r - j] = Mux(last_meta.top[j - 1], taps[r - j + 1], last_lags[r + j])
+            taps[r - j] = Mux(last_meta.top[j - 1], taps[r - j + 1], lags[r + j])
         with m.If(ce):
             m.d.sync += [
                 self.o.valid.eq(last_meta.valid & last_meta.out),

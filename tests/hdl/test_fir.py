@@ -152,14 +152,23 @@ def test_ranges_and_ports():
     fir = FIR1D([1, 4, 6, 4, 1], unsigned(8), 4, 8, "y", max_width=640, max_height=480)
     assert fir.can_saturate                       # 255 rounds to 255 > 127
     assert fir.sum_levels == 3                    # 5 products + rounding constant
-    assert fir.latency == 11 and fir.taps == 5
+    assert not fir.shift_only                     # 6 is not a power of two
+    assert fir.latency == 3 + 2 + 3 == 8 and fir.taps == 5
     assert fir.o.payload.data.shape() == signed(8)
     assert len(fir.width) == 10 and len(fir.height) == 9
     fir = FIR1D([1, 2, 1], DERIV, 2, 9, "x")
     assert fir.out_shape == data.StructLayout({"x": signed(9), "y": signed(9), "t": signed(9)})
-    assert fir.sum_levels == 2 and fir.latency == 6
+    assert fir.shift_only                         # no product registers
+    assert fir.sum_levels == 2 and fir.latency == 2 + 1 + 2 == 5
     assert FIR1D([0, 4, 0], DERIV, 0, 9, "x").sum_levels == 1
-    assert FIR1D([1] * 11, DERIV, 5, 9, "y", 64, 48).latency == 12 + 2 + 4
+    assert FIR1D([1] * 11, DERIV, 5, 9, "y", 64, 48).latency == 3 + 1 + 4 == 8
+    assert FIR1D([1] * 11, DERIV, 5, 9, "x", 64, 48).latency == 2 + 1 + 4 == 7
+    assert FIR1D([-1, 0, 1], DERIV, 0, 9, "y", 64, 48).latency == 3 + 2 + 1 == 6
+    assert FIR1D([3], DERIV, 1, 9, "y", 64, 48).latency == 2 + 2 + 1 == 5
+    assert FIR1D([4], DERIV, 0, 11, "y", 64, 48).latency == 2 + 1 + 1 == 4
+    assert [FIR1D(c, DERIV, 0, 16).shift_only for c in
+            ([1, 2, 4, 4, 4, 2, 1], [0, 4, 0], [0, 0, 0], [1, -2, 1], [1, 3, 1], [2, 8, 16])] \
+        == [True, True, True, False, False, True]
     fir = FIR1D([1, 2, 1], TENSOR, 2, 12, "y", 64, 48)
     assert fir.out_shape == data.ArrayLayout(signed(12), 6)
 
@@ -224,3 +233,64 @@ def test_no_multiplier_cells():
     assert "cell $mul " not in text
     # -7 = 1 - 8 and -6 = 2 - 8: a subtraction each, -1 a negation, per channel.
     assert text.count("cell $sub ") >= 6 * 2 and text.count("cell $neg ") >= 6
+
+
+# coeffs, shift, out_bits: shift-only masks (no product registers) and others.
+LATENCY_CASES = [
+    ([1, 2, 1], 2, 9),
+    ([1, 4, 6, 4, 1], 4, 9),
+    ([3], 1, 9),
+    ([4], 0, 11),
+    ([-1, 0, 1], 0, 9),
+    ([0, 0, 0], 0, 4),
+    ([1, 2, 4, 4, 4, 2, 1], 4, 10),
+    ([1, 2, 2, 4, 4, 4, 4, 4, 2, 2, 1], 5, 9),
+]
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("coeffs, shift, out_bits", LATENCY_CASES)
+def test_latency_measured(direction, coeffs, shift, out_bits):
+    """At full rate, output pixel (0, 0) goes out ``latency`` clocks after the input pixel
+    that completes its window, and the output never pauses within a frame; the values
+    match the reference, also under gaps and back-pressure."""
+    sizes = [(8, 7), (5, 6)]
+    frames = random_frames(sizes, 0, 256, seed=len(coeffs))
+    r = len(coeffs) // 2
+    dut = FIR1D(coeffs, unsigned(8), shift, out_bits, direction, max_width=16, max_height=12)
+    rec = {"i": [], "o": []}
+
+    def setup(sim, dut):
+        async def monitor(ctx):
+            cycle = 0
+            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
+                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
+                if iv and ir:
+                    rec["i"].append(cycle)
+                if ov and orr:
+                    rec["o"].append(cycle)
+                cycle += 1
+        sim.add_testbench(monitor, background=True)
+
+    payloads, sideband = frames_to_payloads(frames, width=dut.width, height=dut.height)
+    got = run_stream(dut, payloads, len(payloads), extra_setup=setup, sideband=sideband)
+    ref = ref_fir(frames, coeffs, shift, out_bits, direction)
+    assert got == ref
+    completes = r if direction == "x" else r * sizes[0][0]
+    assert rec["o"][0] - rec["i"][completes] == dut.latency
+    n = sizes[0][0] * sizes[0][1]
+    assert rec["o"][:n] == list(range(rec["o"][0], rec["o"][0] + n))
+    for stall in [(0.3, 0.3), (0.6, 0.6)]:
+        assert rtl_fir(frames, coeffs, unsigned(8), shift, out_bits, direction, stall,
+                       seed=4) == ref
+
+
+def test_shift_only_has_no_product_registers():
+    """The products of a power-of-two mask are wires: no prod register in the design."""
+    text = rtlil.convert(FIR1D([1, 2, 4, 4, 4, 2, 1], TENSOR, 4, 14, "x"))
+    assert "prod_0_0" in text and "cell $dff" in text
+    assert all("prod" not in line for line in text.splitlines()
+               if line.lstrip().startswith("connect \\Q"))
+    text = rtlil.convert(FIR1D([1, 3, 1], TENSOR, 2, 14, "x"))
+    assert any("prod" in line for line in text.splitlines()
+               if line.lstrip().startswith("connect \\Q"))

@@ -1,8 +1,11 @@
 # amaranth: UnusedElaboratable=no
 """HorizontalWindow / VerticalWindow against a numpy reference."""
 
+import re
+
 import numpy as np
 import pytest
+from amaranth.back import rtlil
 from amaranth.hdl import signed, unsigned
 from amaranth.lib import data
 
@@ -176,9 +179,69 @@ def test_vertical_timing(taps):
         assert outs == list(range(outs[0], outs[0] + w * h))
         start += w * h
     assert len(rec["blocked"]) <= r * sizes[0][0] + 1
-    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == taps + 1
+    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == (3 if taps > 1 else 2)
     w = sizes[-1][0]
-    assert rec["o"][-1] - rec["i"][-1] == r * w + taps + 1
+    assert rec["o"][-1] - rec["i"][-1] == r * w + dut.latency
+
+
+# Frames 1 and 2 pixels wide (a 1-pixel-wide frame runs over 2 internal columns in
+# VerticalWindow) and 1 or 2 rows high, back to back in all orders with wider ones.
+NARROW = [(1, 1), (2, 1), (1, 2), (2, 2), (1, 7), (2, 5), (5, 1), (1, 12), (2, 12), (5, 2),
+          (1, 3), (16, 2), (1, 1), (2, 1), (2, 9), (1, 1)]
+STALLS_MORE = [(0.0, 0.0), (0.3, 0.3), (0.6, 0.1), (0.1, 0.6)]
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("taps", [1, 3, 5, 11])
+@pytest.mark.parametrize("stall", STALLS_MORE)
+def test_narrow_and_short_frames(direction, taps, stall):
+    frames = random_frames(NARROW, seed=taps + 40)
+    got = rtl_window(frames, taps, direction, stall=stall, seed=taps)
+    assert got == ref_window(frames, taps, direction)
+    assert [np.shape(f) for f in payloads_to_frames(got)] == [(h, w, taps) for w, h in NARROW]
+
+
+@pytest.mark.parametrize("taps", [3, 11, 15])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_vertical_random_sizes(taps, seed):
+    rng = np.random.default_rng(100 + seed)
+    sizes = [(int(rng.integers(1, 5)), int(rng.integers(1, 13))) for _ in range(10)]
+    stall = (float(rng.uniform(0, 0.7)), float(rng.uniform(0, 0.7)))
+    frames = random_frames(sizes, seed=seed)
+    got = rtl_window(frames, taps, "y", stall=stall, seed=seed)
+    assert got == ref_window(frames, taps, "y")
+
+
+@pytest.mark.parametrize("taps", [3, 5, 11])
+def test_vertical_narrow_timing(taps):
+    """Width 2: one pixel per clock; width 1: one every 2 clocks (the phantom column)."""
+    r = taps // 2
+    sizes = [(2, taps + 1), (1, taps + 1), (2, 2)]
+    frames = random_frames(sizes)
+    dut = VerticalWindow(unsigned(8), taps, 16, 12)
+    rec = transfer_cycles(dut, frames, "y")
+    start = 0
+    for w, h in sizes:
+        outs = rec["o"][start:start + w * h]
+        assert outs == list(range(outs[0], outs[0] + (3 - w) * w * h, 3 - w))
+        start += w * h
+    assert rec["o"][0] - rec["i"][r * 2] == dut.latency == 3
+    assert rec["o"][-1] - rec["i"][-1] == r * 2 + 3
+
+
+def register_bits(dut):
+    """Flip-flops of the elaborated design (not counting memory read registers)."""
+    text = rtlil.convert(dut)
+    return sum(int(w) for w in re.findall(r"cell \$dff \S+\n    parameter \\WIDTH (\d+)", text))
+
+
+@pytest.mark.parametrize("taps", [1, 3, 5, 11, 15])
+def test_vertical_pixel_registers(taps):
+    """Pixel-wide registers: the output (taps pixels), the newest row's pixel (taps > 1)
+    and the input skid buffer (2); no pipeline skew (that was taps * (taps - 1) / 2)."""
+    narrow = register_bits(VerticalWindow(unsigned(8), taps, 16, 12))
+    wide = register_bits(VerticalWindow(unsigned(16), taps, 16, 12))
+    assert wide - narrow == 8 * (taps + (3 if taps > 1 else 2))
 
 
 @pytest.mark.parametrize("direction", ["x", "y"])
