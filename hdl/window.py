@@ -216,25 +216,23 @@ class HorizontalWindow(wiring.Component):
 
 
 class VerticalWindow(wiring.Component):
-    """Vertical ``taps``-row window with edge replication, on ``taps - 1`` line buffers.
+    """Vertical ``taps``-row window with edge replication, on one line buffer of ``taps - 1`` rows.
 
-    A chain of :class:`~hdl.line_buffer.LineBuffer` s delays the stream by 1
-    .. ``taps - 1`` rows; when row ``y + r`` comes in, the window of row ``y``
-    is complete.  All line buffers are read in the same clock at the same
-    column, so their outputs are the ``taps - 1`` older rows of that column
-    at once, with no pipeline skew to register: line buffer 1 is written with
-    the input pixel at that column in that clock (the read returns the old
-    word), line buffer ``k >= 2`` one clock later, at the previous clock's
-    column, with the output of line buffer ``k - 1`` (``separate_w_addr``).
-    Column ``x`` is read again ``width - 1`` clocks after that write, so the
-    block runs frames of width 1 over 2 internal columns (below).  Bottom
-    edge: in the flush rows the first line buffer is not written, so it keeps
-    the frame's last row, and the newest row is replaced by its output; the
-    other line buffers shift these copies on, so every row below the frame
-    reads as its last row.  Top edge: the tap ``j`` rows above the centre
-    takes the tap below it when row ``y - j`` is above the frame (``r`` 2:1
-    multiplexers, registered selects from the row counter).  No multiplexer
-    picks among the ``taps`` rows.
+    One :class:`~hdl.line_buffer.LineBuffer` holds, for every column, the
+    ``taps - 1`` rows above the newest one in one word; when row ``y + r``
+    comes in, the window of row ``y`` is complete.  The word of a column is
+    read when its pixel comes in and written back one clock later, shifted by
+    one row (the new pixel in, the oldest row out), at that column
+    (``separate_w_addr``): all older rows of the column at once, with no
+    pipeline skew to register.  Column ``x`` is read again ``width - 1``
+    clocks after that write, so the block runs frames of width 1 over 2
+    internal columns (below).  Bottom edge: in the flush rows the word's
+    newest row is kept, so it holds the frame's last row, and the newest row
+    is replaced by it; the older rows shift these copies on, so every row
+    below the frame reads as its last row.  Top edge: the tap ``j`` rows above
+    the centre takes the tap below it when row ``y - j`` is above the frame
+    (``r`` 2:1 multiplexers, registered selects from the row counter).  No
+    multiplexer picks among the ``taps`` rows.
 
     Geometry: the frame size comes from the ``width`` and ``height`` inputs
     (``1 <= width <= max_width``, ``1 <= height <= max_height``; the minimum
@@ -269,9 +267,13 @@ class VerticalWindow(wiring.Component):
     a flush of ``2 * r``, and a pixel may wait up to 2 more clocks in the
     skid buffer than the latency above.  The output values do not change.
 
-    Resources: ``taps - 1`` line buffers (block RAMs, see
-    :class:`~hdl.line_buffer.LineBuffer`: ``max_width`` words of the pixel
-    width each; their read registers are those of the RAM), ``taps + 1``
+    Resources: one line buffer of ``max_width`` words of ``taps - 1`` pixels
+    (block RAM, see :class:`~hdl.line_buffer.LineBuffer`; one wide memory
+    fills the block RAMs better than ``taps - 1`` narrow ones: up to 1024
+    columns, about ``ceil((taps - 1) * bits / 18)`` RAMB16 instead of ``(taps
+    - 1) * ceil(bits / 18)``, e.g. 14 instead of 18 for the 7-tap spatial
+    window of ``improved``'s three 14-bit channels; its read register is
+    that of the RAM), ``taps + 1
     pixel registers (the output register of ``taps`` pixels and the newest
     row's pixel, which waits one clock for the line buffer outputs), one
     register of the item's flags and column, ``r + 1`` 2:1 multiplexers of
@@ -448,45 +450,38 @@ class VerticalWindow(wiring.Component):
         if K == 1:
             last_meta, lags = meta0, [Value.cast(src.payload.data)]
         else:
-            # Stage 1: every line buffer is read in the same clock, at the item's column;
-            # LineBuffer k's r_data is lag k.  LineBuffer 1 is written with the input
-            # pixel at that column in that clock (read old, then write); LineBuffer k >= 2
-            # one clock later (at the next clock with ce: every item leaves stage 1 then),
-            # at the column of the item in stage 1, with LineBuffer k-1's r_data, i.e.
-            # with lag k - 1 of that item.  Column x is read again W - 1 >= 1 clocks of ce
-            # later (the pad column if W = 1), so lag k of pushed row n is lag k - 1 of
-            # row n - 1.  Bottom edge: LineBuffer 1 is not written in the flush rows, so
-            # it keeps the frame's last row, and lag 0 is replaced by its output there;
-            # the other line buffers go on shifting these copies, so that lag k of pushed
-            # row n is row min(n - k, H - 1).  Top edge: the output multiplexers below.
+            # Stage 1: the line buffer word of the item's column is read in stage 0; its
+            # row k - 1 is lag k.  One clock later (at the next clock with ce: every item
+            # leaves stage 1 then) the word is written back at the column of the item in
+            # stage 1, shifted by one row: row 0 the item's pixel (lag 0), row k its lag
+            # k.  Column x is read again W - 1 >= 1 clocks of ce later (the pad column if
+            # W = 1), so lag k of pushed row n is lag k - 1 of row n - 1.  Bottom edge: in
+            # the flush rows row 0 keeps its word's row 0, so it holds the frame's last
+            # row, and lag 0 is replaced by it; the other rows go on shifting these
+            # copies, so that lag k of pushed row n is row min(n - k, H - 1).  Top edge:
+            # the output multiplexers below.
             meta1 = Signal(meta_layout, name="meta1")
             lag0 = Signal(self._shape, name="lag0")
             with m.If(ce):
                 m.d.sync += [meta1.eq(meta0), lag0.eq(src.payload.data)]
-            lbs = []
-            for k in range(1, K):
-                lb = LineBuffer(self._shape, self._max_width, separate_w_addr=k > 1)
-                m.submodules[f"line{k}"] = lb
-                if k == 1:
-                    m.d.comb += [
-                        lb.en.eq(ce & meta0.valid),
-                        lb.w_en.eq(~meta0.phantom),
-                        lb.addr.eq(meta0.col),
-                        lb.w_data.eq(src.payload.data),
-                    ]
-                else:
-                    m.d.comb += [
-                        lb.en.eq(ce & (meta0.valid | meta1.valid)),
-                        lb.w_en.eq(meta1.valid),
-                        lb.addr.eq(meta0.col),
-                        lb.w_addr.eq(meta1.col),
-                        lb.w_data.eq(lbs[-1].r_data),
-                    ]
-                lbs.append(lb)
+            # One line buffer holds all K - 1 older rows of a column in one word (one
+            # memory: its width fills the block RAMs better than K - 1 narrow ones),
+            # read at the item's column in stage 0 and written back one clock later,
+            # shifted by one row, at the column of the item in stage 1.
+            rows = data.ArrayLayout(self._shape, K - 1)
+            m.submodules.lines = lb = LineBuffer(rows, self._max_width, separate_w_addr=True)
+            old = lb.r_data
             lag0_clamped = Signal(self._shape, name="lag0_clamped")
-            m.d.comb += lag0_clamped.eq(Mux(meta1.phantom, lbs[0].r_data, lag0))
+            m.d.comb += [
+                lb.en.eq(ce & (meta0.valid | meta1.valid)),
+                lb.w_en.eq(meta1.valid),
+                lb.addr.eq(meta0.col),
+                lb.w_addr.eq(meta1.col),
+                lag0_clamped.eq(Mux(meta1.phantom, old[0], lag0)),
+                lb.w_data.eq(Cat(lag0_clamped, *(old[k] for k in range(K - 2)))),
+            ]
             last_meta = meta1
-            lags = [Value.cast(lag0_clamped)] + [Value.cast(lb.r_data) for lb in lbs]
+            lags = [Value.cast(lag0_clamped)] + [Value.cast(old[k]) for k in range(K - 1)]
 
         # Output: taps r .. K-1 (the centre and below) are lags r .. 0; tap r - j above
         # the centre is lag r + j, or the tap below it when row y - j is above the frame.
