@@ -49,8 +49,9 @@ def add_parser(sub):
                    help="sensor: without the obstacle pipeline")
     p.add_argument("--data-width", type=int, default=256,
                    help="sensor: AXI4 data width of the external frame stores (default 256; "
-                        "128 halves the block RAMs of their FIFOs on Virtex-4 and keeps one "
-                        "pixel per clock)")
+                        "128 halves their FIFO memories and staging registers and keeps one "
+                        "pixel per clock for paper; improved reads 20 bytes per pixel and "
+                        "needs 256)")
     p.add_argument("--store", choices=("onchip", "external"),
                    help="frame stores of der / ofc (default external; flow: onchip)")
     p.add_argument("--yosys", default="auto",
