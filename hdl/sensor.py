@@ -81,12 +81,14 @@ REGISTERS = registers(640, 480)
 
 
 def sensor_stores(config, max_width, max_height, data_width=256, obstacle_params=None,
-                  obstacles=False):
-    """The sensor's :class:`~hdl.axi_frame_store.ExternalFrameStores` (for its memory map).
+                  obstacles=False, elaborate=True):
+    """The sensor's :class:`~hdl.axi_frame_store.ExternalFrameStores`.
 
     Raw frames, derivative sets and, with the obstacle pipeline
     (``obstacles``), the temporal vote's history (``temporal_frames - 1``
-    majority frames, one byte per pixel).
+    majority frames, one byte per pixel).  ``elaborate=False``: only for its
+    parameters and memory map (``memory_bytes``; no unused-elaboratable
+    warning).
     """
     from golden.obstacle import ObstacleParams
     from .axi_frame_store import ExternalFrameStores
@@ -96,9 +98,12 @@ def sensor_stores(config, max_width, max_height, data_width=256, obstacle_params
     hist = 0
     if obstacles:
         hist = (obstacle_params or ObstacleParams()).temporal_frames - 1
-    return ExternalFrameStores(max_width, max_height, data_width=data_width,
-                               der_depth=config.derivative_sets - 1, hist_depth=hist,
-                               hist_shape=majority_layout() if hist else None)
+    stores = ExternalFrameStores(max_width, max_height, data_width=data_width,
+                                 der_depth=config.derivative_sets - 1, hist_depth=hist,
+                                 hist_shape=majority_layout() if hist else None)
+    if not elaborate:
+        stores._MustUse__silence = True     # amaranth's opt-out of the unused warning
+    return stores
 
 
 class Sensor(wiring.Component):

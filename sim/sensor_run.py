@@ -348,7 +348,7 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     if has_mask and (w, h) != (mw, mh):
         raise ValueError(f"the sensor with the obstacle pipeline takes frames of the size it "
                          f"is calibrated for, {mw}x{mh}, not {w}x{h}")
-    stores = sensor_stores(cfg, mw, mh, data_width, obstacles=has_mask)
+    stores = sensor_stores(cfg, mw, mh, data_width, obstacles=has_mask, elaborate=False)
     from .stall import StallPattern
     pattern = StallPattern(stall, stall, seed)
     n = sum(int(f.size) for f in frames)

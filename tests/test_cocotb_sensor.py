@@ -67,7 +67,8 @@ def _key():
 
 def _memory_bytes():
     from hdl.sensor import sensor_stores
-    return sensor_stores(CONFIG, MAX_WIDTH, MAX_HEIGHT, DATA_WIDTH, obstacles=True).memory_bytes
+    return sensor_stores(CONFIG, MAX_WIDTH, MAX_HEIGHT, DATA_WIDTH, obstacles=True,
+                         elaborate=False).memory_bytes
 
 
 @pytest.fixture(scope="module")
