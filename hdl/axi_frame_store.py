@@ -88,7 +88,9 @@ Per pixel, with the default depths (4 raw frames, 2 derivative sets)::
     der sets t-1, t-2    8 bytes      -
     total                12 bytes     5 bytes        = 17 bytes per pixel
 
-AXI4's read and write data channels are separate: with ``DB = data_width /
+With the obstacle pipeline's history store (2 frames) the sensor reads 14 bytes
+and writes 6 per pixel (``paper``; ``improved``, 4 derivative sets: 22 and 6,
+so it needs 256 bits).  AXI4's read and write data channels are separate: with ``DB = data_width /
 8`` bytes per beat, a pixel costs ``12 / DB`` R beats and ``5 / DB`` W beats
 (64 bits: 1.5 and 0.625; 128: 0.75 and 0.31; 256: 0.375 and 0.16; 512: 0.19
 and 0.08).  The pixels per clock ``ppc`` a store pair can reach is bounded by
@@ -152,9 +154,10 @@ Resources
 FIFO memory: the read FIFOs in one memory of ``readers * prefetch_bursts *
 burst_beats`` beats of ``data_width`` bits (384 with the defaults: 4 RAMB16
 at 128 bits, 8 at 256 on Virtex-4, with two staged beats per channel in
-registers), and one write buffer of ``write_bursts * burst_beats`` beats
-(plus ``data_width / 8`` strobe bits per beat) per store, each in block RAM
-of the bus width (4 RAMB16 at 128 bits, 8 at 256); logic: the burst
+registers), and the write buffers, ``write_bursts * burst_beats`` beats
+(plus ``data_width / 8`` strobe bits per beat) per store, in one more such
+memory (4 RAMB16 at 128 bits, 8 at 256; two staged beats per store);
+logic: the burst
 counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
 lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *
 height``).
@@ -654,7 +657,8 @@ class ExternalFrameStores(wiring.Component):
                     m.d.comb += buf.w.payload.channel.eq(channel_of(k))
 
         # Every store's write buffer, in one memory, filled through a fixed-priority
-        # front (one store per clock) in the same order by rate: der, raw, hist.
+        # front (one store per clock) in the same order by rate: der, raw, hist; two
+        # staged beats per store let W carry two beats in three clocks.
         names = [name for name, _ in stores]
         order = ([names.index("der")] if "der" in names else []) + \
             [i for i, n in enumerate(names) if n != "der"]
@@ -663,7 +667,7 @@ class ExternalFrameStores(wiring.Component):
                                                             width=beat_bits)
         m.submodules.write_buffer = wbuf = SharedFIFOs(
             channels=len(stores), width=beat_bits,
-            fifo_beats=self.write_bursts * self.burst_beats, stages=1)
+            fifo_beats=self.write_bursts * self.burst_beats, stages=2)
         wiring.connect(m, front.o, wbuf.w)
         m.d.comb += [front.room.eq(wbuf.room), wbuf.clear.eq(self.clear)]
         for w_id, (_, st) in enumerate(stores):

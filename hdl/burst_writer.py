@@ -21,9 +21,9 @@ The AW request and the W beats go to an arbiter
 passes exactly that burst's W beats; this writer presents W beats only for a
 granted burst and counts ``WLAST`` itself.
 
-Throughput: as the buffer delivers (one beat every two clocks from a
-single-stage :class:`~hdl.shared_fifos.SharedFIFOs`), the W beats of a
-granted burst follow at that rate.
+Throughput: as the buffer delivers (two beats in three clocks from the
+frame stores' two-stage :class:`~hdl.shared_fifos.SharedFIFOs`), the W
+beats of a granted burst follow at that rate.
 """
 
 from amaranth.hdl import Module, Mux, Signal, unsigned

@@ -37,8 +37,9 @@ free, not on the pop itself, which keeps the consumer's ``ready`` out of the
 read address path), shared with the others as often as the read port serves
 it; lockstep consumers (a store's channels all pop in the same clock) are
 refilled one after the other while they use their second word.  ``stages =
-1`` (the write buffers, drained by one AXI burst at a time): one word every
-two clocks per channel.
+1``: one word every two clocks per channel (for consumers that slow; the
+frame stores' write buffers use 2: with one stage, W carried 0.5 beats per
+clock and the sensor ran at 0.904 pixels per clock at 128 bits).
 
 Latency: a word on ``w`` is on ``o`` 3 clocks later at the earliest (stored,
 read, staged).  Throughput: one word per clock in (any channel), one per

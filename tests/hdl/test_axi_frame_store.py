@@ -63,7 +63,7 @@ def rtl_stores(raw_frames, der_frames, *, data_width=64, latency=0, mem_stall=0.
     res = {"raw_in_stalls": 0, "der_in_stalls": 0}
     shared = {"raw_got": 0, "der_sent": 0}
     timeout = timeout or 100 * n * npix + 20000
-    tail = 4 * latency + 400         # the last write-back: up to 2 bursts at one beat per 2 clocks
+    tail = 4 * latency + 400         # the last write-back: up to 2 bursts, 2 beats per 3 clocks
 
     def may_send_der(j):
         if couple is None:
