@@ -57,6 +57,19 @@ def test_sensor_bit_exact(capsys, argv):
         assert 0.5 < r["pixels_per_clock"] < 0.75 and r["input_stall_cycles"] > 0
 
 
+@needs_tools
+def test_sensor_at_128_bits_keeps_one_pixel_per_clock(capsys):
+    """14 bytes read and 6 written per pixel (raw, derivative and vote-history stores)
+    through a 128-bit port: the shared FIFOs and two staged write beats keep the rate (one
+    staged beat let W carry only half a beat per clock: 0.90)."""
+    rc, r = sensor_json(capsys, "--data-width", "128")
+    assert rc == 0 and r["mismatches"] == 0 and r["data_width"] == 128
+    if r["has_mask"]:
+        assert r["mask_mismatches"] == 0
+    assert r["min_frame_pixels_per_clock"] >= (0.98 if r["has_mask"] else 1.0)
+    assert r["status_flags"] == []
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--mem-latency", "-1"], "--mem-latency must be a non-negative integer (clocks), not -1"),
     (["--mem-outstanding", "0"], "--mem-outstanding must be a positive integer (bursts), not 0"),
