@@ -20,7 +20,8 @@ its docstring gives every formula, format and design choice)::
   de-rotates, de-translates, normalises and thresholds it;
 * :class:`~hdl.spatial_majority.SpatialMajority` (5 x 5, >= 21) and
   :class:`~hdl.temporal_vote.TemporalVote` (2 of 3, two bits per pixel on
-  chip) smooth the candidates.
+  chip, or the last two majority frames from an external store) smooth the
+  candidates.
 
 The camera and the frame size are elaboration parameters (the constants
 ``S_j``, ``Q_j``, ``X_0``, the seed and the thresholds are computed from them
