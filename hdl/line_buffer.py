@@ -24,7 +24,8 @@ class LineBuffer(wiring.Component):
 
     This is a pipeline *primitive*, not a stream block: it has no handshake of
     its own and lives inside the clock-enable pipeline of the block that uses
-    it (:class:`~hdl.window.VerticalWindow` chains ``taps - 1`` of them).  On
+    it (:class:`~hdl.window.VerticalWindow` keeps its ``taps - 1`` rows in
+    one, as an array of pixels per word).  On
     every clock with ``en`` high it reads the word stored at ``addr`` into
     ``r_data`` and, if ``w_en`` is high (the default when it is not driven),
     writes ``w_data`` to the same address; with ``w_en`` low the word is kept,
@@ -37,9 +38,9 @@ class LineBuffer(wiring.Component):
 
     With ``separate_w_addr=True`` the write goes to its own address input,
     ``w_addr``, instead of ``addr`` (still on a clock with ``en`` and ``w_en``
-    high).  :class:`~hdl.window.VerticalWindow` uses it to write a line
-    buffer one clock late, at the previous clock's column, with the
-    ``r_data`` of the line buffer before it in the chain.  A read of an
+    high).  :class:`~hdl.window.VerticalWindow` uses it to write a column's
+    word back one clock late, at the previous clock's column, shifted by one
+    row (its ``r_data`` with the new pixel in front).  A read of an
     address written on the same clock returns the old word; a read on a later
     clock returns the new one.
 
