@@ -104,6 +104,11 @@ def _candidates() -> list[tuple[str, FlowConfig, str]]:
          "every derivative by +1/16 LSB"),
         ("improved_t3", refit(imp, "improved_t3", temporal_taps=(1, 2, 1)),
          "improved with paper's temporal mask (3 derivative sets, 7 frames)"),
+        ("improved_t111", refit(imp, "improved_t111", temporal_taps=(1, 1, 1)),
+         "improved with a flat 3-set temporal mask: 2 stored derivative sets, so the "
+         "sensor's stores read 14 bytes per pixel and run at 128 bits, as paper's"),
+        ("improved_t343", refit(imp, "improved_t343", temporal_taps=(3, 4, 3)),
+         "improved with a 3-set temporal mask [3 4 3] (3 = 2 + 1: one add per tap)"),
         ("improved_s5", refit(imp, "improved_s5", spatial_taps=(3, 3, 4, 3, 3)),
          "improved with paper's spatial mask"),
         ("improved_tw9", refit(imp, "improved_tw9", tensor_taps=(1, 2, 2, 4, 4, 4, 2, 2, 1)),
