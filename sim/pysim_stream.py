@@ -23,7 +23,7 @@ from amaranth.lib import data
 from amaranth.sim import Simulator
 
 __all__ = [
-    "to_python", "stream_source", "stream_sink", "run_stream",
+    "to_python", "stream_source", "stream_sink", "run_stream", "record_transfers",
     "frame_to_payloads", "frames_to_payloads", "payloads_to_frames",
 ]
 
@@ -136,6 +136,31 @@ async def stream_sink(ctx, stream, n, rng=None, stall=0.0, *, timeout=None):
             raise TimeoutError(f"only {len(out)} of {n} payloads received in {timeout} cycles")
     ctx.set(stream.ready, 0)
     return out
+
+
+def record_transfers(rec):
+    """An ``extra_setup`` for :func:`run_stream` that records transfer cycles into ``rec``.
+
+    ``rec["i"]`` / ``rec["o"]``: the cycles of every transfer on ``dut.i`` /
+    ``dut.o``; ``rec["blocked"]``: the cycles ``dut.i`` was valid but not ready.
+    """
+    for key in ("i", "o", "blocked"):
+        rec.setdefault(key, [])
+
+    def setup(sim, dut):
+        async def monitor(ctx):
+            cycle = 0
+            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
+                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
+                if iv and ir:
+                    rec["i"].append(cycle)
+                if iv and not ir:
+                    rec["blocked"].append(cycle)
+                if ov and orr:
+                    rec["o"].append(cycle)
+                cycle += 1
+        sim.add_testbench(monitor, background=True)
+    return setup
 
 
 def run_stream(dut, inputs, n_out, stall_in=0.0, stall_out=0.0, seed=0, extra_setup=None,

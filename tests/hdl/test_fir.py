@@ -9,7 +9,8 @@ from amaranth.lib import data
 
 from golden.fixedpoint import round_shift, saturate
 from hdl.fir import FIR1D
-from sim.pysim_stream import frames_to_payloads, payloads_to_frames, run_stream
+from sim.pysim_stream import (frames_to_payloads, payloads_to_frames, record_transfers,
+                              run_stream)
 
 STALLS = [(0.0, 0.0), (0.3, 0.3)]
 DERIV = data.StructLayout({"x": signed(8), "y": signed(8), "t": signed(8)})
@@ -258,22 +259,10 @@ def test_latency_measured(direction, coeffs, shift, out_bits):
     frames = random_frames(sizes, 0, 256, seed=len(coeffs))
     r = len(coeffs) // 2
     dut = FIR1D(coeffs, unsigned(8), shift, out_bits, direction, max_width=16, max_height=12)
-    rec = {"i": [], "o": []}
-
-    def setup(sim, dut):
-        async def monitor(ctx):
-            cycle = 0
-            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
-                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
-                if iv and ir:
-                    rec["i"].append(cycle)
-                if ov and orr:
-                    rec["o"].append(cycle)
-                cycle += 1
-        sim.add_testbench(monitor, background=True)
-
+    rec = {}
     payloads, sideband = frames_to_payloads(frames, width=dut.width, height=dut.height)
-    got = run_stream(dut, payloads, len(payloads), extra_setup=setup, sideband=sideband)
+    got = run_stream(dut, payloads, len(payloads), extra_setup=record_transfers(rec),
+                     sideband=sideband)
     ref = ref_fir(frames, coeffs, shift, out_bits, direction)
     assert got == ref
     completes = r if direction == "x" else r * sizes[0][0]

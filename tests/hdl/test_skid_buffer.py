@@ -6,7 +6,7 @@ from amaranth.lib import data
 
 from hdl.pixel import pixel_layout
 from hdl.skid_buffer import SkidBuffer
-from sim.pysim_stream import ready_is_registered, run_stream
+from sim.pysim_stream import ready_is_registered, record_transfers, run_stream
 
 STALLS = [(0.0, 0.0), (0.3, 0.3), (0.7, 0.1), (0.1, 0.7)]
 
@@ -39,21 +39,8 @@ def test_pixel_payload(stall):
 
 def test_latency_and_throughput():
     dut = SkidBuffer(unsigned(8))
-    cycles = {"i": [], "o": []}
-
-    def setup(sim, dut):
-        async def monitor(ctx):
-            cycle = 0
-            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
-                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
-                if iv and ir:
-                    cycles["i"].append(cycle)
-                if ov and orr:
-                    cycles["o"].append(cycle)
-                cycle += 1
-        sim.add_testbench(monitor, background=True)
-
-    out = run_stream(dut, list(range(50)), 50, extra_setup=setup)
+    cycles = {}
+    out = run_stream(dut, list(range(50)), 50, extra_setup=record_transfers(cycles))
     assert out == list(range(50))
     assert cycles["o"] == [c + 1 for c in cycles["i"]]                   # latency 1
     assert cycles["i"] == list(range(cycles["i"][0], cycles["i"][0] + 50))  # 1 per clock

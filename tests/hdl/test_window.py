@@ -11,7 +11,7 @@ from amaranth.lib import data
 
 from hdl.window import HorizontalWindow, VerticalWindow
 from sim.pysim_stream import (frames_to_payloads, payloads_to_frames, ready_is_registered,
-                              run_stream)
+                              record_transfers, run_stream)
 
 STALLS = [(0.0, 0.0), (0.3, 0.3)]
 RGB = data.StructLayout({"x": signed(8), "y": signed(8), "t": signed(8)})
@@ -123,27 +123,22 @@ def test_minimum_max_size(direction):
 
 def transfer_cycles(dut, frames, direction, stall=(0.0, 0.0)):
     """Cycles of each transfer on i and o, and of each cycle i was valid but not ready."""
-    rec = {"i": [], "o": [], "blocked": []}
-
-    def setup(sim, dut):
-        async def monitor(ctx):
-            cycle = 0
-            async for _, _, iv, ir, ov, orr in ctx.tick().sample(
-                    dut.i.valid, dut.i.ready, dut.o.valid, dut.o.ready):
-                if iv and ir:
-                    rec["i"].append(cycle)
-                if iv and not ir:
-                    rec["blocked"].append(cycle)
-                if ov and orr:
-                    rec["o"].append(cycle)
-                cycle += 1
-        sim.add_testbench(monitor, background=True)
-
+    rec = {}
     geo = {} if direction == "x" else {"width": dut.width, "height": dut.height}
     payloads, sideband = frames_to_payloads(frames, **geo)
-    out = run_stream(dut, payloads, len(payloads), *stall, extra_setup=setup, sideband=sideband)
+    out = run_stream(dut, payloads, len(payloads), *stall, extra_setup=record_transfers(rec),
+                     sideband=sideband)
     assert out == ref_window(frames, dut.taps, direction)
     return rec
+
+
+def assert_frames_paced(outs, sizes, step=lambda w: 1):
+    """Within each frame the outputs come every ``step(width)`` clocks, without pauses."""
+    start = 0
+    for w, h in sizes:
+        frame = outs[start:start + w * h]
+        assert frame == list(range(frame[0], frame[0] + step(w) * w * h, step(w)))
+        start += w * h
 
 
 @pytest.mark.parametrize("taps", [1, 3, 5])
@@ -173,11 +168,7 @@ def test_vertical_timing(taps):
     rec = transfer_cycles(dut, frames, "y")
     # Rows back to back: within a frame the output never pauses, and the source is
     # held only during the flush of r rows, once per frame.
-    start = 0
-    for w, h in sizes:
-        outs = rec["o"][start:start + w * h]
-        assert outs == list(range(outs[0], outs[0] + w * h))
-        start += w * h
+    assert_frames_paced(rec["o"], sizes)
     assert len(rec["blocked"]) <= r * sizes[0][0] + 1
     assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == (3 if taps > 1 else 2)
     w = sizes[-1][0]
@@ -220,11 +211,7 @@ def test_vertical_narrow_timing(taps):
     frames = random_frames(sizes)
     dut = VerticalWindow(unsigned(8), taps, 16, 12)
     rec = transfer_cycles(dut, frames, "y")
-    start = 0
-    for w, h in sizes:
-        outs = rec["o"][start:start + w * h]
-        assert outs == list(range(outs[0], outs[0] + (3 - w) * w * h, 3 - w))
-        start += w * h
+    assert_frames_paced(rec["o"], sizes, step=lambda w: 3 - w)
     assert rec["o"][0] - rec["i"][r * 2] == dut.latency == 3
     assert rec["o"][-1] - rec["i"][-1] == r * 2 + 3
 
