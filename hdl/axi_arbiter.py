@@ -6,10 +6,11 @@
 
 - AR: round robin among the channels that request, one request per clock
   into a register (``ARVALID`` and the payload are registered); read channel
-  ``k`` sends ``ARID = k`` and receives the R beats with ``RID = k``
-  (``RREADY`` is always high: the readers reserve FIFO room for every burst
-  they request, so read data is never held, and bursts of different IDs may
-  come back in any order or interleaved).
+  ``k`` sends ``ARID = k``; the R beats come out on ``r`` tagged with their
+  channel, ``RID`` (``RREADY`` is always high: the readers reserve FIFO room
+  for every burst they request, in :class:`~hdl.shared_fifos.SharedFIFOs`,
+  so read data is never held, and bursts of different IDs may come back in
+  any order or interleaved).
 - AW/W: round robin among the write channels with a burst ready; the winner's
   AW goes into a register, and its W beats follow on W (from the same cycle,
   as AXI allows) until ``WLAST``; the next AW is granted in the cycle of
@@ -29,7 +30,7 @@ from amaranth.lib.wiring import In, Out
 
 from .axi4 import (AXI4Signature, BURST_INCR, CACHE_NORMAL_BUFFERABLE, RESP_OKAY, axsize,
                    burst_layout, write_beat_layout)
-from .burst_reader import read_data_signature
+from .shared_fifos import tagged_layout
 
 __all__ = ["AXI4Arbiter", "round_robin"]
 
@@ -64,7 +65,9 @@ class AXI4Arbiter(wiring.Component):
     Members
     -------
     ar : In(stream.Signature(burst_layout(addr_width))).array(readers)
-    r : Out(read_data_signature(data_width)).array(readers)
+    r : Out(stream.Signature(tagged_layout(readers, data_width), always_ready=True))
+        Read data beats and their channel (``RID``); beats of an unknown ID are
+        not passed (they set ``error``).
     aw : In(stream.Signature(burst_layout(addr_width))).array(writers)
     w : In(stream.Signature(write_beat_layout(data_width))).array(writers)
     b : Out(1).array(writers)
@@ -85,7 +88,7 @@ class AXI4Arbiter(wiring.Component):
         self.addr_width, self.data_width, self.id_width = addr_width, data_width, id_width
         super().__init__({
             "ar": In(stream.Signature(burst_layout(addr_width))).array(readers),
-            "r": Out(read_data_signature(data_width)).array(readers),
+            "r": Out(stream.Signature(tagged_layout(readers, data_width), always_ready=True)),
             "aw": In(stream.Signature(burst_layout(addr_width))).array(writers),
             "w": In(stream.Signature(write_beat_layout(data_width))).array(writers),
             "b": Out(1).array(writers),
@@ -126,9 +129,9 @@ class AXI4Arbiter(wiring.Component):
                                          axi.arlen.eq(self.ar[k].payload.len),
                                          axi.arid.eq(k)]
         # R: by RID; always ready.
-        for k in range(n):
-            m.d.comb += [self.r[k].valid.eq(axi.rvalid & (axi.rid == k)),
-                         self.r[k].payload.eq(axi.rdata)]
+        m.d.comb += [self.r.valid.eq(axi.rvalid & (axi.rid < n)),
+                     self.r.payload.channel.eq(axi.rid),
+                     self.r.payload.data.eq(axi.rdata)]
         with m.If(axi.rvalid & ((axi.rresp != RESP_OKAY) | (axi.rid >= n))):
             m.d.comb += bad.eq(1)
 

@@ -645,13 +645,12 @@ class ExternalFrameStores(wiring.Component):
                 return read_id - R
             return read_id + D if read_id < R else read_id
 
-        arid = self.axi.rid
         m.d.comb += [
-            buf.w.valid.eq(self.axi.rvalid & (arid < readers)),
-            buf.w.payload.data.eq(self.axi.rdata),
+            buf.w.valid.eq(arb.r.valid),
+            buf.w.payload.data.eq(arb.r.payload.data),
             buf.clear.eq(self.clear),
         ]
-        with m.Switch(arid):
+        with m.Switch(arb.r.payload.channel):
             for k in range(readers):
                 with m.Case(k):
                     m.d.comb += buf.w.payload.channel.eq(channel_of(k))

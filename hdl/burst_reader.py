@@ -21,18 +21,13 @@ that many beats at one beat per clock, proportionally more at lower
 consumption rates.
 """
 
-from amaranth.hdl import Module, Mux, Signal, unsigned
+from amaranth.hdl import Module, Mux, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .axi4 import burst_layout
 
-__all__ = ["BurstReader", "read_data_signature"]
-
-
-def read_data_signature(data_width):
-    """Read data for one reader: ``valid`` and ``payload`` (no ``ready``: credits guarantee room)."""
-    return stream.Signature(unsigned(data_width), always_ready=True)
+__all__ = ["BurstReader"]
 
 
 class BurstReader(wiring.Component):
