@@ -1,4 +1,4 @@
-"""A pipelined restoring divider producing the flow quotient, one per clock.
+"""A pipelined non-restoring divider producing the flow quotient, one per clock.
 
 It computes exactly :func:`golden.ridge.divide_clamp`::
 
@@ -12,13 +12,18 @@ the ``paper`` configuration: 4 integer bits, 6 fraction bits and one rounding
 bit), one per pipeline stage, so the divider never needs the full quotient of
 its 40-bit dividend.
 
-Latency: ``Q + 2`` clock-enabled steps (one for |n| and the overflow test,
-``Q`` restoring stages, one for rounding, sign and clamp).  Throughput: one
+Latency: ``Q + 2`` clock-enabled steps (one for |n|, the overflow test in the first stage,
+``Q`` non-restoring stages, one for rounding, sign and clamp).  Throughput: one
 division per enabled clock.  It is a clock-enable pipeline element, not a
 stream: the owner advances it with ``ce`` and delays its own side data by
 :attr:`latency` steps.
 
-Resources: ``Q + 1`` subtract-compare stages as wide as the dividend.
+Resources: ``Q`` add/subtract stages as wide as the divisor (``d_bits``
+carry-chain bits each, one LUT per bit: the choice between adding and
+subtracting is folded into the operand), one magnitude and one compare of
+the dividend's width, and per stage ``2 * d_bits + Q + 2`` register bits.
+A restoring divider needs a subtract-compare and a multiplexer per bit and
+stage (about twice the LUTs); the quotient bits are the same.
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
@@ -85,39 +90,63 @@ class FlowDivider(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         Q, F = self.quotient_bits, self.frac_bits
-        m_bits = self.n_bits + F + 1                  # |n| << (F+1), unsigned
-        d_mag_bits = self.d_bits - 1
+        d_mag_bits = self.d_bits - 1                  # d > 0 fits in d_bits - 1 bits
+        p_bits = d_mag_bits + 1                       # partial remainder, in [-d, d)
+        # The dividend M = |n| << (F+1) is split into its top part M >> Q, the first
+        # partial remainder (< d unless the quotient overflows Q bits), and its low Q
+        # bits, brought down one per stage.  The low bits shift out at the top of
+        # ``work`` while the quotient bits shift in at the bottom: one Q-bit register.
+        side_bits = d_mag_bits + 3
+        neg_at = d_mag_bits
 
-        # The quotient bits and what every stage passes on unchanged travel in one word,
-        # side = {q, den, neg, ok, ovf} (q in the low bits): one register per stage
-        # next to the remainder, not five.
-        side_bits = Q + d_mag_bits + 3
-        den_at, neg_at = Q, Q + d_mag_bits
-
-        # Stage 0: magnitude of the dividend, sign, d > 0, overflow test.
-        rem = Signal(unsigned(m_bits), name="rem0")
+        # Stage 0: magnitude of the dividend (|n| = (n ^ s) + s, one carry chain whose
+        # constant first operand leaves one LUT per bit), its sign, d > 0, and the part of
+        # the overflow test that the first partial remainder cannot hold.
+        neg_n = self.n < 0
+        flip = self.n.as_unsigned() ^ neg_n.replicate(self.n_bits)
+        mag = (Cat(neg_n, Const(0, self.n_bits)) + Cat(neg_n, flip))[1:self.n_bits + 1]
+        dividend = Cat(Const(0, F + 1), mag)
+        top = dividend[Q:]
+        den = self.d.as_unsigned()[:d_mag_bits]
+        high = top[p_bits:].any() if len(top) > p_bits else Const(0, 1)
+        part = Signal(signed(p_bits), name="part0")
+        work = Signal(unsigned(Q), name="work0")
         side = Signal(unsigned(side_bits), name="side0")
-        mag = Mux(self.n < 0, -self.n, self.n).as_unsigned()
-        dividend = mag << (F + 1)
         with m.If(self.ce):
             m.d.sync += [
-                rem.eq(dividend),
-                side.eq(Cat(Const(0, Q), self.d[:d_mag_bits], self.n < 0, self.d > 0,
-                            dividend >= (self.d.as_unsigned()[:d_mag_bits] << Q))),
+                part.eq(top[:p_bits]),
+                work.eq(dividend[:Q]),
+                side.eq(Cat(den, neg_n, self.d > 0, high)),
             ]
-        # Stages 1..Q: one restoring step per quotient bit, MSB first.
-        for i in reversed(range(Q)):
-            n_rem = Signal(unsigned(m_bits), name=f"rem{Q - i}")
-            n_side = Signal(unsigned(side_bits), name=f"side{Q - i}")
-            shifted = side[den_at:den_at + d_mag_bits] << i
-            take = rem >= shifted
+        # Stages 1..Q: one non-restoring step per quotient bit, MSB first: bring down
+        # the next dividend bit, then subtract d where the partial remainder is >= 0
+        # and add it back where it is negative.  The quotient bit is 1 where the new
+        # remainder is >= 0: exactly the bit a restoring step takes.  One carry chain
+        # of p_bits per stage, the add/subtract choice folded into its operand
+        # (d XOR sub, carry in sub), no multiplexer after it.
+        for i in range(Q):
+            sub = ~part[-1]
+            x = Cat(work[-1], part[:p_bits - 1])                       # 2 * part + bit
+            b = side[:d_mag_bits] ^ sub.replicate(d_mag_bits)
+            b = Cat(b, sub)                                            # p_bits wide
+            total = Cat(sub, x) + Cat(sub, b)                          # carry in = sub
+            n_part = Signal(signed(p_bits), name=f"part{i + 1}")
+            n_work = Signal(unsigned(Q), name=f"work{i + 1}")
+            n_side = Signal(unsigned(side_bits), name=f"side{i + 1}")
             with m.If(self.ce):
                 m.d.sync += [
-                    n_rem.eq(Mux(take, rem - shifted, rem)),
-                    n_side.eq(side | (take << i)),          # quotient bit i
+                    n_part.eq(total[1:p_bits + 1]),
+                    n_work.eq(Cat(~total[p_bits], work[:Q - 1])),    # quotient bit
+                    n_side.eq(side),
                 ]
-            rem, side = n_rem, n_side
-        q = side[:Q]
+            if i == 0:
+                # The overflow test, M >= d << Q, is (M >> Q) >= d: completed here from
+                # registers (a compare behind stage 0's carry chain maps badly).
+                ovf = side[neg_at + 2] | (part.as_unsigned() >= side[:d_mag_bits])
+                with m.If(self.ce):
+                    m.d.sync += n_side[neg_at + 2].eq(ovf)
+            part, work, side = n_part, n_work, n_side
+        q = work
         neg, ok, ovf = side[neg_at], side[neg_at + 1], side[neg_at + 2]
         # Final stage: saturate, round half up, sign, clamp.
         qs = Mux(ovf, Const((1 << Q) - 1, Q), q)

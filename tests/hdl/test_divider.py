@@ -1,5 +1,7 @@
 """FlowDivider against golden.ridge.divide_clamp, with the clock enable toggling."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -12,12 +14,13 @@ from hdl.divider import FlowDivider
 CFG = CONFIGS["paper"]
 
 
-def ref_divide(ns, ds):
-    return divide_clamp(np.array(ns, np.int64), np.array(ds, np.int64), CFG).tolist()
+def ref_divide(ns, ds, cfg=CFG):
+    return divide_clamp(np.array(ns, np.int64), np.array(ds, np.int64), cfg).tolist()
 
 
-def rtl_divide(ns, ds, ce_pattern):
-    dut = FlowDivider(36, 36, CFG.flow_frac_bits, CFG.quotient_bits, CFG.flow_min, CFG.flow_max)
+def rtl_divide(ns, ds, ce_pattern, cfg=CFG, n_bits=36, d_bits=36):
+    dut = FlowDivider(n_bits, d_bits, cfg.flow_frac_bits, cfg.quotient_bits, cfg.flow_min,
+                      cfg.flow_max)
     out = []
 
     async def tb(ctx):
@@ -65,6 +68,16 @@ def test_divider_matches_golden(stall):
         + rng.integers(1, 2**10, 30).tolist()
     pattern = rng.random(10000) >= stall
     assert rtl_divide(ns, ds, lambda s: int(pattern[s])) == ref_divide(ns, ds)
+
+
+def test_divider_matches_golden_on_every_small_operand():
+    """All 8-bit numerators against all 6-bit denominators (F = 2, Q = 6, clamp [-4, 3]):
+    every partial-remainder sign pattern of the non-restoring steps, overflow included."""
+    small = SimpleNamespace(flow_frac_bits=2, quotient_bits=6, flow_min=-4, flow_max=3)
+    ns, ds = np.meshgrid(np.arange(-128, 128), np.arange(-32, 32))
+    ns, ds = ns.ravel().tolist(), ds.ravel().tolist()
+    got = rtl_divide(ns, ds, lambda s: 1, small, n_bits=8, d_bits=6)
+    assert got == ref_divide(ns, ds, small)
 
 
 def test_divider_parameter_errors():
