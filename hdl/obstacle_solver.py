@@ -105,7 +105,8 @@ class RowSolver(wiring.Component):
         mul_b = Signal(signed(w["mul_b"]))
         prod = Signal(signed(w["mul_a"] + w["mul_b"]))
         m.d.sync += prod.eq(mul_a * mul_b)
-        m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"])
+        m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
+                                               (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1))
 
         def mul(a, b):
             return [mul_a.eq(a), mul_b.eq(b)]

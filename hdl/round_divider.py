@@ -1,6 +1,6 @@
 """Sequential signed division rounded half up: the hardware of :func:`golden.obstacle.round_div`."""
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Array, Cat, Const, Module, Mux, Signal, signed, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -39,6 +39,12 @@ class RoundDivider(wiring.Component):
         Width of the unsigned divisor ``d``.
     max_qbits : int
         Largest ``qbits``.
+    qbits_values : sequence of int, optional
+        The only ``qbits`` the caller will ask for.  With them the two
+        operand shifts by ``qbits`` are multiplexers among that many constant
+        shifts (about 2 LUTs per bit for up to 4 values) instead of barrel
+        shifters (a 76-bit dividend: about 1,000 LUTs); any other ``qbits``
+        then gives an unspecified result.  Default: every value 0..max_qbits.
 
     Members
     -------
@@ -51,11 +57,20 @@ class RoundDivider(wiring.Component):
     q : Out(signed(max_qbits + 1))
     """
 
-    def __init__(self, n_bits, d_bits, max_qbits):
+    def __init__(self, n_bits, d_bits, max_qbits, qbits_values=None):
         for name, v in (("n_bits", n_bits), ("d_bits", d_bits), ("max_qbits", max_qbits)):
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, not {v!r}")
+        if qbits_values is not None:
+            qbits_values = tuple(qbits_values)
+            bad = [v for v in qbits_values
+                   if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= max_qbits]
+            if not qbits_values or bad:
+                raise ValueError(f"qbits_values must be integers in 0..{max_qbits}, "
+                                 f"not {qbits_values!r}")
+            qbits_values = tuple(sorted(set(qbits_values)))
         self.n_bits, self.d_bits, self.max_qbits = n_bits, d_bits, max_qbits
+        self.qbits_values = qbits_values
         super().__init__({
             "start": In(1), "n": In(signed(n_bits)), "d": In(unsigned(d_bits)),
             "qbits": In(range(max_qbits + 1)),
@@ -78,6 +93,18 @@ class RoundDivider(wiring.Component):
         step = Signal(range(qb + 1))
         phase = Signal(range(4))                      # 0 magnitude, 1 N, 2 check, 3 loop
         D = Cat(Const(0, 1), d_in)                    # 2d
+        values = self.qbits_values
+        if values is None:
+            def by_qbits(value):                     # value >> qbits: a barrel shifter
+                return value >> q_in
+        else:
+            sel = Signal(range(len(values)))
+            for i, v in enumerate(values):
+                with m.If(~self.busy & self.start & (self.qbits == v)):
+                    m.d.sync += sel.eq(i)
+
+            def by_qbits(value):                     # one of len(values) constant shifts
+                return Array([value >> v for v in values])[sel]
         m.d.sync += self.done.eq(0)
         with m.If(~self.busy):
             with m.If(self.start):
@@ -88,9 +115,9 @@ class RoundDivider(wiring.Component):
         with m.Elif(phase == 1):
             m.d.sync += [big.eq((mag << 1) + d_in), phase.eq(2)]
         with m.Elif(phase == 2):
-            hi = big >> q_in
+            hi = by_qbits(big)
             clamp = (hi[db + 1:] != 0) | (hi[:db + 1] >= D) if npw > db + 1 else hi >= D
-            m.d.sync += [rem.eq(hi[:db + 1]), low.eq(((big << qb) >> q_in)[:qb]),
+            m.d.sync += [rem.eq(hi[:db + 1]), low.eq(by_qbits(big << qb)[:qb]),
                          quo.eq(0), step.eq(q_in), phase.eq(3)]
             with m.If(clamp):                          # the quotient needs more than qbits bits
                 m.d.sync += [quo.eq(-1), self.busy.eq(0), self.done.eq(1)]

@@ -112,15 +112,20 @@ def test_verilator_default_params_full_rate():
     assert r["mismatches"] == 0, r["first_mismatches"]
 
 
-def test_round_divider_matches_round_div():
+@pytest.mark.parametrize("qbits_values", [None, (1, 3, 8, 20, 24)])
+def test_round_divider_matches_round_div(qbits_values):
+    """Every quotient width (barrel shifters), or only the declared ones (constant shifts)."""
     rng = np.random.default_rng(7)
     cases = [(0, 1, 8), (5, 2, 8), (-5, 2, 8), (7, 2, 3), (-(1 << 30), 3, 8), (1 << 30, 1, 20),
-             (123456, 7, 1), (-1, 3, 4), (3, 2, 1)]
+             (123456, 7, 1), (-1, 3, 24), (3, 2, 1), ((1 << 39) - 1, 1, 24), (-(1 << 39), 1, 24),
+             ((1 << 39) - 1, (1 << 20) - 1, 20), (1 << 23, 1, 24)]
+    widths = qbits_values or range(1, 25)
     for _ in range(60):
         cases.append((int(rng.integers(-(1 << 38), 1 << 38)) >> int(rng.integers(0, 38)),
                       int(rng.integers(1, 1 << 20)) >> int(rng.integers(0, 19)) or 1,
-                      int(rng.integers(1, 25))))
-    dut = RoundDivider(40, 20, 24)
+                      int(rng.choice(widths))))
+    assert all(qb in widths for _, _, qb in cases)
+    dut = RoundDivider(40, 20, 24, qbits_values)
 
     async def bench(ctx):
         for n, d, qb in cases:
@@ -158,6 +163,15 @@ def test_parameters_are_checked(kwargs, message):
     kwargs = {"camera": TINY_CAMERA, **kwargs}
     with pytest.raises((ValueError, TypeError), match=message):
         ObstaclePipeline(**kwargs)
+
+
+def test_round_divider_parameters_are_checked():
+    with pytest.raises(ValueError, match="max_qbits must be a positive integer, not 0"):
+        RoundDivider(40, 20, 0)
+    with pytest.raises(ValueError, match=r"qbits_values must be integers in 0..24, not \(8, 25\)"):
+        RoundDivider(40, 20, 24, (8, 25))
+    with pytest.raises(ValueError, match=r"qbits_values must be integers in 0..24, not \(\)"):
+        RoundDivider(40, 20, 24, ())
 
 
 def test_temporal_vote_parameters_are_checked():
