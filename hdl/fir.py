@@ -121,6 +121,11 @@ class FIR1D(wiring.Component):
     saturate : bool
         Clamp the result to ``signed(out_bits)``.  If false, the result range
         must fit (checked).
+    centre : sequence of str
+        Fields of a :class:`~amaranth.lib.data.StructLayout` ``in_shape`` that
+        are not filtered but passed on from the window's centre tap (e.g. a
+        pixel's valid flag), unchanged and in step with the filtered channels;
+        they keep their own shapes in ``out_shape``.  Default: none.
 
     Members
     -------
@@ -128,7 +133,8 @@ class FIR1D(wiring.Component):
         Input pixels.
     o : ``Out(pixel_signature(out_shape))``
         Filtered pixels; ``out_shape`` is ``signed(out_bits)``, or the same
-        struct/array as ``in_shape`` with every channel ``signed(out_bits)``.
+        struct/array as ``in_shape`` with every filtered channel
+        ``signed(out_bits)`` (the ``centre`` fields as they were).
     width : ``In(range(max_width + 1))``
         Frame width, used by ``"y"`` (see :class:`~hdl.window.VerticalWindow`);
         unused by ``"x"`` (rows end at ``eol``), present so that both
@@ -138,7 +144,7 @@ class FIR1D(wiring.Component):
     """
 
     def __init__(self, taps_coeffs, in_shape, shift, out_bits, direction="x",
-                 max_width=None, max_height=None, saturate=True):
+                 max_width=None, max_height=None, saturate=True, centre=()):
         try:
             coeffs = [operator.index(c) for c in taps_coeffs]
         except TypeError as e:
@@ -147,7 +153,24 @@ class FIR1D(wiring.Component):
         if len(coeffs) % 2 == 0 or not 1 <= len(coeffs) <= MAX_TAPS:
             raise ValueError(f"Number of filter coefficients must be odd and between 1 and "
                              f"{MAX_TAPS}, not {len(coeffs)}")
-        keys, shapes = _channels(in_shape)
+        if isinstance(centre, str):
+            centre = (centre,)
+        centre = tuple(centre)
+        if centre:
+            if not isinstance(in_shape, data.StructLayout):
+                raise TypeError(f"centre fields need a struct layout input shape, not "
+                                f"{in_shape!r}")
+            unknown = [k for k in centre if k not in in_shape.members]
+            if unknown:
+                raise ValueError(f"centre field {unknown[0]!r} is not a field of the input "
+                                 f"(fields: {', '.join(in_shape.members)})")
+            if len(set(centre)) == len(in_shape.members):
+                raise ValueError("every field is a centre field: nothing to filter")
+            filtered = data.StructLayout({k: v for k, v in in_shape.members.items()
+                                          if k not in centre})
+            keys, shapes = _channels(filtered)
+        else:
+            keys, shapes = _channels(in_shape)
         if not isinstance(shift, int) or isinstance(shift, bool) or shift < 0:
             raise ValueError(f"Shift must be a non-negative integer, not {shift!r}")
         if not isinstance(out_bits, int) or isinstance(out_bits, bool) or not 1 <= out_bits <= 64:
@@ -172,6 +195,7 @@ class FIR1D(wiring.Component):
         self._in_shape = in_shape
         self._keys = keys
         self._shapes = shapes
+        self._centre = tuple(k for k in in_shape.members if k in centre) if centre else ()
         self._shift = shift
         self._out_bits = out_bits
         self._direction = direction
@@ -191,7 +215,8 @@ class FIR1D(wiring.Component):
 
         out_elem = signed(out_bits)
         if isinstance(in_shape, data.StructLayout):
-            out_shape = data.StructLayout({k: out_elem for k in keys})
+            out_shape = data.StructLayout({k: v if k in centre else out_elem
+                                           for k, v in in_shape.members.items()})
         elif isinstance(in_shape, data.ArrayLayout):
             out_shape = data.ArrayLayout(out_elem, len(keys))
         else:
@@ -212,6 +237,7 @@ class FIR1D(wiring.Component):
     out_bits = property(lambda self: self._out_bits)
     direction = property(lambda self: self._direction)
     taps = property(lambda self: len(self._coeffs))
+    centre = property(lambda self: self._centre)
 
     @property
     def can_saturate(self):
@@ -282,6 +308,16 @@ class FIR1D(wiring.Component):
         with m.If(ce):
             m.d.sync += [a.eq(b) for a, b in zip(
                 (self.o.valid, self.o.payload.sof, self.o.payload.eol), flags[-1])]
+        # Centre fields: the window's centre tap, delayed as far as the sums.
+        for key in self._centre:
+            value = tap(K // 2, key)
+            for k in range(1, 1 + product_stages + self.sum_levels):
+                nxt = Signal(value.shape(), name=f"centre_{key}{k}")
+                with m.If(ce):
+                    m.d.sync += nxt.eq(value)
+                value = nxt
+            with m.If(ce):
+                m.d.sync += out_field(key).eq(value)
 
         for ch, (key, shape) in enumerate(zip(self._keys, self._shapes)):
             suffix = "" if key is None else f"_{key}"

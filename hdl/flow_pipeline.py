@@ -12,9 +12,10 @@ flag, exactly :meth:`golden.model.FlowModel.flow_from_derivatives`:
    multipliers), then rounding and saturation (PixelMap);
 4. tensor smoothing: FIR1D x then y (six channels);
 5. :class:`~hdl.ridge.RidgeFlow` (ridge estimator, divisions, row feedback);
-6. velocity smoothing: HorizontalWindow + exact sums (PixelMap), then
-   VerticalWindow + exact sums, one rounding and the valid flag (interior of
-   the frame, ``config.border`` pixels, and the raw flow's own flag).
+6. velocity smoothing: FIR1D x (exact sums) then y (one rounding), the raw
+   flow's valid flag carried with the centre tap, then the output valid flag
+   (PixelMap: interior of the frame, ``config.border`` pixels, and the raw
+   flow's own flag).
 
 Latency: 6 rows plus 78 clocks for ``paper``, 13 rows plus 85 clocks for
 ``improved`` (first input to first output of ``ridgeflow sim --stage ofc``,
@@ -42,7 +43,6 @@ from .frame_store import stored_layout
 from .pixel import pixel_signature
 from .pixel_map import PixelMap
 from .ridge import RidgeFlow, raw_flow_layout, tensor_layout
-from .window import HorizontalWindow, VerticalWindow
 
 __all__ = ["FlowPipeline", "flow_layout", "input_layout"]
 
@@ -128,32 +128,23 @@ class FlowPipeline(wiring.Component):
                              f"estimator takes {tensor_layout(cfg)!r}")
         blocks.append(("ridge", self._ridge))
 
-        # Velocity smoothing: exact sums in both passes, one rounding.
+        # Velocity smoothing: exact sums in both passes, one rounding; the raw flow's valid
+        # flag travels with the centre tap.  FIR1D's registered adder trees, not one flat
+        # sum per channel (a carry-save tree: about 1,000 LUTs per 11-term sum on Virtex-4).
         vt = cfg.velocity_taps
-        K, c = len(vt), len(vt) // 2
-        rl = raw_flow_layout(cfg)
-        vx_bits = iv["velocity_x"].bits
-        vx_shape = data.StructLayout({"u": signed(vx_bits), "v": signed(vx_bits), "valid": 1})
-        blocks.append(("velocity_xwin", HorizontalWindow(rl, K, W)))
-        blocks.append(("velocity_x", PixelMap(
-            data.ArrayLayout(rl, K), vx_shape,
-            lambda w: {"u": const_dot([w[k].u for k in range(K)], vt),
-                       "v": const_dot([w[k].v for k in range(K)], vt),
-                       "valid": w[c].valid})))
-        blocks.append(("velocity_ywin", VerticalWindow(vx_shape, K, W, H)))
+        vx = FIR1D(vt, raw_flow_layout(cfg), 0, iv["velocity_x"].bits, "x", W, H,
+                   saturate=False, centre=("valid",))
+        vy = FIR1D(vt, vx.out_shape, cfg.output_shift, flow_layout(cfg).members["u"].width,
+                   "y", W, H, saturate=False, centre=("valid",))
+        blocks += [("velocity_x", vx), ("velocity_y", vy)]
         B = cfg.border
 
-        def output(w, pos):
+        def output(p, pos):
             inside = ((pos.x >= B) & (pos.y >= B) & (pos.x + B < pos.width)
                       & (pos.y + B < pos.height))
-            return {"u": round_shift(const_dot([w[k].u for k in range(K)], vt),
-                                     cfg.output_shift),
-                    "v": round_shift(const_dot([w[k].v for k in range(K)], vt),
-                                     cfg.output_shift),
-                    "valid": w[c].valid & inside}
-        blocks.append(("velocity_y", PixelMap(data.ArrayLayout(vx_shape, K), flow_layout(cfg),
-                                              output, position=True, max_width=W,
-                                              max_height=H)))
+            return {"u": p.u, "v": p.v, "valid": p.valid & inside}
+        blocks.append(("velocity_border", PixelMap(vy.out_shape, flow_layout(cfg), output,
+                                                   position=True, max_width=W, max_height=H)))
 
         m.d.comb += self.error.eq(connect_chain(m, self, blocks))
         return m

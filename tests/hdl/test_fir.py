@@ -146,6 +146,34 @@ def test_no_saturation(direction, stall):
     assert got == ref_fir(frames, [-1, 0, 1], 0, 9, direction, sat=False)
 
 
+FLOW = data.StructLayout({"u": signed(10), "v": signed(10), "valid": 1})
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+@pytest.mark.parametrize("stall", STALLS)
+def test_centre_field_travels_with_the_sums(direction, stall):
+    """The velocity passes: u, v filtered, ``valid`` passed on from the centre tap."""
+    coeffs = [2, 2, 2, 4, 4, 4, 4, 4, 2, 2, 2]
+    rng = np.random.default_rng(5)
+    frames = [[[{"u": int(rng.integers(-512, 512)), "v": int(rng.integers(-512, 512)),
+                 "valid": int(rng.integers(0, 2))} for _ in range(w)] for _ in range(h)]
+              for w, h in ((13, 12), (3, 2), (1, 3))]
+    dut = FIR1D(coeffs, FLOW, 5, 11, direction, max_width=16, max_height=12,
+                saturate=False, centre=("valid",))
+    assert dut.out_shape == data.StructLayout({"u": signed(11), "v": signed(11), "valid": 1})
+    assert dut.centre == ("valid",)
+    payloads, sideband = frames_to_payloads(frames, width=dut.width, height=dut.height)
+    got = run_stream(dut, payloads, len(payloads), *stall, seed=4, sideband=sideband)
+    want = ref_fir(frames, coeffs, 5, 11, direction, keys=("u", "v"))
+    i = 0
+    for frame in frames:
+        for row in frame:
+            for px in row:
+                want[i]["data"]["valid"] = px["valid"]
+                i += 1
+    assert got == want
+
+
 def test_ranges_and_ports():
     fir = FIR1D([-1, 0, 1], unsigned(8), 0, 9, "x")
     assert not fir.can_saturate
@@ -209,6 +237,14 @@ def test_errors():
     with pytest.raises(ValueError, match=r"^Output range \[0, 255\] does not fit in signed\(8\); "
                                          r"use saturate=True or a wider output$"):
         FIR1D([1, 2, 1], u8, 2, 8, saturate=False)
+    with pytest.raises(TypeError, match=r"^centre fields need a struct layout input shape, "
+                                        r"not unsigned\(8\)$"):
+        FIR1D([1], u8, 0, 9, centre=("valid",))
+    with pytest.raises(ValueError, match=r"^centre field 'ok' is not a field of the input "
+                                         r"\(fields: u, v, valid\)$"):
+        FIR1D([1], FLOW, 0, 11, centre=("valid", "ok"))
+    with pytest.raises(ValueError, match=r"^every field is a centre field: nothing to filter$"):
+        FIR1D([1], FLOW, 0, 11, centre=("u", "v", "valid"))
 
 
 @pytest.mark.parametrize("in_shape", [unsigned(8), signed(6)])
