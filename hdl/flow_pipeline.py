@@ -17,7 +17,7 @@ flag, exactly :meth:`golden.model.FlowModel.flow_from_derivatives`:
    (PixelMap: interior of the frame, ``config.border`` pixels, and the raw
    flow's own flag).
 
-Latency: 6 rows plus 78 clocks for ``paper``, 13 rows plus 85 clocks for
+Latency: 6 rows plus 84 clocks for ``paper``, 13 rows plus 93 clocks for
 ``improved`` (first input to first output of ``ridgeflow sim --stage ofc``,
 measured at 64- and 128-pixel rows).  Throughput: one pixel per clock; each
 vertical pass flushes its last rows in the vertical blanking after the frame

@@ -104,9 +104,10 @@ def _candidates() -> list[tuple[str, FlowConfig, str]]:
          "every derivative by +1/16 LSB"),
         ("improved_t3", refit(imp, "improved_t3", temporal_taps=(1, 2, 1)),
          "improved with paper's temporal mask (3 derivative sets, 7 frames)"),
-        ("improved_t111", refit(imp, "improved_t111", temporal_taps=(1, 1, 1)),
-         "improved with a flat 3-set temporal mask: 2 stored derivative sets, so the "
-         "sensor's stores read 14 bytes per pixel and run at 128 bits, as paper's"),
+        ("improved_t5", refit(imp, "improved_t5", temporal_taps=(1, 2, 2, 2, 1)),
+         "improved with a 5-set temporal mask [1 2 2 2 1] (9 frames): more accurate, but "
+         "4 stored derivative sets, so the sensor's stores read 22 bytes per pixel and "
+         "need 256 bits (about 6,700 LUTs more: does not fit the FX60 within 50 %)"),
         ("improved_t343", refit(imp, "improved_t343", temporal_taps=(3, 4, 3)),
          "improved with a 3-set temporal mask [3 4 3] (3 = 2 + 1: one add per tap)"),
         ("improved_s5", refit(imp, "improved_s5", spatial_taps=(3, 3, 4, 3, 3)),
@@ -121,8 +122,8 @@ def _candidates() -> list[tuple[str, FlowConfig, str]]:
         ("improved_gauss", refit(imp, "improved_gauss", spatial_taps=(1, 3, 6, 7, 6, 3, 1),
                                  tensor_taps=(1, 2, 3, 4, 5, 6, 5, 4, 3, 2, 1),
                                  velocity_taps=(1, 2, 3, 4, 4, 4, 4, 4, 3, 2, 1)),
-         "improved with bell-shaped masks (taps 3, 5, 6, 7): the same accuracy, but "
-         "98 constant multiplies that Yosys maps to DSP48s"),
+         "improved with bell-shaped masks (taps 3, 5, 6, 7): less accurate than its "
+         "power-of-two masks, and 98 constant multiplies that Yosys maps to DSP48s"),
         ("improved_ridge", imp.with_(name="improved_ridge", ridge=True, k_max=(1 << 16) - 1),
          "improved with paper's ridge (k = RSS/28 where det < 0.5): A1, A2 19 bits"),
         ("improved_t16", refit(imp, "improved_t16", tensor_bits_x=16, tensor_bits_y=16),

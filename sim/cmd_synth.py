@@ -50,8 +50,8 @@ def add_parser(sub):
     p.add_argument("--data-width", type=int, default=256,
                    help="sensor: AXI4 data width of the external frame stores (default 256; "
                         "128 halves their FIFO memories and staging registers and keeps one "
-                        "pixel per clock for paper; improved reads 20 bytes per pixel and "
-                        "needs 256)")
+                        "pixel per clock for paper and improved: both read 14 bytes per "
+                        "pixel, 2 stored derivative sets)")
     p.add_argument("--store", choices=("onchip", "external"),
                    help="frame stores of der / ofc (default external; flow: onchip)")
     p.add_argument("--yosys", default="auto",

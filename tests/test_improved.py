@@ -1,6 +1,7 @@
-"""The ``improved`` configuration: more accurate than OpenCV's Farneback on Yosemite
-(measured side by side), proven ranges that hold on extreme input, the translating
-tree, and ``paper`` / ``algorithm1`` untouched."""
+"""The ``improved`` configuration: a smaller angular error than OpenCV's Farneback on
+Yosemite (measured side by side) with paper's 7 frames and 2 stored derivative sets,
+proven ranges that hold on extreme input, the translating tree, and ``paper`` /
+``algorithm1`` untouched."""
 
 import argparse
 import json
@@ -36,24 +37,64 @@ def test_improved_beats_farneback_on_yosemite(farneback_yosemite, model):
     ours = evaluate("yosemite", model=model, config="improved")
     fb = farneback_yosemite
     assert ours["pixels"] == fb["pixels"] == 53467
-    # Clearly below: at least 10 % less angular error (measured: 16 % less).
-    assert ours["aae_deg"] < 0.9 * fb["aae_deg"], (ours["aae_deg"], fb["aae_deg"])
+    # Below: at least 1 % less angular error (measured: integer 2.770 against 2.859 deg,
+    # 3.1 % less; float 2.809, 1.7 % less).  The 5-set temporal mask [1 2 2 2 1]
+    # (improved_t5) gave 16 % less, but needs 4 stored derivative sets.
+    assert ours["aae_deg"] < 0.99 * fb["aae_deg"], (ours["aae_deg"], fb["aae_deg"])
     # End-point error, dominated by the largest motions (4-5 px/frame, lower left),
-    # where a single-scale method is weakest: still below (measured 4-6 % less).
-    assert ours["epe_px"] < fb["epe_px"], (ours["epe_px"], fb["epe_px"])
-    assert ours["frames_used"][0] == "yos5.tif" and ours["frames_used"][-1] == "yos13.tif"
+    # where a single-scale method is weakest: with 3 derivative sets it is above
+    # Farneback's (measured 0.166 and 0.171 against 0.139 px, 19-23 % more); a bound
+    # against regressions, not a claim to beat it.
+    assert ours["epe_px"] < 1.3 * fb["epe_px"], (ours["epe_px"], fb["epe_px"])
+    # 7 frames centred on yos9, as paper's.
+    assert ours["frames_used"][0] == "yos6.tif" and ours["frames_used"][-1] == "yos12.tif"
 
 
 def test_improved_is_what_the_sweep_rule_derives():
     # Every shift follows from the stated widths (refit), so the record is reproducible.
     assert refit(IMPROVED) == IMPROVED
-    assert IMPROVED.frames_needed == 9 and IMPROVED.derivative_sets == 5
-    assert "improved" in [n for n, _, _ in CANDIDATES]
+    # Temporal mask [1 1 1]: 3 derivative sets (2 of them stored), and with the 5-tap
+    # derivative 3 + 4 = 7 input frames, as paper.
+    assert IMPROVED.temporal_taps == (1, 1, 1)
+    assert IMPROVED.frames_needed == 7 and IMPROVED.derivative_sets == 3
+    assert IMPROVED.frames_needed == CONFIGS["paper"].frames_needed
+    names = [n for n, _, _ in CANDIDATES]
+    assert "improved" in names and "improved_t111" not in names
+
+
+def test_temporal_variants_of_improved_in_the_sweep():
+    cands = {n: c for n, c, _ in CANDIDATES}
+    masks = {n: cands[n].temporal_taps for n in ("improved_t3", "improved_t5", "improved_t343")}
+    assert masks == {"improved_t3": (1, 2, 1), "improved_t5": (1, 2, 2, 2, 1),
+                     "improved_t343": (3, 4, 3)}
+    for name in masks:                                    # one change from improved each
+        assert cands[name] != IMPROVED and cands[name].with_(
+            name="improved", temporal_taps=(1, 1, 1), temporal_bits=10, spatial_shift_x=0,
+            product_shift=16) == IMPROVED, name
+    # The 5-set mask is the previous improved: sum +-8 x 127 = +-1016 in 11 bits, x pass
+    # 18 x 1016 = 18,288 shifted by 2 into 14 bits, products /2^15; 9 frames, and
+    # 4 stored derivative sets: 160 bits of traffic per pixel instead of 112.
+    t5 = cands["improved_t5"]
+    assert (t5.temporal_bits, t5.spatial_shift_x, t5.spatial_shift_y, t5.product_shift) == \
+        (11, 2, 0, 15)
+    assert t5.frames_needed == 9 and t5.derivative_sets == 5
+    mem = hardware_cost(t5)["memory"]
+    assert mem["stored_derivative_sets"] == 4 and mem["traffic_bits_per_pixel"] == 160
 
 
 def test_improved_widths_and_which_saturators_can_clip():
     iv = IMPROVED.intervals
     assert iv["derivative"].bits == 8                     # derivative set: 3 signed bytes
+    # Temporal sum of 3 derivatives of +-127: +-381, 10 bits signed (exact).
+    assert (iv["temporal_pre"].lo, iv["temporal_pre"].hi) == (-381, 381)
+    assert iv["temporal_pre"].bits == IMPROVED.temporal_bits == 10
+    # Spatial mask sum 18: x pass unshifted 18 x 381 = 6,858 (14 bits), y pass
+    # unshifted 18 x 6,858 = 123,444 (18 bits): neither saturator can clip.
+    assert iv["spatial_x_pre"].hi == 6858 and iv["spatial_x_pre"].bits == 14
+    assert iv["spatial_y_pre"].hi == 123444 and iv["spatial_y_pre"].bits == 18
+    # Products: 123,444^2 / 2^16 = 232,520 needs 19 bits, saturated to 18 (one bit of
+    # headroom, the refit rule, as in paper).
+    assert iv["product_sq_pre"].hi == 232520 and iv["product_sq_pre"].bits == 19
     assert iv["spatial"].bits <= 18                       # tensor-product multiplier operands
     assert iv["tensor_sq"].bits <= 18 and iv["tensor_cross"].bits <= 18
     assert iv["a"].bits <= 18                             # ridge off, k_max 0: A = T
@@ -120,7 +161,11 @@ def test_hardware_cost_of_paper_and_improved():
     assert rows == {"derivative_y": (4, 16), "spatial_y": (6, 42), "tensor_y": (10, 108),
                     "ridge_feedback": (1, 20), "velocity_y": (10, 31)}
     assert p["memory"]["traffic_bits_per_pixel"] == 112
-    assert q["memory"]["traffic_bits_per_pixel"] == 160
+    # 4 stored frames (32 bits read, 8 written) and 2 stored derivative sets of 24 bits
+    # (48 read, 24 written): 112 bits per pixel and 80 bits of storage, as paper.
+    assert q["memory"]["traffic_bits_per_pixel"] == 112
+    assert q["memory"]["stored_frames"] == 4 and q["memory"]["stored_derivative_sets"] == 2
+    assert q["memory"]["capacity_bits_per_pixel"] == p["memory"]["capacity_bits_per_pixel"] == 80
     assert q["memory"]["derivative_set_bits"] == 24
     assert all(not m["over_18_bits"] for m in q["multipliers"])
     assert q["multiplier_count"] == 13 and q["fits_fx60"]
@@ -159,7 +204,7 @@ def test_sweep_json_for_one_candidate(capsys):
     (row,) = out["candidates"]
     assert row["name"] == "improved"
     assert set(row["yosemite"]) == {"fixed", "float"}
-    assert row["yosemite"]["fixed"]["aae_deg"] < 2.7
+    assert row["yosemite"]["fixed"]["aae_deg"] < 2.8          # measured 2.770
     assert {"u_mean", "u_std", "v_mean", "v_std"} <= set(row["tree"]["fixed"])
 
 
