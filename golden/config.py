@@ -71,12 +71,13 @@ Named configurations
     Every tap of the spatial, temporal, tensor and velocity masks is a power
     of two (shifts, no multiplies): bell-shaped masks of the same sizes
     ([1 3 6 7 6 3 1], [1 2 3 4 5 6 5 4 3 2 1], [1 2 3 4 4 4 4 4 3 2 1]) score
-    worse (2.977 deg) and Yosys maps their 98 constant multiplies to DSP48s.
+    worse (2.977 deg) and need 98 constant multiplies (shift-and-add logic).
 
     Hardware (640x480, ``ridgeflow sweep``): 13 variable multipliers, all
     18x18 signed (6 tensor products, 7 in the solution; ``paper``: 22, one
-    over 18 bits), plus 12 constant ones in the derivative masks (x17, x136):
-    25 DSP48 with Yosys (``paper``: 89 of 128); line buffers 31 rows, 1,726
+    over 18 bits), 13 DSP48 by the sweep's count (``paper``: 23), plus 12
+    constant multiplies in the derivative masks (x17, x136: shifts and adds,
+    no DSP48; ``paper``: 66); line buffers 31 rows, 1,726
     bits per column, about 98 BRAM18 (``paper``: 17 rows, 558 bits, about
     33); external stores 4 frames and 2 derivative sets (80 bits per pixel,
     2.9 MiB, as ``paper``), traffic 112 bits per pixel (as ``paper``);

@@ -15,8 +15,8 @@ its choices is worth), prints:
 - the hardware cost (:func:`hardware_cost`): line buffers (rows x bits of each
   vertical pass), stored frames and derivative sets (memory capacity and
   traffic per pixel, with external frame stores), multipliers (count, operand
-  widths, DSP48 18x18 blocks, and the constant mask taps that Yosys maps to
-  DSP48s) and the vertical blanking the core needs.
+  widths, DSP48 18x18 blocks), the constant multiplies of the mask taps (built
+  from shifts and adds, no DSP48) and the vertical blanking the core needs.
 
 Deterministic (no random input); takes well under a minute.
 """
@@ -123,7 +123,7 @@ def _candidates() -> list[tuple[str, FlowConfig, str]]:
                                  tensor_taps=(1, 2, 3, 4, 5, 6, 5, 4, 3, 2, 1),
                                  velocity_taps=(1, 2, 3, 4, 4, 4, 4, 4, 3, 2, 1)),
          "improved with bell-shaped masks (taps 3, 5, 6, 7): less accurate than its "
-         "power-of-two masks, and 98 constant multiplies that Yosys maps to DSP48s"),
+         "power-of-two masks, and 98 constant multiplies (shift-and-add logic)"),
         ("improved_ridge", imp.with_(name="improved_ridge", ridge=True, k_max=(1 << 16) - 1),
          "improved with paper's ridge (k = RSS/28 where det < 0.5): A1, A2 19 bits"),
         ("improved_t16", refit(imp, "improved_t16", tensor_bits_x=16, tensor_bits_y=16),
@@ -209,11 +209,12 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     - ``multipliers``: the variable multiplies of ``hdl.flow_pipeline`` and
       ``hdl.ridge`` with their operand widths (the RSS and K datapath only with
       the ridge on), ``dsp48`` the DSP48 (18x18) blocks they need.
-    - ``constant_tap_dsp48``: per stage, the mask taps (times channels and
-      passes) that are not positive powers of two; Yosys ``synth_xilinx`` maps
-      each such constant multiply to a DSP48 (``ridgeflow synth``), shift-and-
-      add logic would need none.  ``dsp48_with_constant_taps`` is the sum.
-    - ``dividers``: two restoring dividers of ``quotient_bits`` stages.
+    - ``constant_multiplies``: per stage, the mask taps (times channels and
+      passes) that are not positive powers of two.  ``hdl/`` builds each from
+      shifts and adds of its signed digits (:func:`hdl.fixed.const_dot`,
+      :func:`hdl.fixed.const_multiply`): LUTs, no DSP48 (the first build
+      multiplied by them and Yosys gave each a DSP48: ``paper`` 66 of its 89).
+    - ``dividers``: two pipelined dividers of ``quotient_bits`` stages.
     - ``flush_rows``: the sum of the vertical radii, the rows by which the last
       output row lags the last input row (the passes flush one after the other).
     - ``vblank_lines``: blanking lines between frames with which the source is
@@ -258,9 +259,7 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     mults += [("A1*A2", 1, a_bits, a_bits), ("T5*A2, T6*A1", 2, t_bits, a_bits)]
     mlist = [{"what": w, "count": n, "operands": f"{a}x{b}", "dsp48": n * _dsp48(a, b),
               "over_18_bits": a > 18 or b > 18} for w, n, a, b in mults]
-    # Constant taps: Yosys (synth_xilinx) maps each multiply by a constant that is
-    # not a positive power of two to a DSP48 (checked against `ridgeflow synth`:
-    # paper 6 + 24 + 36); shift-and-add logic would need none.
+    # Constant taps that are not positive powers of two: shift-and-add logic in hdl/.
     def odd(taps):
         return sum(1 for t in taps if t and not (t > 0 and t & (t - 1) == 0))
     const = {"derivative": 3 * odd(cfg.derivative_taps),
@@ -290,14 +289,13 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
         "multipliers": mlist,
         "multiplier_count": sum(m["count"] for m in mlist),
         "dsp48": dsp,
-        "constant_tap_dsp48": const,
-        "dsp48_with_constant_taps": dsp + sum(const.values()),
+        "constant_multiplies": const,
         "dividers": {"count": 2, "stages": cfg.quotient_bits,
                      "numerator_bits": iv["numerator"].bits, "denominator_bits": iv["det"].bits},
         "flush_rows": flush_rows,
         "vblank_lines": vblank,
         "fps_100mhz_10_lines": 100e6 / (width * height + 10 * width),
-        "fits_fx60": bram <= FX60["bram18"] and dsp + sum(const.values()) <= FX60["dsp48"],
+        "fits_fx60": bram <= FX60["bram18"] and dsp <= FX60["dsp48"],
     }
 
 
@@ -364,7 +362,7 @@ def run_sweep(args):
     print(f"{'candidate':16s} {'fixed AAE':>9s} {'std':>6s} {'EPE':>6s} {'float AAE':>9s} "
           f"{'std':>6s} {'EPE':>6s} | {'tree u':>6s} {'u std':>6s} {'v':>6s} {'v std':>6s} | "
           f"{'frames':>6s} {'mem b/px':>8s} {'LB rows':>7s} {'LB b/col':>8s} {'BRAM':>5s} "
-          f"{'mults':>5s} {'DSP':>4s} {'+taps':>5s} {'>18b':>4s} {'vblank':>6s}")
+          f"{'mults':>5s} {'DSP':>4s} {'const':>5s} {'>18b':>4s} {'vblank':>6s}")
     for r in rows:
         yf, yr, tf, c = r["yosemite"]["fixed"], r["yosemite"]["float"], r["tree"]["fixed"], \
             r["cost"]
@@ -375,12 +373,12 @@ def run_sweep(args):
               f"{tf['v_mean']:6.3f} {tf['v_std']:6.3f} | {c['frames_needed']:6d} "
               f"{c['memory']['traffic_bits_per_pixel']:8d} {c['line_buffer_rows']:7d} "
               f"{c['line_buffer_bits_per_column']:8d} {c['bram18']:5d} "
-              f"{c['multiplier_count']:5d} {c['dsp48']:4d} {c['dsp48_with_constant_taps']:5d} "
+              f"{c['multiplier_count']:5d} {c['dsp48']:4d} {sum(c['constant_multiplies'].values()):5d} "
               f"{wide:4d} {c['vblank_lines']:6d}")
     print("mem b/px: external-memory traffic per pixel (stored frames and derivative sets "
           "read, new ones written); LB: line buffers of the vertical passes (rows, bits per "
-          "column); BRAM: BRAM18 at 1024x18; DSP: DSP48 of the multipliers, +taps: with "
-          "the constant taps Yosys maps to DSP48s; >18b: multipliers with an operand over 18 bits; "
+          "column); BRAM: BRAM18 at 1024x18; DSP: DSP48 of the multipliers; const: constant "
+          "multiplies of the mask taps (shifts and adds, no DSP48); >18b: multipliers with an operand over 18 bits; "
           "vblank: blanking lines the core needs not to stall its source")
     for r in rows:
         print(f"  {r['name']}: {r['note']}")

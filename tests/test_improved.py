@@ -169,11 +169,16 @@ def test_hardware_cost_of_paper_and_improved():
     assert q["memory"]["derivative_set_bits"] == 24
     assert all(not m["over_18_bits"] for m in q["multipliers"])
     assert q["multiplier_count"] == 13 and q["fits_fx60"]
-    # Constant taps Yosys maps to DSP48s: paper 66 (89 in all, as `ridgeflow synth`
-    # reports), improved only the derivative's x17 and x136 (powers of two elsewhere).
-    assert p["dsp48_with_constant_taps"] == 89
-    assert q["constant_tap_dsp48"] == {"derivative": 12, "temporal": 0, "spatial": 0,
-                                       "tensor": 0, "velocity": 0}
+    # Constant multiplies (shift-and-add logic): paper 6 + 24 + 36 (+-8 in the derivative,
+    # 3 in the spatial and 5 in the tensor masks, times channels and passes); improved
+    # only the derivative's x17 and x136 (powers of two elsewhere).
+    assert p["constant_multiplies"] == {"derivative": 6, "temporal": 0, "spatial": 24,
+                                        "tensor": 36, "velocity": 0}
+    assert q["constant_multiplies"] == {"derivative": 12, "temporal": 0, "spatial": 0,
+                                        "tensor": 0, "velocity": 0}
+    # DSP48 of the variable multipliers: paper 22 multipliers, one over 18 bits (23
+    # blocks; `ridgeflow synth --stage sensor` gives its OFC 21), improved 13.
+    assert (p["dsp48"], q["dsp48"]) == (23, 13)
     assert q["vblank_lines"] <= 10 and q["flush_rows"] == 15
 
 
