@@ -39,7 +39,7 @@ Output: one mask pixel per input pixel, ``obstacle`` already ANDed with
 ``valid``.
 """
 
-from amaranth.hdl import Module, Signal, signed
+from amaranth.hdl import Module, signed
 from amaranth.lib import wiring
 from amaranth.lib.fifo import SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
@@ -83,7 +83,7 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
     """Register widths of the pipeline, from the extreme values the integer
     model's formats allow for this camera and frame size (with a bit of
     margin on the accumulated sums)."""
-    W, H = model.W, model.H
+    W = model.W
     mw = model.widths()
     xmax = int(abs(model.X).max())
     smax = int(abs(model.S).max())

@@ -258,7 +258,6 @@ class Sensor(wiring.Component):
 
     def _obstacle_path(self, m, fv, guard, regs, status):
         """flow -> fork -> flow out / obstacle pipeline -> FrameValidity -> mask out."""
-        from .obstacle_gate import obstacle_input_layout
         from .pixel import pixel_layout
         from .stream_fork import StreamFork
         from .temporal_vote import mask_layout
