@@ -17,15 +17,17 @@ class RoundDivider(wiring.Component):
     qbits)``, because every clamped quotient is at least ``2**(qbits-1)``.  ``qbits`` is a run-time input, so one
     divider serves divisions of different widths.
 
-    A restoring long division on magnitudes: ``N = 2|n| + d`` is divided by
-    ``D = 2d``.  The first clocks latch the operands, take ``|n|`` and form
-    ``N``; the next checks the clamp (``N >> qbits >= D``) and loads the
-    remainder with ``N >> qbits``; then one clock per quotient bit brings
-    down the next bit of ``N`` and subtracts ``D`` where it fits.  Every
-    carry chain is one operand wide: the negation and the addition
-    ``n_bits + 2``, the loop's subtraction ``d_bits + 3``.
+    A non-restoring long division on magnitudes: ``N = 2|n| + d`` is divided
+    by ``D = 2d``.  The first clock latches the operands, the next forms
+    ``N`` (``|n| = (n ^ s) + s`` folded into the same carry chain); the next
+    loads the partial remainder with ``N >> qbits``; then one clock per
+    quotient bit (the first also checks the clamp, ``N >> qbits >= D``, and
+    ends the division there if it holds) brings down the next
+    bit of ``N`` and subtracts ``D`` (or adds it back, where the partial
+    remainder is negative): the quotient bits of a restoring division, one
+    carry chain of ``d_bits + 3`` and no multiplexer per step.
 
-    Latency: ``qbits + 4`` clocks from ``start`` to ``done`` (a one-clock
+    Latency: ``max(qbits, 1) + 3`` clocks from ``start`` to ``done`` (a one-clock
     pulse with ``q`` valid; ``q`` holds until the next ``start``).
     Throughput: one division at a time (``busy`` is high while it runs;
     ``start`` is ignored then).  ``d = 0`` is the caller's to avoid (the
@@ -84,14 +86,17 @@ class RoundDivider(wiring.Component):
         n_in = Signal(signed(nb))
         d_in = Signal(unsigned(db))
         q_in = Signal(range(qb + 1))
-        mag = Signal(unsigned(nb))
         big = Signal(unsigned(npw))                   # N
-        rem = Signal(unsigned(db + 1))                # < D
-        low = Signal(unsigned(qb))                    # N's low qbits bits, at the top
-        quo = Signal(unsigned(qb))
+        p_bits = db + 2                               # partial remainder, in [-D, D)
+        rem = Signal(signed(p_bits))
+        # N's low qbits bits at the top, shifting out while the quotient bits shift in
+        # at the bottom (the bits below them are zeros and end up at the top).
+        work = Signal(unsigned(qb))
         neg = Signal()
+        high = Signal()                               # N >> qbits has bits above D's
+        first = Signal()                              # the loop's first clock
         step = Signal(range(qb + 1))
-        phase = Signal(range(4))                      # 0 magnitude, 1 N, 2 check, 3 loop
+        phase = Signal(range(3))                      # 0 N, 1 check, 2 loop
         D = Cat(Const(0, 1), d_in)                    # 2d
         values = self.qbits_values
         if values is None:
@@ -111,26 +116,35 @@ class RoundDivider(wiring.Component):
                 m.d.sync += [n_in.eq(self.n), d_in.eq(self.d), q_in.eq(self.qbits),
                              phase.eq(0), self.busy.eq(1)]
         with m.Elif(phase == 0):
-            m.d.sync += [mag.eq(Mux(n_in[-1], -n_in, n_in)), neg.eq(n_in[-1]), phase.eq(1)]
+            # N = 2|n| + d in one carry chain: |n| = (n ^ s) + s, so N = d + (2 (n ^ s) + s)
+            # + s, the last s the carry in (the Cat trick), d first (one LUT per bit).
+            sign = n_in[-1]
+            twice = Cat(sign, n_in.as_unsigned() ^ sign.replicate(nb))
+            total = Cat(sign, d_in) + Cat(sign, twice)
+            m.d.sync += [big.eq(total[1:]), neg.eq(sign), phase.eq(1)]
         with m.Elif(phase == 1):
-            m.d.sync += [big.eq((mag << 1) + d_in), phase.eq(2)]
-        with m.Elif(phase == 2):
             hi = by_qbits(big)
-            clamp = (hi[db + 1:] != 0) | (hi[:db + 1] >= D) if npw > db + 1 else hi >= D
-            m.d.sync += [rem.eq(hi[:db + 1]), low.eq(by_qbits(big << qb)[:qb]),
-                         quo.eq(0), step.eq(q_in), phase.eq(3)]
-            with m.If(clamp):                          # the quotient needs more than qbits bits
-                m.d.sync += [quo.eq(-1), self.busy.eq(0), self.done.eq(1)]
-            with m.Elif(q_in == 0):
-                m.d.sync += [self.busy.eq(0), self.done.eq(1)]
+            m.d.sync += [rem.eq(hi[:db + 1]), work.eq(by_qbits(big << qb)[:qb]),
+                         high.eq(hi[db + 1:].any() if npw > db + 1 else 0),
+                         step.eq(q_in), first.eq(1), phase.eq(2)]
+        with m.Elif(first & (high | (rem.as_unsigned() >= D))):
+            # The clamp test, N >> qbits >= D, from registers (behind the shift
+            # multiplexer it took about 500 LUTs): the quotient needs more than qbits bits.
+            m.d.sync += [work.eq(-1), first.eq(0), self.busy.eq(0), self.done.eq(1)]
+        with m.Elif(step == 0):                        # qbits = 0, no clamp: quotient 0
+            m.d.sync += [first.eq(0), self.busy.eq(0), self.done.eq(1)]
         with m.Else():
-            rem2 = Cat(low[-1], rem)                  # 2 rem + the next bit of N
-            diff = Signal(signed(db + 3))
-            m.d.comb += diff.eq(rem2 - D)
-            take = ~diff[-1]
-            m.d.sync += [rem.eq(Mux(take, diff[:db + 1], rem2[:db + 1])),
-                         quo.eq(Cat(take, quo[:-1])), low.eq(low << 1), step.eq(step - 1)]
+            # One non-restoring step: bring down the next bit of N, subtract D where the
+            # partial remainder is >= 0, add it where it is negative (the choice folded
+            # into the operand, D ^ sub, carry in sub); the quotient bit is 1 where the
+            # new remainder is >= 0, the bit a restoring step takes.
+            sub = ~rem[-1]
+            x = Cat(work[-1], rem[:p_bits - 1])      # 2 rem + the next bit of N
+            b = Cat(D ^ sub.replicate(db + 1), sub)
+            total = Cat(sub, x) + Cat(sub, b)
+            m.d.sync += [rem.eq(total[1:p_bits + 1]), first.eq(0),
+                         work.eq(Cat(~total[p_bits], work[:-1])), step.eq(step - 1)]
             with m.If(step == 1):
                 m.d.sync += [self.busy.eq(0), self.done.eq(1)]
-        m.d.comb += self.q.eq(Mux(neg, -quo, quo))
+        m.d.comb += self.q.eq(Mux(neg, -work, work))
         return m

@@ -119,7 +119,9 @@ def test_round_divider_matches_round_div(qbits_values):
     cases = [(0, 1, 8), (5, 2, 8), (-5, 2, 8), (7, 2, 3), (-(1 << 30), 3, 8), (1 << 30, 1, 20),
              (123456, 7, 1), (-1, 3, 24), (3, 2, 1), ((1 << 39) - 1, 1, 24), (-(1 << 39), 1, 24),
              ((1 << 39) - 1, (1 << 20) - 1, 20), (1 << 23, 1, 24)]
-    widths = qbits_values or range(1, 25)
+    widths = qbits_values or range(0, 25)
+    if qbits_values is None:                  # a quotient of no bits: 0, or the clamp
+        cases += [(1, 3, 0), (-1, 3, 0), (0, 5, 0), (2, 3, 0), (-5, 2, 0), (1 << 30, 1, 0)]
     for _ in range(60):
         cases.append((int(rng.integers(-(1 << 38), 1 << 38)) >> int(rng.integers(0, 38)),
                       int(rng.integers(1, 1 << 20)) >> int(rng.integers(0, 19)) or 1,
@@ -139,8 +141,13 @@ def test_round_divider_matches_round_div(qbits_values):
             while not ctx.get(dut.done):
                 await ctx.tick()
                 cycles += 1
-            assert cycles <= qb + 4
+            assert cycles <= max(qb, 1) + 2    # ticks after the start clock: qbits + 3 in all
             q = ctx.get(dut.q)
+            if qb == 0:
+                want = 0 if round_div(n, d) == 0 else (1 << 24) - 1
+                assert abs(q) == want and cycles <= 3, (n, d, q, cycles)
+                await ctx.tick()
+                continue
             assert saturate(q, qb) == saturate(round_div(n, d), qb), (n, d, qb, q)
             if abs(round_div(n, d)) < 1 << qb:
                 assert q == round_div(n, d)
