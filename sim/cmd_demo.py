@@ -1,7 +1,7 @@
 """``ridgeflow demo``: the main job on bundled data, everything under one folder.
 
-Scores every configuration and golden model on the bundled Yosemite with the
-published protocol, and writes the flow of yos9 (colour PNG and .flo) next to
+Scores every configuration (or those of ``--config``) and golden model on the
+bundled Yosemite with the published protocol, and writes the flow of yos9 (colour PNG and .flo) next to
 the colour-coded ground truth, plus ``scores.json``.  With ``--hardware`` it
 also simulates each configuration's flow core in Verilator on yos9's window
 (checked bit for bit against the integer model) and writes
@@ -35,6 +35,9 @@ def add_parser(sub):
     p.add_argument("--out", default="build/demo", help="output folder (default build/demo)")
     p.add_argument("--hardware", action="store_true",
                    help="also picture the flow of the simulated hardware (Verilator)")
+    p.add_argument("--config", action="append", choices=config_names(), metavar="NAME",
+                   help="only this configuration (repeatable; default: all of "
+                        f"{', '.join(config_names())})")
     p.set_defaults(func=run_demo)
 
 
@@ -48,7 +51,7 @@ def run_demo(args):
     save_rgb_png(out / "colour_wheel.png", colour_wheel_legend(96))
     frames, names = load_frames("yosemite")
     scores = []
-    for name in config_names():
+    for name in args.config or config_names():
         cfg = config_or_error(name)
         for model in ("fixed", "float"):
             r = evaluate("yosemite", model=model, config=name)

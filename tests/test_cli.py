@@ -166,3 +166,28 @@ def test_flow_accepts_a_video_file(capsys, tmp_path):
     out = tmp_path / "vout"
     assert main(["flow", str(video), "--out", str(out), "--quiet"]) == 0
     assert (out / "tree_00003.flo").exists() and (out / "tree_00004.png").exists()
+
+
+@pytest.mark.skipif(not all(shutil.which(t) for t in ("verilator", "g++", "make")),
+                    reason="verilator, g++ or make missing")
+def test_demo_with_hardware_pictures_the_integer_models_flow(capsys, tmp_path, yosemite_scores):
+    """``ridgeflow demo --hardware`` for one configuration: its scores are eval's, and the
+    Verilator picture is the integer model's picture pixel for pixel (bit-exact flow)."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--config", "paper", "--hardware", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "paper        hardware (Verilator): bit-exact with the integer model" in text
+    scores = json.loads((out / "scores.json").read_text())
+    assert [(s["config"], s["model"]) for s in scores] == [("paper", "fixed"), ("paper", "float")]
+    for s in scores:
+        assert s["aae_deg"] == yosemite_scores[s["model"], "paper"]["aae_deg"]
+    fixed = cv2.imread(str(out / "yos9_paper_fixed.png"))
+    hardware = cv2.imread(str(out / "yos9_paper_hardware.png"))
+    truth = cv2.imread(str(out / "yos9_ground_truth.png"))
+    both = cv2.imread(str(out / "yos9_paper_hardware_vs_truth.png"))
+    assert fixed.shape == hardware.shape == truth.shape == (252, 316, 3)
+    assert (hardware == fixed).all()
+    assert both.shape == (252, 2 * 316 + 8, 3)
+    assert (both[:, :316] == hardware).all() and (both[:, 316 + 8:] == truth).all()
+    assert read_flo(out / "yos9_paper_fixed.flo").shape == (252, 316, 2)
+    assert not (out / "yos9_improved_fixed.png").exists()      # --config: that one only
