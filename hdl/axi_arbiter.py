@@ -4,8 +4,9 @@
 (:class:`~hdl.burst_reader.BurstReader`) and ``writers`` write channels
 (:class:`~hdl.burst_writer.BurstWriter`) on one full AXI4 port:
 
-- AR: round robin among the channels that request, one request per clock
-  into a register (``ARVALID`` and the payload are registered); read channel
+- AR: round robin among the channels that request, chosen one clock ahead
+  (a registered pick, taken if its channel still requests), one request per
+  clock into a register (``ARVALID`` and the payload are registered); read channel
   ``k`` sends ``ARID = k``; the R beats come out on ``r`` tagged with their
   channel, ``RID`` (``RREADY`` is always high: the readers reserve FIFO room
   for every burst they request, in :class:`~hdl.shared_fifos.SharedFIFOs`,
@@ -24,7 +25,7 @@
 belongs to no channel.
 """
 
-from amaranth.hdl import Cat, Module, Signal
+from amaranth.hdl import Cat, Module, Mux, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -110,24 +111,38 @@ class AXI4Arbiter(wiring.Component):
         ]
         bad = Signal()
 
-        # AR: a registered slot, refilled when empty or taken.
+        # AR: a registered slot, refilled when empty or taken, from a registered pick:
+        # the round robin chooses a clock ahead (``ar_pick``), so that the slot's
+        # payload multiplexer has a registered select (with the choice in front of it,
+        # synthesis flattens both into wide multiplexers for every address bit).  The
+        # pick is taken if its channel still requests; the next pick leaves out the
+        # channel taken in this clock, so requests of different channels go out on
+        # consecutive clocks.
         n = self.readers
         ar_last = Signal(range(n))
-        ar_grant = Signal(range(n))
-        ar_any = Signal()
-        round_robin(m, [p.valid for p in self.ar], ar_last, ar_grant, ar_any)
+        ar_pick = Signal(range(n))
+        ar_pick_ok = Signal()
+        valids = Cat(*[p.valid for p in self.ar])
+        ar_take = Signal()
+        m.d.comb += ar_take.eq((~axi.arvalid | axi.arready) & ar_pick_ok & valids.bit_select(ar_pick, 1))
         with m.If(~axi.arvalid | axi.arready):
-            m.d.sync += axi.arvalid.eq(ar_any)
-            with m.If(ar_any):
-                m.d.sync += ar_last.eq(ar_grant)
-            with m.Switch(ar_grant):
-                for k in range(n):
-                    with m.Case(k):
-                        m.d.comb += self.ar[k].ready.eq(ar_any)
-                        with m.If(ar_any):
-                            m.d.sync += [axi.araddr.eq(self.ar[k].payload.addr),
-                                         axi.arlen.eq(self.ar[k].payload.len),
-                                         axi.arid.eq(k)]
+            m.d.sync += axi.arvalid.eq(ar_take)
+        with m.If(ar_take):
+            m.d.sync += [ar_last.eq(ar_pick), axi.arid.eq(ar_pick)]
+        with m.Switch(ar_pick):
+            for k in range(n):
+                with m.Case(k):
+                    m.d.comb += self.ar[k].ready.eq(ar_take)
+                    with m.If(ar_take):
+                        m.d.sync += [axi.araddr.eq(self.ar[k].payload.addr),
+                                     axi.arlen.eq(self.ar[k].payload.len)]
+        last_now = Signal(range(n))
+        next_pick = Signal(range(n))
+        next_any = Signal()
+        m.d.comb += last_now.eq(Mux(ar_take, ar_pick, ar_last))
+        round_robin(m, [p.valid & ~(ar_take & (ar_pick == k)) for k, p in enumerate(self.ar)],
+                    last_now, next_pick, next_any)
+        m.d.sync += [ar_pick.eq(next_pick), ar_pick_ok.eq(next_any)]
         # R: by RID; always ready.
         m.d.comb += [self.r.valid.eq(axi.rvalid & (axi.rid < n)),
                      self.r.payload.channel.eq(axi.rid),
