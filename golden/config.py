@@ -100,7 +100,7 @@ Named configurations
     and 14,806 FFs (25,037 before the vertical windows lost their skew
     registers, :class:`hdl.window.VerticalWindow`).  The whole sensor with
     ``improved`` (``--stage sensor --config improved --data-width 128``):
-    24,244 LUTs (48.0 %), 23,482 FFs (46.4 %), 20 DSP48, 100 RAMB16 (43.1 %),
+    23,703 LUTs (46.9 %), 23,486 FFs (46.5 %), 20 DSP48, 100 RAMB16 (43.1 %),
     within half of the FX60 (see the README's synthesis table).  The
     structure of the wide passes, not their masks, had made them expensive:
     with one ``taps``-to-1 row multiplexer per tap and bit in the vertical
