@@ -20,9 +20,9 @@ stream: the owner advances it with ``ce`` and delays its own side data by
 
 Resources: ``Q`` add/subtract stages as wide as the divisor (``d_bits``
 carry-chain bits each, one LUT per bit: the choice between adding and
-subtracting is folded into the operand), one magnitude and one compare of
-the dividend's width, and per stage ``2 * d_bits + Q + 2`` register bits.
-A restoring divider needs a subtract-compare and a multiplexer per bit and
+subtracting is folded into the operand, :func:`hdl.fixed.nonrestoring_step`),
+one magnitude of the dividend's width, one compare of the divisor's, and per
+stage ``2 * d_bits + Q + 2`` register bits.  A restoring divider needs a subtract-compare and a multiplexer per bit and
 stage (about twice the LUTs); the quotient bits are the same.
 """
 
@@ -31,6 +31,8 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from golden.fixedpoint import signed_bits_for
+
+from .fixed import add_with_carry, nonrestoring_step
 
 __all__ = ["FlowDivider"]
 
@@ -104,7 +106,7 @@ class FlowDivider(wiring.Component):
         # the overflow test that the first partial remainder cannot hold.
         neg_n = self.n < 0
         flip = self.n.as_unsigned() ^ neg_n.replicate(self.n_bits)
-        mag = (Cat(neg_n, Const(0, self.n_bits)) + Cat(neg_n, flip))[1:self.n_bits + 1]
+        mag = add_with_carry(Const(0, self.n_bits), flip, neg_n, self.n_bits)
         dividend = Cat(Const(0, F + 1), mag)
         top = dividend[Q:]
         den = self.d.as_unsigned()[:d_mag_bits]
@@ -118,25 +120,17 @@ class FlowDivider(wiring.Component):
                 work.eq(dividend[:Q]),
                 side.eq(Cat(den, neg_n, self.d > 0, high)),
             ]
-        # Stages 1..Q: one non-restoring step per quotient bit, MSB first: bring down
-        # the next dividend bit, then subtract d where the partial remainder is >= 0
-        # and add it back where it is negative.  The quotient bit is 1 where the new
-        # remainder is >= 0: exactly the bit a restoring step takes.  One carry chain
-        # of p_bits per stage, the add/subtract choice folded into its operand
-        # (d XOR sub, carry in sub), no multiplexer after it.
+        # Stages 1..Q: one non-restoring step per quotient bit, MSB first
+        # (hdl.fixed.nonrestoring_step: one carry chain of p_bits, no multiplexer).
         for i in range(Q):
-            sub = ~part[-1]
-            x = Cat(work[-1], part[:p_bits - 1])                       # 2 * part + bit
-            b = side[:d_mag_bits] ^ sub.replicate(d_mag_bits)
-            b = Cat(b, sub)                                            # p_bits wide
-            total = Cat(sub, x) + Cat(sub, b)                          # carry in = sub
+            new_part, q_bit = nonrestoring_step(part, work[-1], side[:d_mag_bits])
             n_part = Signal(signed(p_bits), name=f"part{i + 1}")
             n_work = Signal(unsigned(Q), name=f"work{i + 1}")
             n_side = Signal(unsigned(side_bits), name=f"side{i + 1}")
             with m.If(self.ce):
                 m.d.sync += [
-                    n_part.eq(total[1:p_bits + 1]),
-                    n_work.eq(Cat(~total[p_bits], work[:Q - 1])),    # quotient bit
+                    n_part.eq(new_part),
+                    n_work.eq(Cat(q_bit, work[:Q - 1])),
                     n_side.eq(side),
                 ]
             if i == 0:

@@ -23,8 +23,8 @@ import operator
 
 from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed
 
-__all__ = ["const_dot", "const_multiply", "csd_digits", "round_shift", "saturate",
-           "to_signed", "value_bounds"]
+__all__ = ["add_with_carry", "const_dot", "const_multiply", "csd_digits",
+           "nonrestoring_step", "round_shift", "saturate", "to_signed", "value_bounds"]
 
 
 def value_bounds(value):
@@ -172,6 +172,47 @@ def _extend(value, width):
         return value if len(value) == width and not value.shape().signed else value[:width]
     fill = value[-1] if value.shape().signed and len(value) else Const(0, 1)
     return Cat(value, fill.replicate(width - len(value)))
+
+
+def add_with_carry(a, b, carry, width):
+    """``(a + b + carry) mod 2**width`` on one carry chain (unsigned bits).
+
+    ``carry`` (1 bit) enters as the chain's carry in: the sum is
+    ``(Cat(carry, a) + Cat(carry, b)) >> 1``, one adder one bit wider, where
+    ``a + b + carry`` would be two.  ``a`` and ``b`` are zero- or
+    sign-extended (or truncated) to ``width``.  On Xilinx carry chains each
+    bit's LUT computes ``a XOR b`` and ``a`` feeds the carry multiplexer, so a
+    constant or register ``a`` and a ``b`` of one LUT's logic (``x ^ s``)
+    cost one LUT per bit.  Combinational, latency 0.
+    """
+    total = Cat(carry, _extend(Value.cast(a), width)) + \
+        Cat(carry, _extend(Value.cast(b), width))
+    return total[1:width + 1]
+
+
+def nonrestoring_step(part, bit, divisor):
+    """One step of a non-restoring division: ``(new part, quotient bit)``.
+
+    ``part`` is the signed partial remainder (``len(divisor) + 1`` bits, in
+    ``[-divisor, divisor)``), ``bit`` the next dividend bit brought down,
+    ``divisor`` unsigned.  The step forms ``2 part + bit`` and subtracts the
+    divisor where ``part >= 0``, adds it where ``part < 0``; the quotient bit
+    is 1 where the new remainder is ``>= 0``: exactly the bit a restoring
+    step takes (which subtracts only where it fits and keeps the remainder
+    otherwise), so the quotient bits are the same, and no final correction is
+    needed for them.  The add/subtract choice is folded into the operand
+    (``divisor ^ sub``, carry in ``sub``): one carry chain of ``len(part)``
+    bits and no multiplexer, about half the LUTs of a restoring step.
+    """
+    p_bits = len(part)
+    if len(divisor) != p_bits - 1:
+        raise ValueError(f"the partial remainder needs {len(divisor) + 1} bits for a "
+                         f"{len(divisor)}-bit divisor, not {p_bits}")
+    sub = ~part[-1]
+    shifted = Cat(bit, part[:p_bits - 1])                      # 2 part + bit
+    operand = Cat(divisor ^ sub.replicate(p_bits - 1), sub)   # +-divisor, less the carry
+    new = add_with_carry(shifted, operand, sub, p_bits)
+    return new.as_signed(), ~new[-1]
 
 
 def _adder_digits(constant):

@@ -7,7 +7,8 @@ from amaranth.hdl import Module, Signal, signed, unsigned
 from amaranth.sim import Simulator
 
 from golden import fixedpoint as gold
-from hdl.fixed import const_dot, const_multiply, csd_digits, round_shift, saturate, to_signed
+from hdl.fixed import (add_with_carry, const_dot, const_multiply, csd_digits, nonrestoring_step,
+                       round_shift, saturate, to_signed)
 
 
 def ref_ops(x, shift, bits):
@@ -255,3 +256,33 @@ def test_const_errors():
     with pytest.raises(ValueError, match=r"^Need one constant per value, not 1 constants for "
                                          r"2 values$"):
         const_dot([a, a], [1])
+
+
+def test_add_with_carry_every_small_operand():
+    a, b, c = Signal(4), Signal(signed(3)), Signal()
+    vectors = [(x, y, z) for x in range(16) for y in range(-4, 4) for z in (0, 1)]
+    got = evaluate([a, b, c], [add_with_carry(a, b, c, 5)], vectors)
+    assert [g[0] for g in got] == [(x + y + z) % 32 for x, y, z in vectors]
+
+
+def test_nonrestoring_step_gives_the_restoring_quotient_bits():
+    """Every dividend below d * 2**4 and every 4-bit divisor: four steps give the same
+    quotient as floor division (the restoring bits), and every partial remainder stays
+    in [-d, d)."""
+    part, bit, d = Signal(signed(5)), Signal(), Signal(4)
+    new, q_bit = nonrestoring_step(part, bit, d)
+    assert new.shape() == signed(5)
+    vectors = [(p, b, dv) for p in range(-16, 16) for b in (0, 1) for dv in range(1, 16)]
+    table = {v: tuple(r) for v, r in zip(vectors, evaluate([part, bit, d], [new, q_bit],
+                                                           vectors))}
+    for dv in range(1, 16):
+        for n in range(dv * 16):
+            p, q = n >> 4, 0
+            for i in reversed(range(4)):
+                assert -dv <= p < dv
+                p, qb = table[p, (n >> i) & 1, dv]
+                q = 2 * q + qb
+            assert q == n // dv, (n, dv)
+    with pytest.raises(ValueError, match=r"^the partial remainder needs 5 bits for a 4-bit "
+                                         r"divisor, not 4$"):
+        nonrestoring_step(Signal(signed(4)), bit, d)
