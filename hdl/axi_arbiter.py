@@ -123,9 +123,11 @@ class AXI4Arbiter(wiring.Component):
         ar_pick = Signal(range(n))
         ar_pick_ok = Signal()
         valids = Cat(*[p.valid for p in self.ar])
+        ar_free = Signal()                                 # the slot is empty or taken
         ar_take = Signal()
-        m.d.comb += ar_take.eq((~axi.arvalid | axi.arready) & ar_pick_ok & valids.bit_select(ar_pick, 1))
-        with m.If(~axi.arvalid | axi.arready):
+        m.d.comb += [ar_free.eq(~axi.arvalid | axi.arready),
+                     ar_take.eq(ar_free & ar_pick_ok & valids.bit_select(ar_pick, 1))]
+        with m.If(ar_free):
             m.d.sync += axi.arvalid.eq(ar_take)
         with m.If(ar_take):
             m.d.sync += [ar_last.eq(ar_pick), axi.arid.eq(ar_pick)]

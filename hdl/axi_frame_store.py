@@ -90,8 +90,9 @@ Per pixel, with the default depths (4 raw frames, 2 derivative sets)::
 
 With the obstacle pipeline's history store (2 frames) the sensor reads 14 bytes
 and writes 6 per pixel (``paper`` and ``improved``, both 2 stored derivative
-sets; a 5-set temporal mask, 4 stored sets, would read 22 and need 256 bits).  AXI4's read and write data channels are separate: with ``DB = data_width /
-8`` bytes per beat, a pixel costs ``12 / DB`` R beats and ``5 / DB`` W beats
+sets; a 5-set temporal mask, 4 stored sets, would read 22 and need 256 bits).
+AXI4's read and write data channels are separate: with ``DB = data_width / 8``
+bytes per beat, a pixel costs ``12 / DB`` R beats and ``5 / DB`` W beats
 (64 bits: 1.5 and 0.625; 128: 0.75 and 0.31; 256: 0.375 and 0.16; 512: 0.19
 and 0.08).  The pixels per clock ``ppc`` a store pair can reach is bounded by
 
