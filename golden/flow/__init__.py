@@ -1,0 +1,1 @@
+"""The flow algorithm: configurations and their fixed-point widths, the stages, the ridge estimator, the whole-frame models and accuracy metrics."""

@@ -1,0 +1,749 @@
+"""Obstacle detection from the vertical flow (spec, section 4): golden models.
+
+:class:`FloatObstacleModel` is the reference in px/frame floats;
+:class:`IntegerObstacleModel` is the bit-exact integer contract for the
+Amaranth pipeline (input: the flow core's ``v`` in s4.8, i.e. value/256 px,
+and its valid flag).  Both have the same structure, row by row and causal, as
+the hardware streams it at one pixel per clock.  ``speed`` and ``yaw`` are not
+inputs: they are estimated.  Only ``v`` is used.
+
+Geometry (elaboration constants)
+--------------------------------
+Pixel ``(row j, column i)``: ``x = i - cx``, ``y = j - cy``,
+``s_j = y cos(theta) + f sin(theta)``.  For the floor (spec, section 4)::
+
+    v(x, y) = (V / (f h)) s^2  -  (w / f) s x  =  g_j + beta_j x
+
+so row ``j`` is a line in ``x`` with offset ``g_j`` (translation) and slope
+``beta_j = rho s_j``, ``rho = -w/f`` the same for every row.  An obstacle point
+is nearer than the floor seen at the same pixel: its residual is positive
+(exactly ``g_j (Z_floor / Z_obstacle - 1)``).
+
+Pipeline, per frame (``j`` = row, rows arrive top to bottom)
+----------------------------------------------------------------
+1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
+   offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` has no
+   floor), slope ``Bp_j = rho_{j-2} s_j``.  ``Dp_j = max(P_j, 0) + sigma``.
+2. **Gated least-squares fit of row j** while it streams in: a valid pixel is
+   an inlier when ``-0.5 Dp_j <= v - P_j - Bp_j x <= (5/16) Dp_j`` (the gate is
+   tighter above: obstacles are positive).  Accumulators (inliers, and all
+   valid pixels): ``n, Sx, Sxx, Sv, Sxv``.  Row slope
+   ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
+3. **Confidence** ``c_j = n_inliers / W`` (the fraction of the row that agrees
+   with the floor prediction); the row is *trusted* when ``n_inliers >= W/4``.
+4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``), a
+   running weighted least-squares estimate of ``rho`` over the rows seen::
+
+       num_j = 3/4 num_{j-1} + c_j b_j s_j,   den_j = 3/4 den_{j-1} + c_j s_j^2
+       rho_j = num_j / den_j,                 beta_j = rho_j s_j
+
+   seeded at the frame start with the previous frame's global ``rho`` (weight
+   of one row of ``W/4`` pixels at ``s = f/2``).  De-rotation subtracts
+   ``beta_j x``.
+5. **De-translation: robust per-row offset** ``off_j = (Sv - beta_j Sx) / n``
+   over the inliers.  An untrusted row with ``>= W/4`` valid pixels re-acquires
+   (the same formula over all valid pixels, confidence 0: used for nothing but
+   the offset), otherwise ``off_j = P_j``.
+6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``,
+   ``D_j = max(off_j, 0) + sigma``; candidate when ``r / D_j > 0.5`` (hardware:
+   ``2 r > D_j``, no division).  ``sigma = 15/256 = 0.0586`` px/frame.
+7. **Rows without floor** (``s_j <= 4`` px, at and above the horizon):
+   ``r = v - rho_prev s_j x`` with the previous frame's ``rho``; candidate when
+   ``|r| > 0.5 sigma`` ("any significant motion there is obstacle"; nothing on
+   the first frame of a sequence, which has no ``rho`` yet).
+8. **Smoothing**: 5x5 spatial majority (``>= 21`` of 25 candidates), then a
+   2-of-3 temporal vote over the last three majority frames; at the start
+   ``min(2, frames seen)``, counting for the rows without floor only the
+   frames that had a yaw estimate; the result is ANDed with ``valid``.
+9. **Frame estimates**: ``rho`` from the trusted rows with
+   ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
+   ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
+   rows, speed ``V = K f h``.
+
+Causality
+---------
+Row ``j``'s gate uses only rows ``<= j-2`` of this frame; its output uses rows
+``<= j`` of this frame and the previous frame's ``rho`` (the slope seed, and
+the rows without floor, which come first in the frame).  In hardware: row
+``j`` streams into line buffer 1 and the gated accumulators (period ``j``);
+its divisions (``b_j``, ``rho_j``, ``off_j``, sequential, one row time) run in
+period ``j+1`` while row ``j+1`` streams in; so when row ``j`` streams in, row
+``j-1``'s results are not ready yet, and its gate takes row ``j-2``'s; in
+period ``j+2`` row ``j`` leaves the 2-row line buffer with ``r`` and ``D_j``.
+
+Design choices and the measurements behind them
+-----------------------------------------------
+Measured on the seven ready-made scenes of :mod:`ridgeflow.golden.obstacle.scene` (straight,
+turn_left, turn_right, near_obstacle, far_obstacle, no_obstacle,
+tall_obstacle) at 320x240, 20 frames, supersample 4: with the exact flow all
+20 frames, with the ``paper`` fixed-point flow core the 14 centre frames 3..16.
+Scores: :mod:`ridgeflow.golden.obstacle.metrics` (P = precision, OR = object_recall, FP
+= floor_fp_rate, all scenes together).  Unless a line says otherwise the
+figures are this float model on the fixed-point flow, everything else at
+the final values; the integer model's final figures are at the end.
+
+* Flow core errors (fixed, floor, v): rms 0.01-0.035 px/frame from the
+  horizon to row 180 when driving straight, 0.03-0.07 px/frame in the turns
+  (where u = 1.8 px/frame); it underestimates large flows: -0.10, -0.28 and
+  -0.62 px/frame mean at rows 180-199, 200-219, 220-239 (true 1.5, 2.0, 2.5),
+  and by 10-25 % above them (the ridge pulls towards the smaller flow of the
+  row above); in the turns the row slopes of the bottom 60 rows are even
+  reversed (w_j -0.0045 at rows 140-159, +0.0027 at rows 220-239, true
+  -0.006).  Hence **per-row robust offsets** (the data's own ground profile)
+  instead of ``K s^2`` from one speed, a **running (local) slope average** for
+  the de-rotation instead of one global yaw, and **the yaw and speed estimates
+  only from rows whose offset is <= 1 px/frame**: yaw error 0.00043
+  rad/frame; limit 0.5 px: 0.00061; 2 px: 0.00137; none: 0.00138 (and P
+  0.878, OR 0.957 there, as the seed of the next frame is worse).
+* Prior of the gate: during design (prior from row ``j-1``, 3x3 majority),
+  the previous frame's per-row fit gave OR 0.79 exact / 0.65 fixed (start-up:
+  frames 0-1 found 0-17 % of the detectable pixels); the chain from the rows
+  above 0.88 / 0.77 at the same floor FP; it needs the re-acquisition step
+  (without it a wrong first row locked the chain onto a negative offset: FP
+  0.94 on turn_left).  The chain needs no per-row memory; ``j-2`` instead of
+  ``j-1`` is what a sequential divider allows.
+* Gate ``[-0.5, +5/16] Dp``: above ``+0.5``: OR 0.51 (obstacles enter the
+  fit); ``+0.25``: P 0.889, OR 0.971; below ``-1.0``: P 0.867, OR 0.971;
+  ``-0.25``: P 0.919, OR 0.900.  Trusted at ``>= W/4`` inliers: ``W/10``:
+  P 0.892, OR 0.957; ``W/2``: P 0.914, OR 0.971.  Slope decay 1/2, 3/4, 7/8:
+  P 0.906 / 0.906 / 0.905, OR 0.986 all.  A residual (rms) bound in ``c_j``
+  changed nothing (< 0.002) during design and was dropped.
+* ``sigma`` (noise floor of the normaliser, so that rows near the horizon,
+  where ``g`` is 0.01 px/frame, are not thresholded at noise): 13/256:
+  P 0.896, OR 0.986, FP 0.0024; **15/256: P 0.906, OR 0.986, FP 0.0020**;
+  18/256: 0.911 / 0.900 / 0.0017; 20/256: 0.919 / 0.786; 26/256: 0.925 /
+  0.600.  A noise scale estimated per row from the inliers' residual did not
+  help during design: the gate truncates the residual it measures.
+* Smoothing (P / OR / FP): none 0.683 / 0.986 / 0.0122; 2-of-3 only 0.725 /
+  0.986 / 0.0094; 3x3 >= 7 + 2-of-3 0.825 / 0.986 / 0.0046; 3x3 >= 9 0.873 /
+  0.986; 5x5 >= 17: 0.849 / 0.986; >= 19: 0.871 / 0.986; **>= 21: 0.906 /
+  0.986 / 0.0020**; >= 23: 0.922 / 0.957; 25 (erosion): 0.939 / 0.886;
+  5x5 >= 21 alone 0.884 / 0.971; with 2-of-4 0.890 / 0.986; 3-of-4 0.926 /
+  0.957.  Most remaining false positives are the flow core's smoothing
+  (radius 8 px) of the obstacles' flow onto the floor around them; with the
+  exact flow every variant has P >= 0.99.
+* Rows without floor: "never obstacle" gives OR 0.80 overall (exact flow
+  0.80) because ``tall_obstacle``'s detectable pixels are above the horizon,
+  moving up: OR 0.00 there against 0.93 (exact 0.95) with "significant motion
+  is obstacle".  Their de-rotation can only use the previous frame's yaw (the
+  rows come first); on the first frame they detect nothing (with a zero yaw
+  the uniform sky's rotational exact flow in the turns made false positives:
+  P 0.76 there during design), and the temporal vote does not count that
+  frame for them (OR on tall_obstacle 0.857 -> 0.929).
+
+Final figures (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
+error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /
+0.0000, 0.00008 (OR 0.95 on tall_obstacle: its first frame); fixed-point flow
+(``--model fixed``): 0.906 / 0.986 / 0.0019, 0.00043; per scene P: straight
+0.949, turn_left 0.833, turn_right 0.852, near_obstacle 0.926,
+tall_obstacle 0.898; floor FP <= 0.0067 (near_obstacle); no_obstacle and
+far_obstacle FP 0.0001.  Pixel recall is 0.25-0.26: only the parts of the
+boxes higher than about h/3 above the floor differ from the floor by more than
+half its flow, and the far boxes (4.5 and 6 m, parallax residual <= 0.02
+px/frame) are not detectable at all (far_obstacle has no detectable instance).
+
+Hardware state (integer model, 320x240)
+---------------------------------------
+Line buffers: 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
+times for its fit); 4 rows of 2 bits (candidate, valid) for the 5x5 majority.
+Per-row accumulators, gated and all-valid (:meth:`IntegerObstacleModel.widths`):
+``n`` u9, ``SX`` s18, ``SXX`` s26, ``SV`` s21, ``SXV`` s29; per-row
+sequential divisions (up to W cycles each): ``b_j`` (51-bit dividend, 35-bit
+divisor, 20-bit quotient), ``rho_j`` (num s42 / den s35), ``off_j``.  Per-row
+state: ``off_{j-1}, off_{j-2}`` (s13), ``rho_{j-1}, rho_{j-2}`` (s24),
+``num``, ``den``.  Per frame: yaw sums (s48 / s41), speed sums (s49 / s56),
+two divisions at the frame end, ``rho_prev`` (s24).  Per pixel: two
+``B x X`` products (20 x 11 bits, or adders stepping by ``2B``; the rotation
+term is s16, the residual s16), compares against small multiples of ``Dp``
+and ``D``.  Temporal memory: the last two
+majority frames, 2 x H x W bits (153.6 kbit), and one "had a yaw" bit per
+stored frame.  Constant ROMs (elaboration, from the camera): ``S_j``, ``Q_j``
+(H entries each).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from ridgeflow.golden.fixedpoint import round_shift, saturate, signed_bits_for
+
+__all__ = [
+    "Camera", "ObstacleParams", "ObstacleFrame", "FloatObstacleModel",
+    "IntegerObstacleModel", "obstacle_model", "round_div", "majority",
+    "temporal_vote", "OBSTACLE_MODELS", "V_FRAC_BITS", "quantise_flow",
+]
+
+#: Fraction bits of the flow core's output, the integer model's input (s4.8).
+V_FRAC_BITS = 8
+OBSTACLE_MODELS = ("float", "fixed")
+
+
+# --------------------------------------------------------------------------
+# Camera and parameters
+# --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Camera:
+    """The camera parameters the detector is elaborated with.
+
+    ``focal_px`` (pixels), ``cx, cy`` (principal point, pixel-centre
+    coordinates), ``height_m`` (above the floor), ``pitch_deg`` (down).
+    """
+
+    focal_px: float
+    cx: float
+    cy: float
+    height_m: float
+    pitch_deg: float
+
+    def __post_init__(self):
+        for name in ("focal_px", "cx", "cy", "height_m", "pitch_deg"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"camera {name} must be a finite number, not {v!r}")
+            object.__setattr__(self, name, float(v))
+        if self.focal_px <= 0:
+            raise ValueError(f"camera focal_px must be positive, not {self.focal_px}")
+        if self.height_m <= 0:
+            raise ValueError(f"camera height_m must be positive, not {self.height_m}")
+        if not -90 < self.pitch_deg < 90:
+            raise ValueError(f"camera pitch_deg must be in (-90, 90), not {self.pitch_deg}")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Camera":
+        """From a ``camera.json`` dict (extra keys are ignored)."""
+        missing = [k for k in ("focal_px", "cx", "cy", "height_m", "pitch_deg") if k not in d]
+        if missing:
+            raise ValueError(f"camera parameters lack {', '.join(missing)}")
+        return cls(d["focal_px"], d["cx"], d["cy"], d["height_m"], d["pitch_deg"])
+
+    @classmethod
+    def from_json(cls, path: str | os.PathLike) -> "Camera":
+        with open(path) as f:
+            try:
+                d = json.load(f)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        if not isinstance(d, dict):
+            raise ValueError(f"{path}: expected a JSON object")
+        return cls.from_dict(d)
+
+    @property
+    def theta(self) -> float:
+        return math.radians(self.pitch_deg)
+
+    def s_rows(self, height: int) -> np.ndarray:
+        """``s(y_j) = y cos(theta) + f sin(theta)`` for rows ``0..height-1`` (float64)."""
+        y = np.arange(height) - self.cy
+        return y * math.cos(self.theta) + self.focal_px * math.sin(self.theta)
+
+    def ground_flow(self, width: int, height: int, speed: float, yaw: float) -> tuple:
+        """(g, rot): the floor's translational ``v`` per row (0 where ``s <= 0``)
+        and rotational ``v`` per pixel, px/frame, for a speed (m/frame) and yaw
+        (rad/frame, positive = right)."""
+        s = self.s_rows(height)[:, None]
+        x = (np.arange(width) - self.cx)[None, :]
+        g = np.where(s > 0, speed / (self.focal_px * self.height_m) * s * s, 0.0)
+        return np.broadcast_to(g, (height, width)), -(yaw / self.focal_px) * s * x
+
+
+@dataclass(frozen=True)
+class ObstacleParams:
+    """The detector's design constants (see the module docstring for why)."""
+
+    sigma_px: float = 15 / 256      # noise floor of the normaliser, px/frame (0.0586)
+    threshold: float = 0.5          # on the normalised residual (fixed by the spec)
+    s_min_px: float = 4.0           # rows with s <= s_min have no floor
+    gate_below: float = 0.5         # inlier gate, x Dp, below the prediction
+    gate_above: float = 5 / 16      # ... and above it
+    min_inliers: float = 0.25       # trusted: inliers >= min_inliers * W
+    slope_decay: float = 0.75       # running slope average, per row
+    trust_max_offset_px: float = 1.0  # rows used for the yaw / speed estimates
+    no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
+    spatial_size: int = 5           # spatial majority window (odd)
+    spatial_min: int = 21           # ... candidates needed in it
+    temporal_frames: int = 3        # temporal vote over the last N frames
+    temporal_min: int = 2           # ... k of them
+
+    def __post_init__(self):
+        if self.spatial_size < 1 or self.spatial_size % 2 != 1:
+            raise ValueError("spatial_size must be a positive odd integer")
+        if not 0 <= self.spatial_min <= self.spatial_size ** 2:
+            raise ValueError("spatial_min must be in 0..spatial_size**2")
+        if self.no_floor_rows not in ("motion", "never"):
+            raise ValueError("no_floor_rows must be 'motion' or 'never'")
+        if not 1 <= self.temporal_min <= self.temporal_frames:
+            raise ValueError("need 1 <= temporal_min <= temporal_frames")
+
+
+@dataclass
+class ObstacleFrame:
+    """One frame's result.
+
+    ``mask`` (H, W) bool, the detection; ``candidates`` before smoothing;
+    ``majority`` after the spatial majority; ``yaw_rad_per_frame`` and
+    ``speed_m_per_frame`` estimated (None until a frame had trusted rows);
+    ``rows``: per-row intermediate values (arrays of length H; integers in
+    the units of :class:`IntegerObstacleModel` for the integer model, px/frame
+    floats for the float model); ``residual``: (H, W) ``r``.
+    """
+
+    mask: np.ndarray
+    candidates: np.ndarray
+    majority: np.ndarray
+    residual: np.ndarray
+    yaw_rad_per_frame: float | None
+    speed_m_per_frame: float | None
+    rows: dict = field(default_factory=dict)
+    raw: dict = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------
+# Shared integer helpers (also the hardware's contract)
+# --------------------------------------------------------------------------
+
+def round_div(n: int, d: int) -> int:
+    """``n / d`` for ``d > 0``, magnitude rounded half up, then the sign.
+
+    ``sign(n) * floor((2|n| + d) / (2d))``: what a sequential restoring
+    divider on magnitudes followed by a rounding step produces.
+    """
+    if d <= 0:
+        raise ValueError("round_div needs a positive divisor")
+    q = (2 * abs(n) + d) // (2 * d)
+    return -q if n < 0 else q
+
+
+def majority(bits: np.ndarray, size: int, need: int) -> np.ndarray:
+    """Spatial majority: True where ``>= need`` of the ``size x size``
+    neighbourhood (zero outside the image) are True."""
+    if need <= 0:
+        return np.ones(bits.shape, bool)
+    r = size // 2
+    h, w = bits.shape
+    pad = np.pad(bits.astype(np.int16), r)
+    cnt = np.zeros((h, w), np.int16)
+    for dy in range(size):
+        for dx in range(size):
+            cnt += pad[dy:dy + h, dx:dx + w]
+    return cnt >= need
+
+
+def temporal_vote(history: Iterable[np.ndarray], need: int) -> np.ndarray:
+    """k-of-N vote over the binary frames held (``min(need, len)`` at start-up)."""
+    history = list(history)
+    k = min(need, len(history))
+    return np.sum(history, axis=0) >= k
+
+
+class _Smoother:
+    """Spatial majority, then the temporal vote.
+
+    ``row_ok`` (per row) says whether the row could detect at all in this
+    frame (rows without floor cannot before the first yaw estimate); the vote
+    of a row needs ``min(k, frames in the history in which the row was ok)``
+    (hardware: one flag bit per stored frame and a per-row class).
+    """
+
+    def __init__(self, params: ObstacleParams):
+        self.p = params
+        self.history: deque = deque(maxlen=params.temporal_frames)
+        self.ok: deque = deque(maxlen=params.temporal_frames)
+
+    def __call__(self, cand: np.ndarray, valid: np.ndarray, row_ok: np.ndarray):
+        maj = majority(cand, self.p.spatial_size, self.p.spatial_min)
+        self.history.append(maj)
+        self.ok.append(np.asarray(row_ok, bool))
+        need = np.minimum(self.p.temporal_min, np.sum(self.ok, axis=0))   # per row
+        votes = np.sum(self.history, axis=0)
+        return (votes >= np.maximum(need, 1)[:, None]) & (need > 0)[:, None] & valid, maj
+
+
+def _check_input(v, valid, shape, dtype_int: bool):
+    v = np.asarray(v)
+    valid = np.asarray(valid, dtype=bool)
+    if v.shape != shape or valid.shape != shape:
+        raise ValueError(f"flow plane and valid must be {shape[1]}x{shape[0]}, "
+                         f"got {v.shape} and {valid.shape}")
+    if dtype_int and not np.issubdtype(v.dtype, np.integer):
+        raise ValueError(f"the integer model takes integer s4.8 flow, not {v.dtype}")
+    return v, valid
+
+
+# --------------------------------------------------------------------------
+# Float model
+# --------------------------------------------------------------------------
+
+class FloatObstacleModel:
+    """The reference detector in px/frame floats (same structure as the integer one).
+
+    Parameters
+    ----------
+    camera : Camera
+    width, height : int
+        Image size.
+    params : ObstacleParams, optional
+    """
+
+    kind = "float"
+
+    def __init__(self, camera: Camera, width: int, height: int,
+                 params: ObstacleParams | None = None):
+        self.camera, self.W, self.H = camera, int(width), int(height)
+        self.p = params or ObstacleParams()
+        self.x = np.arange(self.W) - camera.cx
+        self.s = camera.s_rows(self.H)
+        self.floor = self.s > self.p.s_min_px
+        self.reset()
+
+    def reset(self):
+        self.rho_prev: float | None = None
+        self.smooth = _Smoother(self.p)
+
+    def step(self, v, valid) -> ObstacleFrame:
+        """Process one frame: ``v`` (H, W) px/frame, ``valid`` (H, W) bool."""
+        p, H, W, x, s, f = self.p, self.H, self.W, self.x, self.s, self.camera.focal_px
+        v, valid = _check_input(v, valid, (H, W), False)
+        v = v.astype(np.float64)
+        n_min = p.min_inliers * W
+        rows = {k: np.zeros(H) for k in ("prior", "prior_slope", "n_valid", "n_inliers",
+                                         "confidence", "slope_fit", "rho", "slope",
+                                         "offset", "norm")}
+        rows["trusted"] = np.zeros(H, bool)
+        rows["reacquired"] = np.zeros(H, bool)
+        cand = np.zeros((H, W), bool)
+        res = np.zeros((H, W))
+        sig = p.sigma_px
+        seed_den = n_min / W * (f / 2) ** 2
+        if self.rho_prev is None:
+            num = den = 0.0
+        else:
+            num, den = self.rho_prev * seed_den, seed_den
+        rho_hist = [0.0, 0.0]          # rho_{j-2}, rho_{j-1}
+        off_hist = [None, None]        # off_{j-2}, off_{j-1} (None: no floor)
+        yn = yd = kn = kd = 0.0
+        for j in range(H):
+            vj, ok = v[j], valid[j]
+            rho_j2 = rho_hist[0]
+            if not self.floor[j]:
+                rho_use = self.rho_prev
+                if rho_use is not None:
+                    r = vj - rho_use * s[j] * x
+                    res[j] = r
+                    if p.no_floor_rows == "motion":
+                        cand[j] = ok & (np.abs(r) > p.threshold * sig)
+                    rows["slope"][j] = rho_use * s[j]
+                rho_hist = [rho_hist[1], num / den if den > 0 else 0.0]
+                off_hist = [off_hist[1], None]
+                continue
+            # 1. prior from row j-2
+            o2 = off_hist[0]
+            P = o2 * (s[j] / s[j - 2]) ** 2 if o2 is not None else 0.0
+            Bp = rho_j2 * s[j]
+            Dp = max(P, 0.0) + sig
+            e = vj - P - Bp * x
+            inl = ok & (e >= -p.gate_below * Dp) & (e <= p.gate_above * Dp)
+            rows["prior"][j], rows["prior_slope"][j] = P, Bp
+            # 2. accumulate
+            n, nv = int(inl.sum()), int(ok.sum())
+            rows["n_valid"][j], rows["n_inliers"][j] = nv, n
+            trusted = n >= n_min
+            if trusted:
+                xs, vs = x[inl], vj[inl]
+                sx, sxx, sv, sxv = xs.sum(), (xs * xs).sum(), vs.sum(), (xs * vs).sum()
+                b = (n * sxv - sx * sv) / (n * sxx - sx * sx)
+                c = n / W
+                num = p.slope_decay * num + c * b * s[j]
+                den = p.slope_decay * den + c * s[j] ** 2
+                rows["slope_fit"][j], rows["confidence"][j] = b, c
+            else:
+                num, den = p.slope_decay * num, p.slope_decay * den
+            rho_j = num / den if den > 0 else 0.0
+            beta = rho_j * s[j]
+            if trusted:
+                off = (sv - beta * sx) / n
+            elif nv >= n_min:
+                off = (vj[ok].sum() - beta * x[ok].sum()) / nv
+                rows["reacquired"][j] = True
+            else:
+                off = P
+            if trusted and off <= p.trust_max_offset_px:
+                yn += c * b * s[j]
+                yd += c * s[j] ** 2
+                kn += c * off * s[j] ** 2
+                kd += c * s[j] ** 4
+            D = max(off, 0.0) + sig
+            r = vj - off - beta * x
+            res[j] = r
+            cand[j] = ok & (r > p.threshold * D)
+            rows["trusted"][j] = trusted
+            rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = rho_j, beta, off, D
+            rho_hist = [rho_hist[1], rho_j]
+            off_hist = [off_hist[1], off]
+        row_ok = self.floor | (self.rho_prev is not None)
+        if yd > 0:
+            self.rho_prev = yn / yd
+        yaw = None if self.rho_prev is None else -self.rho_prev * f
+        speed = kn / kd * f * self.camera.height_m if kd > 0 else None
+        mask, maj = self.smooth(cand, valid, row_ok)
+        return ObstacleFrame(mask, cand, maj, res, yaw, speed, rows)
+
+    def run(self, fields: Iterable) -> Iterator[ObstacleFrame]:
+        """``fields``: iterable of ``(v, valid)``; yields one result per field."""
+        for v, valid in fields:
+            yield self.step(v, valid)
+
+
+# --------------------------------------------------------------------------
+# Integer model
+# --------------------------------------------------------------------------
+
+class IntegerObstacleModel:
+    """The bit-exact integer detector (the hardware's contract).
+
+    No floats after elaboration: the constants below are computed once from the
+    camera (and may use floats); every per-pixel, per-row and per-frame value is
+    an integer, with the widths of :meth:`widths`.
+
+    Formats (``uN`` / ``sN``: unsigned / two's-complement N bits):
+
+    * input ``V``: the flow core's ``v`` in s4.8 (1/256 px/frame), saturated to
+      s12 (the ``paper`` core's output range is [-2048, 1792]); ``valid``.
+    * ``X_i = 2 i - round(2 cx)``: column in half pixels.
+    * ``S_j = round(16 s_j)``: ``s`` in 1/16 px (ROM); a row has floor when
+      ``S_j > round(16 s_min)``.  ``Q_j = round(2^16 (s_j / s_{j-2})^2)`` (ROM,
+      0 when row ``j-2`` has no floor); ``Sq_j = round_shift(S_j, 2)`` (``s`` in
+      1/4 px, for the speed estimate).
+    * ``SIG = round(256 sigma)`` (15); ``N_MIN =
+      ceil(min_inliers W)``.
+    * slopes ``B`` in 2^-20 px/px, s20; ``rho`` ``R`` in 2^-28 /px, s24;
+      offsets in s4.8, s13.
+    * rotation of pixel i: ``rot = round_shift(B X_i, 13)`` (s4.8).
+
+    Row ``j`` (all divisions :func:`round_div`, all shifts round half up):
+
+    * prior: ``P = round_shift(off_{j-2} Q_j, 16)`` (0 without floor at
+      ``j-2``), ``Bp = sat20(round_shift(R_{j-2} S_j, 12))``,
+      ``Dp = max(P, 0) + SIG``;
+      ``e = V - P - round_shift(Bp X, 13)``; inlier: ``16 e >= -8 Dp`` and
+      ``16 e <= 5 Dp``.
+    * sums over inliers ``n, SX, SXX, SV, SXV`` and over all valid pixels
+      ``na, SXa, SVa``; trusted when ``n >= N_MIN``.
+    * trusted: ``B = sat20(round_div((n SXV - SX SV) 2^13, n SXX - SX^2))``;
+      ``num = num - (num >> 2) + n B S_j``, ``den = den - (den >> 2) + n S_j^2``
+      (untrusted: decay only); ``R_j = sat24(round_div(num 2^12, den))`` (0 if
+      ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
+    * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
+      over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``.
+    * ``D = max(off, 0) + SIG``; ``r = V - off - round_shift(beta X, 13)``;
+      candidate: ``valid and 2 r > D``.
+    * rows without floor: ``beta = sat20(round_shift(R_prev S_j, 12))``,
+      ``r = V - round_shift(beta X, 13)``, candidate ``valid and |2 r| > SIG``
+      (none while ``R_prev`` is unknown).
+    * seed of each frame: ``den = N_MIN * round(8 f)^2``,
+      ``num = round_shift(R_prev den, 12)`` (0, 0 on the first frame).
+
+    Frame end (trusted rows with ``off <= 256``): ``yn += n B S_j``,
+    ``yd += n S_j^2``, ``kn += n off Sq_j^2``, ``kd += n Sq_j^4``;
+    ``R_prev = sat24(round_div(yn 2^12, yd))`` (kept when ``yd = 0``);
+    ``K = round_div(kn 2^20, kd)`` (2^-24 /px/frame: off is in 2^-8 px, Sq^2 in
+    2^-4 px^2).  Reported (outside the datapath): yaw ``= -R_prev f / 2^28`` rad/frame, speed ``= K f h / 2^24``
+    m/frame.
+    """
+
+    kind = "fixed"
+    SF = 4            # fraction bits of S
+    B_F = 20          # fraction bits of slopes
+    RHO_F = 28        # fraction bits of rho
+    B_BITS = 20
+    RHO_BITS = 24
+    OFF_BITS = 13
+    V_BITS = 12
+    Q_F = 16
+    K_F = 24
+
+    def __init__(self, camera: Camera, width: int, height: int,
+                 params: ObstacleParams | None = None):
+        self.camera, self.W, self.H = camera, int(width), int(height)
+        self.p = p = params or ObstacleParams()
+        # ---- elaboration constants (floats allowed here only) ----
+        self.C2 = int(math.floor(2 * camera.cx + 0.5))
+        self.X = 2 * np.arange(self.W, dtype=np.int64) - self.C2
+        s = camera.s_rows(self.H)
+        self.S = np.floor(16 * s + 0.5).astype(np.int64)
+        self.S_MIN = int(math.floor(16 * p.s_min_px + 0.5))
+        self.floor = self.S > self.S_MIN
+        self.Sq = round_shift(self.S, 2)
+        self.Q = np.zeros(self.H, np.int64)
+        for j in range(2, self.H):
+            if self.floor[j] and self.floor[j - 2]:
+                self.Q[j] = int(math.floor((s[j] / s[j - 2]) ** 2 * (1 << self.Q_F) + 0.5))
+        self.SIG = int(math.floor(p.sigma_px * 256 + 0.5))
+        self.N_MIN = int(math.ceil(p.min_inliers * self.W - 1e-9))
+        self.GATE_LO = int(round(p.gate_below * 16))
+        self.GATE_HI = int(round(p.gate_above * 16))
+        self.DECAY_SHIFT = {0.75: 2, 0.5: 1, 0.875: 3}.get(p.slope_decay)
+        if self.DECAY_SHIFT is None:
+            raise ValueError("the integer model's slope decay must be 1/2, 3/4 or 7/8")
+        self.OFF_MAX = int(math.floor(p.trust_max_offset_px * 256 + 0.5))
+        self.SEED_DEN = self.N_MIN * int(math.floor(8 * camera.focal_px + 0.5)) ** 2
+        self.reset()
+
+    def reset(self):
+        self.R_prev: int | None = None
+        self.K: int | None = None
+        self.smooth = _Smoother(self.p)
+
+    # -- widths for the hardware ------------------------------------------------
+    def widths(self) -> dict:
+        """Bit widths (two's complement unless named ``n``) of the row and frame
+        accumulators for this image size, from the extreme input values."""
+        W, vmax = self.W, 1 << (self.V_BITS - 1)
+        xmax = int(np.abs(self.X).max())
+        smax = int(np.abs(self.S).max())
+        bmax = 1 << (self.B_BITS - 1)
+        b = lambda m: signed_bits_for(-m, m)  # noqa: E731
+        return {
+            "n": W.bit_length(), "SX": b(W * xmax), "SXX": b(W * xmax * xmax),
+            "SV": b(W * vmax), "SXV": b(W * xmax * vmax),
+            "slope_num": b(2 * W * W * xmax * vmax << 13),
+            "slope_den": b(W * W * xmax * xmax),
+            "num": b(4 * W * bmax * smax), "den": b(4 * W * smax * smax + self.SEED_DEN),
+            "yaw_num": b(self.H * W * bmax * smax), "yaw_den": b(self.H * W * smax * smax),
+            "speed_num": b(self.H * W * (1 << (self.OFF_BITS - 1)) * int(self.Sq.max()) ** 2),
+            "speed_den": b(self.H * W * int(self.Sq.max()) ** 4),
+            "rotation": b(round_shift(bmax * xmax, 13)),
+            "residual": b(vmax + (1 << (self.OFF_BITS - 1)) + round_shift(bmax * xmax, 13)),
+        }
+
+    # -- one frame ------------------------------------------------------------
+    def step(self, v, valid) -> ObstacleFrame:
+        """Process one frame: ``v`` (H, W) integer s4.8, ``valid`` (H, W) bool."""
+        H, W, X, S = self.H, self.W, self.X, self.S
+        v, valid = _check_input(v, valid, (H, W), True)
+        V = saturate(v.astype(np.int64), self.V_BITS)
+        SIG, NM = self.SIG, self.N_MIN
+        ds = self.DECAY_SHIFT
+        names = ("prior", "prior_slope", "n_valid", "n_inliers", "slope_fit", "rho",
+                 "slope", "offset", "norm")
+        rows = {k: np.zeros(H, np.int64) for k in names}
+        rows["trusted"] = np.zeros(H, bool)
+        rows["reacquired"] = np.zeros(H, bool)
+        cand = np.zeros((H, W), bool)
+        res = np.zeros((H, W), np.int64)
+        if self.R_prev is None:
+            num = den = 0
+        else:
+            den = self.SEED_DEN
+            num = int(round_shift(self.R_prev * den, 12))
+        R_cur = round_div(num << 12, den) if den > 0 else 0
+        rho_hist = [R_cur, R_cur]        # R_{j-2}, R_{j-1}
+        off_hist = [None, None]          # off_{j-2}, off_{j-1}
+        yn = yd = kn = kd = 0
+        for j in range(H):
+            Vj, ok = V[j], valid[j]
+            Sj = int(S[j])
+            if not self.floor[j]:
+                if self.R_prev is not None:
+                    beta = int(saturate(round_shift(self.R_prev * Sj, 12), self.B_BITS))
+                    r = Vj - round_shift(beta * X, 13)
+                    res[j] = r
+                    if self.p.no_floor_rows == "motion":
+                        cand[j] = ok & (np.abs(2 * r) > SIG)
+                    rows["slope"][j] = beta
+                rho_hist = [rho_hist[1], R_cur]
+                off_hist = [off_hist[1], None]
+                continue
+            # prior from row j-2
+            o2 = off_hist[0]
+            P = int(round_shift(o2 * int(self.Q[j]), self.Q_F)) if o2 is not None else 0
+            Bp = int(saturate(round_shift(rho_hist[0] * Sj, 12), self.B_BITS))
+            Dp = max(P, 0) + SIG
+            e = Vj - P - round_shift(Bp * X, 13)
+            inl = ok & (16 * e >= -self.GATE_LO * Dp) & (16 * e <= self.GATE_HI * Dp)
+            rows["prior"][j], rows["prior_slope"][j] = P, Bp
+            # accumulators (Python ints: exact)
+            n, na = int(inl.sum()), int(ok.sum())
+            rows["n_valid"][j], rows["n_inliers"][j] = na, n
+            trusted = n >= NM
+            num -= num >> ds
+            den -= den >> ds
+            if trusted:
+                Xi, Vi = X[inl], Vj[inl]
+                SX, SXX = int(Xi.sum()), int((Xi * Xi).sum())
+                SV, SXV = int(Vi.sum()), int((Xi * Vi).sum())
+                B = int(saturate(round_div((n * SXV - SX * SV) << 13, n * SXX - SX * SX),
+                                 self.B_BITS))
+                num += n * B * Sj
+                den += n * Sj * Sj
+                rows["slope_fit"][j] = B
+            R_cur = int(saturate(round_div(num << 12, den), self.RHO_BITS)) if den > 0 else 0
+            beta = int(saturate(round_shift(R_cur * Sj, 12), self.B_BITS))
+            if trusted:
+                off = round_div((SV << 13) - beta * SX, n << 13)
+            elif na >= NM:
+                SXa, SVa = int(X[ok].sum()), int(Vj[ok].sum())
+                off = round_div((SVa << 13) - beta * SXa, na << 13)
+                rows["reacquired"][j] = True
+            else:
+                off = P
+            off = int(saturate(off, self.OFF_BITS))
+            if trusted and off <= self.OFF_MAX:
+                yn += n * B * Sj
+                yd += n * Sj * Sj
+                sp2 = int(self.Sq[j]) ** 2
+                kn += n * off * sp2
+                kd += n * sp2 * sp2
+            D = max(off, 0) + SIG
+            r = Vj - off - round_shift(beta * X, 13)
+            res[j] = r
+            cand[j] = ok & (2 * r > D)
+            rows["trusted"][j] = trusted
+            rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = R_cur, beta, off, D
+            rho_hist = [rho_hist[1], R_cur]
+            off_hist = [off_hist[1], off]
+        row_ok = self.floor | (self.R_prev is not None)
+        if yd > 0:
+            self.R_prev = int(saturate(round_div(yn << 12, yd), self.RHO_BITS))
+        self.K = round_div(kn << 20, kd) if kd > 0 else None
+        mask, maj = self.smooth(cand, valid, row_ok)
+        return ObstacleFrame(mask, cand, maj, res, self.yaw_of(self.R_prev),
+                             self.speed_of(self.K), rows,
+                             raw={"rho": self.R_prev, "speed_k": self.K})
+
+    # -- reporting (outside the datapath) ------------------------------------
+    def yaw_of(self, R: int | None) -> float | None:
+        """Yaw (rad/frame, positive = right) of an integer rho."""
+        return None if R is None else -R * self.camera.focal_px / (1 << self.RHO_F)
+
+    def speed_of(self, K: int | None) -> float | None:
+        """Speed (m/frame) of an integer K (2^-24 /px/frame)."""
+        return None if K is None else K * self.camera.focal_px * self.camera.height_m / (1 << self.K_F)
+
+    def run(self, fields: Iterable) -> Iterator[ObstacleFrame]:
+        """``fields``: iterable of ``(v s4.8, valid)``; yields one result per field."""
+        for v, valid in fields:
+            yield self.step(v, valid)
+
+
+def obstacle_model(kind: str, camera: Camera, width: int, height: int,
+                   params: ObstacleParams | None = None):
+    """``"float"`` -> :class:`FloatObstacleModel`, ``"fixed"`` -> :class:`IntegerObstacleModel`."""
+    if kind == "float":
+        return FloatObstacleModel(camera, width, height, params)
+    if kind == "fixed":
+        return IntegerObstacleModel(camera, width, height, params)
+    raise ValueError(f"unknown obstacle model {kind!r} (known: {', '.join(OBSTACLE_MODELS)})")
+
+
+def quantise_flow(v_px) -> np.ndarray:
+    """px/frame floats to the flow core's s4.8 integers (round half up, s12)."""
+    q = np.floor(np.asarray(v_px, dtype=np.float64) * (1 << V_FRAC_BITS) + 0.5)
+    return saturate(q.astype(np.int64), IntegerObstacleModel.V_BITS)

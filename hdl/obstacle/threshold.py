@@ -1,0 +1,101 @@
+"""Obstacle pipeline, output side: de-rotation, de-translation, normalisation, threshold."""
+
+from amaranth.hdl import Module, Mux, Signal, signed
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from ridgeflow.hdl.arith.fixed import round_shift
+from ridgeflow.hdl.obstacle.gate import stored_pixel_layout
+from ridgeflow.hdl.obstacle.solver import MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE, row_results_layout
+from ridgeflow.hdl.stream.pixel import pixel_signature
+
+__all__ = ["ResidualThreshold", "candidate_layout"]
+
+
+def candidate_layout():
+    """A thresholded pixel: candidate, valid, whether its row could detect
+    (``row_ok``) and whether it has floor (``floor``)."""
+    return data.StructLayout({"cand": 1, "valid": 1, "row_ok": 1, "floor": 1})
+
+
+class ResidualThreshold(wiring.Component):
+    """Candidates of a row once its results are known.
+
+    Per pixel of a floor row: ``r = V - off - round_shift(beta X, 13)``,
+    candidate ``valid and 2 r > D``; of a row without floor (``beta`` from the
+    previous frame's ``rho``): ``r = V - round_shift(beta X, 13)``, candidate
+    ``valid and |2 r| > SIG``; none while no ``rho`` is known (``row_ok`` 0).
+    ``beta X`` is stepped by ``2 beta`` from the row's ``rot0``.
+
+    Pipeline: clock enable ``ce = ~o.valid | o.ready``, one register stage
+    after the pixel store plus the output register.  Latency: 2 clocks from a
+    pixel leaving ``pix`` (which happens once its row's ``results`` are there).
+    Throughput: one pixel per clock.
+
+    Members
+    -------
+    pix : In(stream.Signature(stored_pixel_layout(v_bits)))
+    results : In(stream.Signature(row_results_layout(w)))
+    o : Out(pixel_signature(candidate_layout()))
+    """
+
+    def __init__(self, widths, sig, v_bits=12):
+        self.w, self.sig, self.v_bits = widths, sig, v_bits
+        super().__init__({
+            "pix": In(stream.Signature(stored_pixel_layout(v_bits))),
+            "results": In(stream.Signature(row_results_layout(widths))),
+            "o": Out(pixel_signature(candidate_layout())),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        w = self.w
+        res = self.results.payload
+        px = self.pix.payload
+        ce = Signal()
+        in_row = Signal()
+        take = Signal()
+        m.d.comb += [
+            ce.eq(~self.o.valid | self.o.ready),
+            take.eq(ce & self.pix.valid & (in_row | self.results.valid)),
+            self.pix.ready.eq(take),
+            self.results.ready.eq(take & ~in_row),
+        ]
+        row = data.Signal(row_results_layout(w))
+        cur = Mux(in_row, row.as_value(), res.as_value())
+        cur = data.View(row_results_layout(w), cur)
+        rot = Signal(signed(w["rot"]))
+        cur_rot = Mux(in_row, rot, res.rot0)
+        with m.If(take):
+            m.d.sync += [rot.eq(cur_rot + cur.step), in_row.eq(~px.eol)]
+            with m.If(~in_row):
+                m.d.sync += row.eq(res)
+
+        # Stage 1: the residual.
+        s1 = Signal(); s1_ok = Signal(); s1_sof = Signal(); s1_eol = Signal()
+        s1_r = Signal(signed(w["r"]))
+        s1_d = Signal(signed(w["D"]))
+        s1_mode = Signal(2)
+        with m.If(ce):
+            m.d.sync += s1.eq(take)
+            with m.If(take):
+                m.d.sync += [
+                    s1_ok.eq(px.ok), s1_sof.eq(px.sof), s1_eol.eq(px.eol),
+                    s1_r.eq(px.v - cur.off - round_shift(cur_rot, 13)),
+                    s1_d.eq(cur.d), s1_mode.eq(cur.mode),
+                ]
+        # Stage 2: the threshold.
+        r2 = s1_r << 1
+        floor_cand = r2 > s1_d
+        sky_cand = Mux(r2 < 0, -r2, r2) > self.sig
+        cand = s1_ok & Mux(s1_mode == MODE_FLOOR, floor_cand,
+                           Mux(s1_mode == MODE_NO_FLOOR, sky_cand, 0))
+        with m.If(ce):
+            m.d.sync += [
+                self.o.valid.eq(s1),
+                self.o.payload.data.cand.eq(cand), self.o.payload.data.valid.eq(s1_ok),
+                self.o.payload.data.row_ok.eq(s1_mode != MODE_NONE),
+                self.o.payload.data.floor.eq(s1_mode == MODE_FLOOR),
+                self.o.payload.sof.eq(s1_sof), self.o.payload.eol.eq(s1_eol),
+            ]
+        return m

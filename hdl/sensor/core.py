@@ -1,0 +1,301 @@
+"""The whole sensor: camera pixels in, flow and obstacle mask out, one chip.
+
+::
+
+    video -> [enable] -> FrameGuard -> raw store -> Derivatives -> derivative store
+          -> FlowPipeline -> FrameValidity(flow window) -> fork -> flow out
+                                                           `-> obstacle pipeline
+                                                               -> FrameValidity -> mask out
+
+(with external stores, the obstacle pipeline's temporal vote keeps its
+history in a third store there: ``temporal_frames - 1`` majority frames of
+one byte per pixel instead of 38 RAMB16 at 640x480)
+
+The frame stores are either :class:`~ridgeflow.hdl.memory.axi_frame_store.ExternalFrameStores`
+(one AXI4 master port, frames in external memory: what a 640x480 system
+needs) or the on-chip stores of :mod:`ridgeflow.hdl.flow.stage_tops` (small frames).  An
+AXI4-Lite register block (:data:`REGISTERS`) sets the run-time frame size and
+enable, and reports status, frame counters and the obstacle pipeline's
+ego-motion estimate.
+
+Bad input never hangs the core: the guard enforces the frame size, marks
+damaged frames, and :class:`~ridgeflow.hdl.sensor.frame_validity.FrameValidity` clears the
+valid flag of every output frame whose window includes one (and of the
+start-up frames); the core recovers at the next start of frame.
+
+Latency: the flow core's (8 rows + about 100 clocks at full rate) plus the
+stores' (a few clocks).  Throughput: one pixel per clock whenever the memory
+keeps up (see :mod:`ridgeflow.hdl.memory.axi_frame_store`).
+"""
+
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, unsigned
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from ridgeflow.golden.flow.config import FlowConfig, get_config
+
+from ridgeflow.hdl.memory.axi_lite import AXI4LiteSignature, Register, RegisterFile
+from ridgeflow.hdl.arith.fixed import saturate
+from ridgeflow.hdl.flow.derivatives import Derivatives
+from ridgeflow.hdl.flow.pipeline import FlowPipeline, flow_layout
+from ridgeflow.hdl.sensor.frame_guard import FrameGuard
+from ridgeflow.hdl.memory.frame_store import OnChipFrameStore
+from ridgeflow.hdl.sensor.frame_validity import FrameValidity
+from ridgeflow.hdl.stream.pixel import pixel_signature
+from ridgeflow.hdl.flow.derivatives import derivative_layout
+
+__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor", "sensor_stores"]
+
+SENSOR_ID = 0x52464C57          # "RFLW"
+
+STATUS_BITS = ("short_line", "long_line", "missing_sof", "early_end", "flow_error",
+               "store_underrun", "store_axi_error", "store_sync_error", "obstacle_error")
+
+
+def registers(max_width, max_height):
+    """The register map (byte addresses on the AXI4-Lite port)."""
+    return [
+        Register("id", 0x00, 32, "ro", doc="0x52464C57, 'RFLW'"),
+        Register("max_size", 0x04, 32, "ro", doc="elaboration maxima: width | height << 16"),
+        Register("control", 0x08, 1, "rw", reset=1,
+                 doc="bit 0 enable: when 0 the video input is accepted and dropped"),
+        Register("frame_size", 0x0C, 32, "rw", reset=max_width | max_height << 16,
+                 doc="width | height << 16, up to the maxima, taken at a start of frame"),
+        Register("status", 0x10, len(STATUS_BITS), "w1c",
+                 doc="sticky error flags, write 1 to clear: " + ", ".join(
+                     f"bit {i} {n}" for i, n in enumerate(STATUS_BITS))),
+        Register("frames_in", 0x14, 32, "ro", doc="frames started by the input guard"),
+        Register("frames_flow", 0x18, 32, "ro", doc="flow frames sent"),
+        Register("frames_bad", 0x1C, 32, "ro", doc="frames the guard marked bad"),
+        Register("frames_mask", 0x20, 32, "ro", doc="obstacle masks sent"),
+        Register("yaw", 0x24, 32, "ro",
+                 doc="ego-motion, rotation: the last frame's rho (signed, 2^-28 / px; "
+                     "yaw = -rho * focal_px / 2^28 rad/frame, positive = right), 0 until known"),
+        Register("translation", 0x28, 32, "ro",
+                 doc="ego-motion, translation: the last frame's K (signed, 2^-24 / px / frame; "
+                     "speed = K * focal_px * height_m / 2^24 m/frame), 0 until known"),
+    ]
+
+
+REGISTERS = registers(640, 480)
+
+
+def sensor_stores(config, max_width, max_height, data_width=256, obstacle_params=None,
+                  obstacles=False, elaborate=True):
+    """The sensor's :class:`~ridgeflow.hdl.memory.axi_frame_store.ExternalFrameStores`.
+
+    Raw frames, derivative sets and, with the obstacle pipeline
+    (``obstacles``), the temporal vote's history (``temporal_frames - 1``
+    majority frames, one byte per pixel).  ``elaborate=False``: only for its
+    parameters and memory map (``memory_bytes``; no unused-elaboratable
+    warning).
+    """
+    from ridgeflow.golden.obstacle.model import ObstacleParams
+    from ridgeflow.hdl.memory.axi_frame_store import ExternalFrameStores
+    from ridgeflow.hdl.obstacle.spatial_majority import majority_layout
+    if not isinstance(config, FlowConfig):
+        config = get_config(config)
+    hist = 0
+    if obstacles:
+        hist = (obstacle_params or ObstacleParams()).temporal_frames - 1
+    stores = ExternalFrameStores(max_width, max_height, data_width=data_width,
+                                 der_depth=config.derivative_sets - 1, hist_depth=hist,
+                                 hist_shape=majority_layout() if hist else None)
+    if not elaborate:
+        stores._MustUse__silence = True     # amaranth's opt-out of the unused warning
+    return stores
+
+
+class Sensor(wiring.Component):
+    """Camera pixels in; flow (and, with an obstacle pipeline, a mask) out.
+
+    Parameters
+    ----------
+    config : FlowConfig or str
+    max_width, max_height : int
+    store : "external" or "onchip"
+    data_width : int
+        AXI4 data width (external store).
+    camera : ridgeflow.golden.obstacle.model.Camera, optional
+        With a camera, the sensor has the obstacle pipeline
+        (:class:`~ridgeflow.hdl.obstacle.pipeline.ObstaclePipeline`, calibrated for frames of
+        ``max_width x max_height``) and a ``mask`` output; the frame size is
+        then fixed to the calibrated one (``frame_size`` writes are ignored).
+    obstacle_params : ridgeflow.golden.obstacle.model.ObstacleParams, optional
+
+    Members
+    -------
+    video : In(pixel_signature(unsigned(8)))
+    flow : Out(pixel_signature(flow_layout(config)))
+    ctrl : In(AXI4LiteSignature(8))
+    axi : Out(AXI4Signature(...)), with the external store
+    mask : Out(pixel_signature(mask_layout())), with a camera
+        ``obstacle`` (0 where not ``valid``), ``valid``: 0 for the start-up
+        frames and for every frame whose window (flow window + the vote's
+        frames) holds a damaged input frame.
+    """
+
+    def __init__(self, config="paper", max_width=640, max_height=480, store="external",
+                 data_width=256, camera=None, obstacle_params=None):
+        if not isinstance(config, FlowConfig):
+            config = get_config(config)
+        if store not in ("external", "onchip"):
+            raise ValueError(f"store must be 'external' or 'onchip', not {store!r}")
+        self.config, self.store = config, store
+        self.max_width, self.max_height = max_width, max_height
+        self.registers = registers(max_width, max_height)
+        members = {
+            "video": In(pixel_signature(unsigned(8))),
+            "flow": Out(pixel_signature(flow_layout(config))),
+            "ctrl": In(AXI4LiteSignature(8)),
+        }
+        self.obstacles = None
+        if camera is not None:
+            from ridgeflow.hdl.obstacle.pipeline import ObstaclePipeline
+            from ridgeflow.hdl.obstacle.temporal_vote import mask_layout
+            # With external stores the vote's history is one more store there.
+            history = "external" if store == "external" and \
+                (obstacle_params is None or obstacle_params.temporal_frames > 1) else "onchip"
+            self.obstacles = ObstaclePipeline(camera, max_width, max_height, obstacle_params,
+                                              history=history)
+            members["mask"] = Out(pixel_signature(mask_layout()))
+        if store == "external":
+            self._stores = sensor_stores(
+                config, max_width, max_height, data_width, obstacle_params,
+                obstacles=self.obstacles is not None and self.obstacles.history == "external")
+            members["axi"] = Out(self._stores.axi.signature)
+        super().__init__(members)
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg, W, H = self.config, self.max_width, self.max_height
+        m.submodules.regs = regs = RegisterFile(self.registers, addr_width=8)
+        wiring.connect(m, wiring.flipped(self.ctrl), regs.bus)
+        if self.obstacles is None:
+            width = regs.frame_size[:16]
+            height = regs.frame_size[16:]
+        else:                               # calibrated for one frame size
+            width, height = Const(W, 16), Const(H, 16)
+        m.d.comb += [regs.id.eq(SENSOR_ID), regs.max_size.eq(W | H << 16)]
+
+        # Enable gate: when disabled, accept and drop.
+        m.submodules.guard = guard = FrameGuard(unsigned(8), W, H)
+        enable = regs.control[0]
+        m.d.comb += [guard.i.payload.eq(self.video.payload),
+                     guard.i.valid.eq(self.video.valid & enable),
+                     self.video.ready.eq(guard.i.ready | ~enable),
+                     guard.width.eq(width), guard.height.eq(height)]
+
+        m.submodules.der = der = Derivatives(cfg, W, H)
+        m.submodules.ofc = ofc = FlowPipeline(cfg, W, H)
+        status = {n: Const(0, 1) for n in STATUS_BITS}
+        if self.store == "external":
+            stores = self._stores
+            m.submodules.stores = stores
+            wiring.connect(m, guard.o, stores.raw_i)
+            wiring.connect(m, stores.raw_o, der.i)
+            if cfg.derivative_sets > 1:
+                wiring.connect(m, der.o, stores.der_i)
+                wiring.connect(m, stores.der_o, ofc.i)
+            else:
+                wiring.connect(m, der.o, ofc.i)
+            wiring.connect(m, stores.axi, wiring.flipped(self.axi))
+            m.d.comb += [stores.width.eq(width), stores.height.eq(height)]
+            # The stores' flags are sticky levels: report their rising edges, and
+            # clear them when software clears the status bits.
+            for bit, level in (("store_underrun", stores.underrun.any()),
+                               ("store_axi_error", stores.axi_error),
+                               ("store_sync_error", stores.sync_error.any())):
+                prev = Signal(name=f"{bit}_prev")
+                m.d.sync += prev.eq(level)
+                status[bit] = level & ~prev
+            first_store_bit = STATUS_BITS.index("store_underrun")
+            m.d.comb += stores.clear.eq(regs.status_clear[first_store_bit:first_store_bit + 3] != 0)
+        else:
+            m.submodules.frames = frames = OnChipFrameStore(
+                unsigned(8), len(cfg.derivative_taps) - 1, W, H)
+            wiring.connect(m, guard.o, frames.i)
+            wiring.connect(m, frames.o, der.i)
+            m.d.comb += [frames.width.eq(width), frames.height.eq(height)]
+            if cfg.derivative_sets > 1:
+                m.submodules.dsets = dsets = OnChipFrameStore(
+                    derivative_layout(), cfg.derivative_sets - 1, W, H)
+                wiring.connect(m, der.o, dsets.i)
+                wiring.connect(m, dsets.o, ofc.i)
+                m.d.comb += [dsets.width.eq(width), dsets.height.eq(height)]
+            else:
+                wiring.connect(m, der.o, ofc.i)
+        m.d.comb += [der.width.eq(width), der.height.eq(height),
+                     ofc.width.eq(width), ofc.height.eq(height)]
+
+        m.submodules.flow_valid = fv = FrameValidity(flow_layout(cfg), cfg.frames_needed)
+        wiring.connect(m, ofc.o, fv.i)
+        m.d.comb += fv.bad_frames.eq(guard.bad_frames)
+        status["obstacle_error"] = Const(0, 1)
+        if self.obstacles is None:
+            wiring.connect(m, fv.o, wiring.flipped(self.flow))
+        else:
+            self._obstacle_path(m, fv, guard, regs, status)
+
+        # Status and counters.
+        status.update(short_line=guard.short_line, long_line=guard.long_line,
+                      missing_sof=guard.missing_sof, early_end=guard.early_end,
+                      flow_error=ofc.error)
+        m.d.comb += regs.status.eq(Cat(*(status[n] for n in STATUS_BITS)))
+        prev_num = Signal.like(guard.frame_number)
+        m.d.sync += prev_num.eq(guard.frame_number)
+        with m.If(guard.frame_number != prev_num):      # a frame started; the last is final
+            m.d.sync += [regs.frames_in.eq(regs.frames_in + 1),
+                         regs.frames_bad.eq(regs.frames_bad
+                                            + guard.bad_frames.bit_select(prev_num, 1))]
+        with m.If(self.flow.valid & self.flow.ready & self.flow.payload.sof):
+            m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
+        return m
+
+    def mask_window(self):
+        """Input frames behind one mask frame: the flow window and the vote's frames."""
+        return self.config.frames_needed + self.obstacles.params.temporal_frames
+
+    def _obstacle_path(self, m, fv, guard, regs, status):
+        """flow -> fork -> flow out / obstacle pipeline -> FrameValidity -> mask out."""
+        from ridgeflow.hdl.stream.pixel import pixel_layout
+        from ridgeflow.hdl.stream.fork import StreamFork
+        from ridgeflow.hdl.obstacle.temporal_vote import mask_layout
+
+        cfg = self.config
+        m.submodules.fork = fork = StreamFork(pixel_layout(flow_layout(cfg)), 2)
+        wiring.connect(m, fv.o, fork.i)
+        wiring.connect(m, fork.o0, wiring.flipped(self.flow))
+        m.submodules.obstacles = obs = self.obstacles
+        if obs.history == "external":
+            wiring.connect(m, obs.hist_o, self._stores.hist_i)
+            wiring.connect(m, self._stores.hist_o, obs.hist_i)
+        f = fork.o1.payload
+        m.d.comb += [
+            obs.i.valid.eq(fork.o1.valid), fork.o1.ready.eq(obs.i.ready),
+            obs.i.payload.data.v.eq(f.data.v), obs.i.payload.data.valid.eq(f.data.valid),
+            obs.i.payload.sof.eq(f.sof), obs.i.payload.eol.eq(f.eol),
+        ]
+        m.submodules.mask_valid = mv = FrameValidity(mask_layout(), self.mask_window())
+        wiring.connect(m, obs.o, mv.i)
+        m.d.comb += mv.bad_frames.eq(guard.bad_frames)
+        o = mv.o.payload
+        m.d.comb += [
+            self.mask.valid.eq(mv.o.valid), mv.o.ready.eq(self.mask.ready),
+            self.mask.payload.sof.eq(o.sof), self.mask.payload.eol.eq(o.eol),
+            self.mask.payload.data.valid.eq(o.data.valid),
+            self.mask.payload.data.obstacle.eq(o.data.obstacle & o.data.valid),
+        ]
+        with m.If(self.mask.valid & self.mask.ready & self.mask.payload.sof):
+            m.d.sync += regs.frames_mask.eq(regs.frames_mask + 1)
+        with m.If(obs.estimate):
+            m.d.sync += [regs.yaw.eq(Mux(obs.rho_known, obs.rho, 0)),
+                         regs.translation.eq(Mux(obs.speed_known, saturate(obs.speed_k, 32), 0))]
+        prev = Signal(name="obstacle_error_prev")          # the sticky level's rising edge
+        m.d.sync += prev.eq(obs.error)
+        status["obstacle_error"] = obs.error & ~prev
+
+
+def build_sensor(config="paper", max_width=640, max_height=480, store="external",
+                 data_width=256, camera=None, obstacle_params=None):
+    return Sensor(config, max_width, max_height, store, data_width, camera, obstacle_params)

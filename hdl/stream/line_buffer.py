@@ -1,0 +1,136 @@
+"""One-row delay line on block RAM."""
+
+from amaranth.hdl import Module, Shape
+from amaranth.lib import wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+__all__ = ["LineBuffer", "MAX_WIDTH_LIMIT"]
+
+#: Largest ``max_width`` accepted by the blocks in :mod:`hdl`.
+MAX_WIDTH_LIMIT = 4096
+
+
+def check_dimension(name, value, *, minimum=1, limit=MAX_WIDTH_LIMIT):
+    """Validate an elaboration-time frame dimension (shared by the stream blocks)."""
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise TypeError(f"{name} must be an integer, not {value!r}")
+    if not minimum <= value <= limit:
+        raise ValueError(f"{name} must be between {minimum} and {limit}, not {value}")
+
+
+class LineBuffer(wiring.Component):
+    """One-row delay: returns, for column ``addr``, the value written there one row ago.
+
+    This is a pipeline *primitive*, not a stream block: it has no handshake of
+    its own and lives inside the clock-enable pipeline of the block that uses
+    it (:class:`~ridgeflow.hdl.stream.window.VerticalWindow` keeps its ``taps - 1`` rows in
+    one, as an array of pixels per word).  On
+    every clock with ``en`` high it reads the word stored at ``addr`` into
+    ``r_data`` and, if ``w_en`` is high (the default when it is not driven),
+    writes ``w_data`` to the same address; with ``w_en`` low the word is kept,
+    so that it is read again one row later.  The read port is
+    synchronous and **not** transparent (``transparent_for=()``), so the
+    read returns the *old* word: with the enclosing block sweeping ``addr``
+    over ``0 .. width-1`` once per row (its column counter), ``r_data`` is the
+    value the same column had one row earlier, for any ``width`` from 1 to
+    ``max_width``.  Non-transparent ports also infer cleanly in Vivado and ISE.
+
+    With ``separate_w_addr=True`` the write goes to its own address input,
+    ``w_addr``, instead of ``addr`` (still on a clock with ``en`` and ``w_en``
+    high).  :class:`~ridgeflow.hdl.stream.window.VerticalWindow` uses it to write a column's
+    word back one clock late, at the previous clock's column, shifted by one
+    row (its ``r_data`` with the new pixel in front).  A read of an
+    address written on the same clock returns the old word; a read on a later
+    clock returns the new one.
+
+    Words are stored unchanged (any shape, no fixed-point interpretation).
+
+    Latency: 1 clock (``r_data`` is valid after the clock edge with ``en``
+    high, and holds while ``en`` is low; a write is visible to reads on later
+    clocks).  Throughput: one read and one write
+    per clock.  The memory starts uninitialised (``init=[]``, zero in
+    simulation); the enclosing block never uses a word before writing it in
+    the current frame.
+
+    Resources: one simple dual-port RAM of ``max_width`` words of
+    ``Shape.cast(shape).width`` bits, i.e. about one 18 Kbit block RAM per
+    18 Kbit of ``max_width * width`` (RAMB16 on Virtex-II Pro/Virtex-4, RAMB18
+    on 7 series: 1024 x 18, 2048 x 9, 512 x 36), e.g. one per 8- or 9-bit
+    line of up to 2048 pixels, two for 16-bit pixels at 1024 < width <= 2048.
+    Small buffers may be mapped to distributed RAM by the synthesiser.
+
+    Parameters
+    ----------
+    shape : shape-like
+        Shape of a stored word (a pixel's data, possibly a struct).
+    max_width : int
+        Number of words (the largest row width), ``1 <= max_width <= 4096``.
+    separate_w_addr : bool
+        Write at ``w_addr`` rather than at ``addr`` (default ``False``: one
+        address for the read and the write, and no ``w_addr`` member).
+
+    Members
+    -------
+    en : ``In(1)``
+        Clock enable: read (and write, see ``w_en``) this clock.
+    w_en : ``In(1, init=1)``
+        Write enable, qualified by ``en``; 1 unless driven.
+    addr : ``In(range(max_width))``
+        Column address (of the read, and of the write unless ``separate_w_addr``).
+    w_addr : ``In(range(max_width))``
+        Write address; only with ``separate_w_addr=True``.
+    w_data : ``In(shape)``
+        Word to store at ``addr`` (or ``w_addr``).
+    r_data : ``Out(shape)``
+        Word read from ``addr`` (registered).
+    """
+
+    def __init__(self, shape, max_width, *, separate_w_addr=False):
+        try:
+            Shape.cast(shape)
+        except TypeError as e:
+            raise TypeError(f"Line buffer shape must be a shape-like object, not {shape!r}") from e
+        check_dimension("max_width", max_width)
+        if not isinstance(separate_w_addr, bool):
+            raise TypeError(f"separate_w_addr must be a bool, not {separate_w_addr!r}")
+        self._shape = shape
+        self._max_width = max_width
+        self._separate_w_addr = separate_w_addr
+        members = {
+            "en": In(1),
+            "w_en": In(1, init=1),
+            "addr": In(range(max_width)),
+        }
+        if separate_w_addr:
+            members["w_addr"] = In(range(max_width))
+        members["w_data"] = In(shape)
+        members["r_data"] = Out(shape)
+        super().__init__(members)
+
+    @property
+    def shape(self):
+        return self._shape
+
+    @property
+    def max_width(self):
+        return self._max_width
+
+    @property
+    def separate_w_addr(self):
+        return self._separate_w_addr
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.mem = mem = Memory(shape=self._shape, depth=self._max_width, init=[])
+        rd = mem.read_port(transparent_for=())
+        wr = mem.write_port()
+        m.d.comb += [
+            rd.en.eq(self.en),
+            rd.addr.eq(self.addr),
+            wr.en.eq(self.en & self.w_en),
+            wr.addr.eq(self.w_addr if self._separate_w_addr else self.addr),
+            wr.data.eq(self.w_data),
+            self.r_data.eq(rd.data),
+        ]
+        return m

@@ -1,0 +1,113 @@
+"""``ridgeflow scene``: synthetic ground-vehicle scenes with exact flow and masks.
+
+Writes, per scene, ``frameNNNN.png`` (8-bit grey), ``flow/frameNNNN.flo``
+(exact central-difference flow, pixels/frame), ``masks/frameNNNN.png``
+(255 = obstacle) and ``camera.json`` (see :mod:`ridgeflow.golden.obstacle.scene`).
+
+Without ``--name`` and without custom options every ready-made scene is
+written, one sub-directory of ``--out`` per scene.  ``--name`` writes one
+ready-made scene straight into ``--out``; the custom options
+(``--height-m``, ``--pitch-deg``, ``--speed``, ``--yaw``, ``--box``) then
+override its values (``--box`` replaces its boxes; write ``--box=-0.5,2,...``
+when the first number is negative).  Custom options without
+``--name`` build a custom scene from the defaults (0.45 m, 12 deg, 0.012
+m/frame, no yaw, no boxes) in ``--out``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ridgeflow.golden.obstacle.scene import SCENES, SceneParams, Box, write_scene
+
+from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.cli.options import add_command
+
+__all__ = ["add_parser", "run_scene", "parse_box", "scene_jobs"]
+
+
+def add_parser(sub):
+    p = add_command(sub, "scene", __doc__, "render synthetic obstacle scenes with exact flow", None)
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--name", default=None,
+                   help=f"one ready-made scene ({', '.join(SCENES)}); default: all")
+    p.add_argument("--width", type=int, default=320, help="image width (default 320)")
+    p.add_argument("--height", type=int, default=240, help="image height (default 240)")
+    p.add_argument("--frames", type=int, default=None, help="frames per scene (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="texture seed (default 0)")
+    p.add_argument("--supersample", type=int, default=4,
+                   help="sub-samples per pixel along each axis (default 4)")
+    g = p.add_argument_group("custom scene")
+    g.add_argument("--height-m", type=float, default=None, help="camera height, metres")
+    g.add_argument("--pitch-deg", type=float, default=None,
+                   help="camera pitch, degrees, positive = looking down")
+    g.add_argument("--speed", type=float, default=None, help="metres per frame")
+    g.add_argument("--yaw", type=float, default=None,
+                   help="radians per frame, positive = turning right")
+    g.add_argument("--box", action="append", default=None, metavar="X,Z,W,D,H",
+                   help="obstacle: centre X (right) and Z (forward), width, depth, "
+                        "height in metres; repeatable; write --box=X,... when X "
+                        "is negative")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_scene)
+
+
+def parse_box(text: str) -> Box:
+    """Parse ``"X,Z,W,D,H"`` (metres) into a :class:`ridgeflow.golden.obstacle.scene.Box`."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 5:
+            raise ValueError
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise InputError(f"--box expects X,Z,W,D,H (five numbers in metres), "
+                       f"not {text!r}") from None
+    try:
+        return Box(*values)
+    except ValueError as exc:
+        raise InputError(f"--box {text}: {exc}") from None
+
+
+def scene_jobs(args) -> list[tuple[str, Path, SceneParams]]:
+    """The ``(name, directory, params)`` to write for parsed arguments."""
+    common = {"width": args.width, "height": args.height, "seed": args.seed,
+              "supersample": args.supersample}
+    if args.frames is not None:
+        common["frames"] = args.frames
+    custom = {}
+    for key, attr in (("height_m", "height_m"), ("pitch_deg", "pitch_deg"),
+                      ("speed", "speed"), ("yaw", "yaw")):
+        if getattr(args, attr) is not None:
+            custom[key] = getattr(args, attr)
+    if args.box is not None:
+        custom["boxes"] = tuple(parse_box(b) for b in args.box)
+    out = Path(args.out)
+    try:
+        if args.name is not None:
+            if args.name not in SCENES:
+                raise InputError(f"unknown scene {args.name!r}; choose from {', '.join(SCENES)}")
+            return [(args.name, out, SCENES[args.name].replace(**common, **custom))]
+        if custom:
+            return [("custom", out, SceneParams(**common, **custom))]
+        return [(name, out / name, base.replace(**common)) for name, base in SCENES.items()]
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+
+
+def run_scene(args):
+    jobs = scene_jobs(args)
+    total = 0
+    for name, directory, params in jobs:
+        def progress(it, n, name=name):
+            return tqdm(it, total=n, desc=name, unit="frame", file=sys.stderr,
+                        disable=args.quiet)
+        try:
+            write_scene(directory, params, progress=progress)
+        except OSError as exc:
+            raise InputError(f"cannot write scene {name} to {directory}: {exc}") from None
+        total += params.frames
+    what = f"{len(jobs)} scenes" if len(jobs) > 1 else f"scene {jobs[0][0]}"
+    print(f"wrote {what} ({total} frames, {args.width}x{args.height}) to {args.out}")

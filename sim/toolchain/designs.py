@@ -1,0 +1,85 @@
+"""The designs the toolchain drivers build: a stage top, the sensor, the obstacle pipeline.
+
+``ridgeflow synth`` (and the other drivers) name what to build by a stage:
+
+- ``der``, ``ofc``, ``flow``: a stage top (:func:`ridgeflow.hdl.flow.stage_tops.build_stage`),
+  with its frame store on chip or (``der``, ``ofc``) outside it;
+- ``sensor``: the whole sensor (:func:`ridgeflow.hdl.sensor.core.build_sensor`: both
+  pipelines, the obstacle pipeline unless left out, the AXI4 frame stores, the registers);
+- ``obstacles``: the obstacle pipeline alone (:class:`ridgeflow.hdl.obstacle.top.ObstacleTop`);
+- ``der+ofc``: ``der`` and ``ofc`` built separately with their stores outside, what a
+  640x480 system needs (its frames live in external memory); their reports are added.
+
+The obstacle pipeline is calibrated for one camera: :func:`load_camera` reads a
+``camera.json`` or gives :func:`ridgeflow.hdl.sensor.top.default_camera`.
+Bad parameters raise :class:`ridgeflow.sim.errors.InputError` with the message a user sees.
+"""
+
+from __future__ import annotations
+
+from ridgeflow.sim.errors import InputError
+
+__all__ = ["STAGES", "design_parts", "load_camera", "build_design"]
+
+#: Everything a driver can build, by the name the command line uses.
+STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
+
+
+def design_parts(stage, store=None) -> list[tuple[str, str, str | None]]:
+    """``[(part name, stage, store)]`` to build for ``stage`` (``store`` None: the
+    stage's default, external for der / ofc, on chip for flow)."""
+    if stage not in STAGES:
+        raise InputError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
+    if stage in ("sensor", "obstacles"):
+        if store is not None:
+            what = "the sensor" if stage == "sensor" else "the obstacle pipeline"
+            raise InputError(f"--store applies to der / ofc / flow, not to {what}")
+        return [(stage, stage, None)]
+    if stage == "flow":
+        if store == "external":
+            raise InputError("the flow stage has its derivative store inside; use "
+                             "--stage der+ofc (or der / ofc) with --store external")
+        return [("flow", "flow", "onchip")]
+    store = store or "external"
+    if stage == "der+ofc":
+        return [("der", "der", store), ("ofc", "ofc", store)]
+    return [(stage, stage, store)]
+
+
+def load_camera(path, width, height):
+    """The obstacle pipeline's camera: ``path`` (a camera.json) or, when None, the
+    default camera at ``width`` x ``height``."""
+    from ridgeflow.golden.obstacle.model import Camera
+    from ridgeflow.hdl.sensor.top import default_camera
+    if path is None:
+        return default_camera(width, height)
+    try:
+        return Camera.from_json(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"bad camera parameters {path}: {exc}") from None
+
+
+def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,
+                 data_width=256):
+    """The elaboratable of one part (a ``stage`` of :func:`design_parts`, not der+ofc).
+
+    ``camera`` is a path or None (see :func:`load_camera`); ``obstacles`` and
+    ``data_width`` apply to the sensor.
+    """
+    if width < 1 or height < 1:
+        raise InputError(f"frame size must be positive, not {width}x{height}")
+    try:
+        if stage in ("sensor", "obstacles"):
+            cam = load_camera(camera, width, height) if obstacles or stage == "obstacles" \
+                else None
+            if stage == "obstacles":
+                from ridgeflow.hdl.obstacle.top import ObstacleTop
+                return ObstacleTop(cam, width, height)
+            from ridgeflow.hdl.sensor.core import build_sensor
+            return build_sensor(cfg, width, height, data_width=data_width, camera=cam)
+        from ridgeflow.hdl.flow.stage_tops import build_stage
+        return build_stage(stage, cfg, width, height, store=store)
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(str(exc)) from None

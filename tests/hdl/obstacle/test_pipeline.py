@@ -1,0 +1,186 @@
+"""The Amaranth obstacle pipeline against the integer model, bit for bit."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from amaranth.sim import Simulator
+
+from ridgeflow.golden.fixedpoint import saturate
+from ridgeflow.golden.obstacle.model import Camera, IntegerObstacleModel, ObstacleParams, quantise_flow, round_div
+from ridgeflow.golden.obstacle.scene import camera_info, motion_field, scene_params
+from ridgeflow.hdl.obstacle.pipeline import ObstaclePipeline
+from ridgeflow.hdl.arith.round_divider import RoundDivider
+from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote
+from ridgeflow.sim.harness.obstacle_run import run_obstacles_hdl
+
+ROOT = Path(__file__).resolve().parents[3]
+BUILD = ROOT / "build" / "verilator"
+needs_verilator = pytest.mark.skipif(
+    not all(shutil.which(t) for t in ("verilator", "g++", "make")),
+    reason="verilator, g++ or make missing")
+
+# Horizon inside the frame: rows 0..8 have no floor.
+TINY_CAMERA = Camera(focal_px=40.0, cx=15.5, cy=11.5, height_m=1.0, pitch_deg=10.0)
+SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_min=5)
+
+
+def stress_fields(camera, w, h, frames, seed=1):
+    """Flow fields that take every branch of the model: ground plane with
+    rotation, an obstacle, noise, invalid pixels and an invalid band (untrusted
+    and re-acquired rows), out-of-range values (saturation), sky motion."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for t in range(frames):
+        g, rot = camera.ground_flow(w, h, speed=0.08 + 0.01 * t, yaw=0.004 * (-1) ** t)
+        v = g + rot + rng.normal(0, 0.03, (h, w))
+        v[h // 2:h // 2 + 5, w // 3:w // 3 + 4] += 0.6          # an obstacle
+        v[2:5, 4:8] += 0.5 * (t % 2)                          # moving sky
+        valid = rng.random((h, w)) > 0.05
+        valid[:, :2] = valid[:, -2:] = False
+        if t == 1:
+            valid[13:16, 5:] = False                          # rows without enough valid pixels
+            valid[17, 3:w // 5] = False
+            v[18:20] += rng.normal(0, 1.0, (2, w))            # rows the gate rejects
+        V = quantise_flow(v)
+        if t == 2:
+            V[20, :5] = 3000                                  # beyond s12: saturated
+            V[21, :5] = -3000
+        out.append((V, valid))
+    return out
+
+
+def _rows_taken(camera, w, h, fields, params):
+    model = IntegerObstacleModel(camera, w, h, params)
+    flags = {"trusted": False, "untrusted": False, "reacquired": False, "no_floor": False}
+    for V, ok in fields:
+        r = model.step(V, ok)
+        fl = model.floor
+        flags["trusted"] |= bool(r.rows["trusted"][fl].any())
+        flags["untrusted"] |= bool((~r.rows["trusted"][fl]).any())
+        flags["reacquired"] |= bool(r.rows["reacquired"].any())
+        flags["no_floor"] |= bool((~fl).any())
+    return flags
+
+
+def test_stress_fields_take_every_branch():
+    f = stress_fields(TINY_CAMERA, 32, 24, 3)
+    assert _rows_taken(TINY_CAMERA, 32, 24, f, SMALL_PARAMS) == {
+        "trusted": True, "untrusted": True, "reacquired": True, "no_floor": True}
+
+
+@pytest.mark.parametrize("stall", [0.0, 0.3])
+def test_pysim_matches_integer_model(stall):
+    fields = stress_fields(TINY_CAMERA, 32, 24, 3)
+    r, got = run_obstacles_hdl(fields, TINY_CAMERA, SMALL_PARAMS, "pysim", stall=stall, seed=5)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert any(g["mask"].any() for g in got)            # something was detected
+    assert got[-1]["rho"] is not None and got[-1]["speed_k"] is not None
+
+
+def scene_fields(name, frames, width=64, height=48, border=8):
+    p = scene_params(name, frames=frames, width=width, height=height, supersample=2)
+    valid = np.zeros((height, width), bool)
+    valid[border:height - border, border:width - border] = True
+    fields = [(quantise_flow(motion_field(p, t)[0][..., 1]), valid) for t in range(frames)]
+    return Camera.from_dict(camera_info(p)), fields
+
+
+@needs_verilator
+@pytest.mark.parametrize("name,stall", [("near_obstacle", 0.0), ("near_obstacle", 0.3),
+                                        ("turn_left", 0.3), ("tall_obstacle", 0.2)])
+def test_verilator_matches_integer_model_on_scenes(name, stall):
+    camera, fields = scene_fields(name, 4)
+    r, got = run_obstacles_hdl(fields, camera, SMALL_PARAMS, "verilator", stall=stall, seed=2,
+                               build_dir=BUILD)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    if name == "near_obstacle":
+        assert all(g["mask"].any() for g in got)
+
+
+@needs_verilator
+def test_verilator_default_params_full_rate():
+    """5x5 majority, 2 of 3; 160x120 rows are long enough for one pixel per clock."""
+    camera, fields = scene_fields("near_obstacle", 3, 160, 120)
+    r, got = run_obstacles_hdl(fields, camera, None, "verilator", build_dir=BUILD)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert r["pixels_per_clock"] >= 0.99
+    assert got[-1]["mask"].any()
+    r, _ = run_obstacles_hdl(stress_fields(TINY_CAMERA, 32, 24, 3), TINY_CAMERA, None,
+                             "verilator", stall=0.3, build_dir=BUILD)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+
+
+@pytest.mark.parametrize("qbits_values", [None, (1, 3, 8, 20, 24)])
+def test_round_divider_matches_round_div(qbits_values):
+    """Every quotient width (barrel shifters), or only the declared ones (constant shifts)."""
+    rng = np.random.default_rng(7)
+    cases = [(0, 1, 8), (5, 2, 8), (-5, 2, 8), (7, 2, 3), (-(1 << 30), 3, 8), (1 << 30, 1, 20),
+             (123456, 7, 1), (-1, 3, 24), (3, 2, 1), ((1 << 39) - 1, 1, 24), (-(1 << 39), 1, 24),
+             ((1 << 39) - 1, (1 << 20) - 1, 20), (1 << 23, 1, 24)]
+    widths = qbits_values or range(0, 25)
+    if qbits_values is None:                  # a quotient of no bits: 0, or the clamp
+        cases += [(1, 3, 0), (-1, 3, 0), (0, 5, 0), (2, 3, 0), (-5, 2, 0), (1 << 30, 1, 0)]
+    for _ in range(60):
+        cases.append((int(rng.integers(-(1 << 38), 1 << 38)) >> int(rng.integers(0, 38)),
+                      int(rng.integers(1, 1 << 20)) >> int(rng.integers(0, 19)) or 1,
+                      int(rng.choice(widths))))
+    assert all(qb in widths for _, _, qb in cases)
+    dut = RoundDivider(40, 20, 24, qbits_values)
+
+    async def bench(ctx):
+        for n, d, qb in cases:
+            ctx.set(dut.start, 1)
+            ctx.set(dut.n, n)
+            ctx.set(dut.d, d)
+            ctx.set(dut.qbits, qb)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            cycles = 0
+            while not ctx.get(dut.done):
+                await ctx.tick()
+                cycles += 1
+            assert cycles <= max(qb, 1) + 2    # ticks after the start clock: qbits + 3 in all
+            q = ctx.get(dut.q)
+            if qb == 0:
+                want = 0 if round_div(n, d) == 0 else (1 << 24) - 1
+                assert abs(q) == want and cycles <= 3, (n, d, q, cycles)
+                await ctx.tick()
+                continue
+            assert saturate(q, qb) == saturate(round_div(n, d), qb), (n, d, qb, q)
+            if abs(round_div(n, d)) < 1 << qb:
+                assert q == round_div(n, d)
+            await ctx.tick()
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    (dict(camera="cam", width=64, height=48), "camera must be a ridgeflow.golden.obstacle.model.Camera"),
+    (dict(width=4, height=48), "width must be between 8 and 4096, not 4"),
+    (dict(width=64, height=2), "height must be between 3 and 4096, not 2"),
+    (dict(camera=Camera(1.0, 31.5, 23.5, 1.0, 10.0), width=64, height=48),
+     "the slope seed weight 1024 must exceed 4096"),
+])
+def test_parameters_are_checked(kwargs, message):
+    kwargs = {"camera": TINY_CAMERA, **kwargs}
+    with pytest.raises((ValueError, TypeError), match=message):
+        ObstaclePipeline(**kwargs)
+
+
+def test_round_divider_parameters_are_checked():
+    with pytest.raises(ValueError, match="max_qbits must be a positive integer, not 0"):
+        RoundDivider(40, 20, 0)
+    with pytest.raises(ValueError, match=r"qbits_values must be integers in 0..24, not \(8, 25\)"):
+        RoundDivider(40, 20, 24, (8, 25))
+    with pytest.raises(ValueError, match=r"qbits_values must be integers in 0..24, not \(\)"):
+        RoundDivider(40, 20, 24, ())
+
+
+def test_temporal_vote_parameters_are_checked():
+    with pytest.raises(ValueError, match="temporal k must be in 1..3, not 4"):
+        TemporalVote(3, 4, 8, 8)

@@ -1,0 +1,132 @@
+"""The whole sensor in Verilator with the C++ AXI4 memory (``ridgeflow sim --stage sensor``).
+
+One small sensor (128x48 frames: rows of at least about 100 pixels leave the
+obstacle pipeline time for its per-row solver, so the sensor keeps one pixel per
+clock) is built once into ``build/verilator`` (cached like the other models:
+about 20-60 s the first time, nothing afterwards); each run of 9 Yosemite frames
+takes a second or two.  With the obstacle pipeline in the sensor its mask stream
+is compared with the golden model as well.
+"""
+
+import json
+import shutil
+
+import pytest
+
+from ridgeflow.sim.cli.main import main
+from ridgeflow.sim.harness.sensor_run import MASK_PORTS, SENSOR_HARNESS, check_sensor_parameters
+
+needs_tools = pytest.mark.skipif(
+    not all(shutil.which(t) for t in ("verilator", "g++", "make")),
+    reason="verilator, g++ or make missing")
+
+RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "128x48",
+       "--frames", "0:9", "--json", "--quiet"]
+
+
+def sensor_json(capsys, *argv):
+    rc = main([*RUN, *argv])
+    return rc, json.loads(capsys.readouterr().out)
+
+
+@needs_tools
+@pytest.mark.parametrize("argv", [
+    [],
+    ["--stall", "0.3", "--seed", "3", "--mem-latency", "100", "--mem-stall", "0.2"],
+], ids=["clean", "stalls"])
+def test_sensor_bit_exact(capsys, argv):
+    rc, r = sensor_json(capsys, *argv)
+    assert r["mismatches"] == 0 and rc == 0, r["first_mismatches"]
+    assert r["frames"] == 3 and r["startup_frames"] == 6 and r["input_frames"] == 9
+    assert r["pixels"] == 9 * 128 * 48 and r["errors"] == []
+    assert r["registers"]["frames_in"] == r["registers"]["frames_flow"] == 9
+    if r["has_mask"]:
+        assert r["mask_mismatches"] == 0 and r["mask_frames"] == 9
+        assert r["registers"]["frames_mask"] == 9
+    assert r["data_width"] == 256 and r["burst_beats"] == 16
+    assert r["mem_ar"] > 0 and r["mem_aw"] > 0 and r["mem_max_reads"] <= r["mem_outstanding"]
+    if not argv:
+        assert r["mem_latency"] == 32 and r["mem_outstanding"] == 8
+        # Without the obstacle pipeline the memory is the only limit: 1.0 after the first
+        # frame; the obstacle pipeline costs a clock or so per row at this width.
+        assert r["min_frame_pixels_per_clock"] >= (0.98 if r["has_mask"] else 1.0)
+        assert r["pixels_per_clock"] > 0.95
+        assert r["status_flags"] == []
+    else:
+        assert r["mem_latency"] == 100 and r["stall"] == 0.3
+        assert 0.5 < r["pixels_per_clock"] < 0.75 and r["input_stall_cycles"] > 0
+
+
+@needs_tools
+def test_sensor_at_128_bits_keeps_one_pixel_per_clock(capsys):
+    """14 bytes read and 6 written per pixel (raw, derivative and vote-history stores)
+    through a 128-bit port: the shared FIFOs and two staged write beats keep the rate (one
+    staged beat let W carry only half a beat per clock: 0.90)."""
+    rc, r = sensor_json(capsys, "--data-width", "128")
+    assert rc == 0 and r["mismatches"] == 0 and r["data_width"] == 128
+    if r["has_mask"]:
+        assert r["mask_mismatches"] == 0
+    assert r["min_frame_pixels_per_clock"] >= (0.98 if r["has_mask"] else 1.0)
+    assert r["status_flags"] == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--mem-latency", "-1"], "--mem-latency must be a non-negative integer (clocks), not -1"),
+    (["--mem-outstanding", "0"], "--mem-outstanding must be a positive integer (bursts), not 0"),
+    (["--mem-stall", "1"], "--mem-stall must be in [0, 1), not 1.0"),
+    (["--data-width", "96"], "--data-width must be 64, 128, 256 or 512, not 96"),
+    (["--frames", "0:5"], "stage sensor of 'paper' needs at least 7 frames for one output, "
+                          "got 5"),
+])
+def test_sensor_parameter_errors(capsys, argv, message):
+    assert main([*RUN, *argv]) == 2
+    assert f"ridgeflow: error: {message}\n" == capsys.readouterr().err
+
+
+def test_sensor_option_errors(capsys):
+    base = ["sim", "yosemite", "--crop", "64x48", "--frames", "0:9", "--quiet"]
+    assert main([*base, "--stage", "sensor"]) == 2
+    assert "--stage sensor runs on --backend verilator only" in capsys.readouterr().err
+    assert main([*base, "--stage", "der", "--mem-latency", "4", "--data-width", "128"]) == 2
+    assert ("ridgeflow: error: --mem-latency, --data-width apply to --stage sensor only"
+            in capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(mem_latency=-1), r"mem_latency must be an integer in \[0, 1000000\] clocks, not -1"),
+    (dict(mem_latency=2.5), r"mem_latency must be an integer in \[0, 1000000\] clocks, not 2.5"),
+    (dict(mem_outstanding=0), r"mem_outstanding must be an integer in \[1, 1024\] bursts, not 0"),
+    (dict(mem_stall=-0.1), r"mem_stall must be in \[0, 1\), not -0.1"),
+    (dict(data_width=32), r"data_width must be 64, 128, 256 or 512, not 32"),
+])
+def test_sensor_parameters_are_checked(kwargs, message):
+    args = dict(data_width=256, mem_latency=32, mem_outstanding=8, mem_stall=0.0)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        check_sensor_parameters(**args)
+
+
+def test_mask_stream_is_detected_from_the_ports():
+    ports = {"clk": ("input", 1), "rst": ("input", 1),
+             "s_axis_video_tdata": ("input", 8), "s_axis_video_tuser": ("input", 1),
+             "s_axis_video_tlast": ("input", 1), "s_axis_video_tvalid": ("input", 1),
+             "s_axis_video_tready": ("output", 1),
+             "m_axis_flow_tdata": ("output", 40), "m_axis_flow_tuser": ("output", 1),
+             "m_axis_flow_tlast": ("output", 1), "m_axis_flow_tvalid": ("output", 1),
+             "m_axis_flow_tready": ("input", 1), "m_axi_arvalid": ("output", 1),
+             "m_axi_rdata": ("input", 128), "m_axi_wdata": ("output", 128),
+             "s_axi_ctrl_awvalid": ("input", 1), "s_axi_ctrl_rdata": ("output", 32)}
+    SENSOR_HARNESS.check_ports(ports, "top")
+    assert SENSOR_HARNESS.defines(ports) == {"RF_HAS_MASK": 0, "RF_AXI_DATA_BYTES": 16}
+    with_mask = dict(ports, **{p: ("output", 8 if p.endswith("tdata") else 1)
+                               for p in MASK_PORTS})
+    with_mask["m_axis_mask_tready"] = ("input", 1)
+    SENSOR_HARNESS.check_ports(with_mask, "top")
+    assert SENSOR_HARNESS.defines(with_mask)["RF_HAS_MASK"] == 1
+    del with_mask["m_axis_mask_tlast"]
+    with pytest.raises(ValueError, match="module top has a partial mask stream: no "
+                                         "m_axis_mask_tlast"):
+        SENSOR_HARNESS.check_ports(with_mask, "top")
+    with pytest.raises(ValueError, match="module top has no output port m_axis_flow_tdata"):
+        SENSOR_HARNESS.check_ports({k: v for k, v in ports.items()
+                                    if k != "m_axis_flow_tdata"}, "top")

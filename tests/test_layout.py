@@ -1,0 +1,139 @@
+"""The shape of the code: one package, no import circles, layers that import downwards.
+
+Reads the sources with :mod:`ast` (no imports run), so a lazy import inside a function
+counts as much as one at the top of a module.
+"""
+
+from __future__ import annotations
+
+import ast
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDERS = ("golden", "hdl", "sim")
+
+
+def _modules() -> dict[str, Path]:
+    """``{dotted module name: path}`` of every module in the three folders."""
+    mods = {}
+    for folder in FOLDERS:
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            mods["ridgeflow." + ".".join(parts)] = path
+    return mods
+
+
+def _imports(name: str, path: Path, modules) -> set[str]:
+    """The project modules that module ``name`` imports (anywhere in its body)."""
+    is_pkg = path.name == "__init__.py"
+    deps = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".")
+                base = base[:len(base) - node.level + (1 if is_pkg else 0)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+        else:
+            continue
+        for t in targets:
+            # importing a.b.c also imports the packages a.b and a
+            while t:
+                if t in modules and t != name:
+                    deps.add(t)
+                t = t.rpartition(".")[0]
+    return deps
+
+
+MODULES = _modules()
+GRAPH = {m: _imports(m, p, MODULES) for m, p in MODULES.items()}
+
+
+def _without_packages(graph):
+    """The graph between modules only: a package's ``__init__`` is not a dependency."""
+    packages = {m for m, p in MODULES.items() if p.name == "__init__.py"}
+    return {m: {d for d in deps if d not in packages} for m, deps in graph.items()}
+
+
+def _cycles(graph) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+    counter = [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_graph_is_read():
+    assert len(MODULES) > 80
+    assert "ridgeflow.golden.flow.config" in GRAPH["ridgeflow.hdl.flow.stage_tops"]
+
+
+def test_no_import_circles():
+    cycles = _cycles(_without_packages(GRAPH))
+    assert not cycles, "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_finder_finds_a_circle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == [["a", "b", "c"]]
+
+
+@pytest.mark.parametrize("layer, forbidden", [
+    ("ridgeflow.golden", ("ridgeflow.hdl", "ridgeflow.sim")),
+    ("ridgeflow.hdl", ("ridgeflow.sim",)),
+    ("ridgeflow.sim.harness", ("ridgeflow.sim.cli",)),
+    ("ridgeflow.sim.toolchain", ("ridgeflow.sim.cli", "ridgeflow.sim.harness")),
+])
+def test_layers_import_downwards(layer, forbidden):
+    bad = sorted(f"{m} -> {d}" for m, deps in GRAPH.items()
+                 if m == layer or m.startswith(layer + ".")
+                 for d in deps if d.startswith(forbidden))
+    assert not bad, "\n".join(bad)
+
+
+def test_only_the_command_line_imports_the_command_line():
+    bad = sorted(f"{m} -> {d}" for m, deps in GRAPH.items()
+                 if not m.startswith("ridgeflow.sim.cli")
+                 for d in deps if d.startswith("ridgeflow.sim.cli"))
+    assert not bad, "\n".join(bad)
+
+
+def test_every_package_is_installed():
+    """pyproject.toml lists every folder with an ``__init__.py`` under ridgeflow."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    packages = {m for m, p in MODULES.items() if p.name == "__init__.py"}
+    assert set(config["packages"]) == packages
+    assert config["package-dir"] == {f"ridgeflow.{f}": f for f in FOLDERS}
