@@ -5,6 +5,7 @@ import pytest
 from amaranth.back import rtlil
 
 from ridgeflow.golden.flow.config import CONFIGS
+from ridgeflow.golden.flow.model import FlowModel
 from ridgeflow.hdl.flow.derivatives import Derivatives
 from ridgeflow.sim.harness.stage_run import run_stage
 
@@ -28,8 +29,12 @@ def test_der_edge_cases_saturate():
     checker = (np.indices((h, w)).sum(0) % 2 * 255).astype(np.uint8)
     frames = [np.zeros((h, w), np.uint8), np.full((h, w), 255, np.uint8),
               checker, 255 - checker, checker, np.zeros((h, w), np.uint8)]
-    r, _ = run_stage("der", frames, CONFIGS["paper"], stall=0.2, seed=1)
-    assert r["mismatches"] == 0, r["first_mismatches"]
+    cfg = CONFIGS["paper"]
+    r, _ = run_stage("der", frames, cfg, stall=0.2, seed=1)
+    assert r["frames"] == 2 and r["mismatches"] == 0, r["first_mismatches"]
+    # the frames compared do reach the derivative's saturation, in both signs
+    d = np.concatenate([v.ravel() for v in FlowModel(cfg).derivative_sets(frames).values()])
+    assert d.max() == 127 and d.min() == -127
 
 
 def test_der_with_numpy_frame_store_model_equals_on_chip_store():
