@@ -12,7 +12,6 @@ hardware's flow, left, beside the ground truth, right).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -21,7 +20,7 @@ from ridgeflow.golden.flow.metrics import yosemite_mask
 from ridgeflow.golden.io.flo import read_flo, write_flo
 from ridgeflow.golden.io.flowcolor import colour_wheel_legend, flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import output_dir
 from ridgeflow.sim.evaluation import evaluate
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 from ridgeflow.sim.sequences import BUNDLED, load_frames
@@ -34,12 +33,7 @@ def demo(out, configs=None, hardware=False, log=print) -> list[dict]:
 
     ``log(text)`` gets one line per score and picture.
     """
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the output folder {out}: "
-                         f"{exc.strerror or exc}") from None
+    out = output_dir(out)
     yos = BUNDLED["yosemite"]
     gt = read_flo(yos["gt"])
     scale = float(np.abs(gt[yosemite_mask(gt)]).max()) * 1.05

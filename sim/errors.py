@@ -8,8 +8,29 @@ and exits with status 2.  Everything else is a bug, and keeps its traceback.
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+__all__ = ["InputError", "output_dir", "read_error"]
 
 
 class InputError(ValueError):
     """Bad input from the user (a path, a frame, an option): printed as one line."""
+
+
+def output_dir(path, what="output folder"):
+    """``path`` as a :class:`pathlib.Path`, created with its parents; a folder that
+    cannot be created (a file in the way, no permission, a read-only place) is an
+    :class:`InputError` that names it."""
+    from pathlib import Path
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the {what} {path}: {exc.strerror or exc}") from None
+    return path
+
+
+def read_error(path, exc: Exception, what="file") -> InputError:
+    """The :class:`InputError` for a ``what`` at ``path`` that could not be read: the
+    reason in words (no errno), e.g. ``cannot read ground truth x.flo: No such file or
+    directory``."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return InputError(f"cannot read {what} {path}: {reason}")

@@ -13,7 +13,7 @@ from ridgeflow.golden.io.flo import read_flo
 from ridgeflow.golden.io.images import list_frames
 from ridgeflow.golden.flow.metrics import score, yosemite_mask
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, read_error
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 from ridgeflow.sim.sequences import BUNDLED, load_frames, resolve_sequence
 
@@ -31,8 +31,11 @@ def evaluate(sequence, gt_path=None, at=None, border=None, sky=False,
         border = bundled.get("border", 8)
     sky = sky or bundled.get("sky", False)
     if gt_path is None or at is None:
-        raise InputError("--gt FILE.flo and --at FRAME are required for a sequence "
-                       "that is not bundled")
+        if sequence in BUNDLED:
+            raise InputError(f"the bundled {sequence} has no ground truth: give --gt FILE.flo "
+                             f"and --at FRAME")
+        raise InputError(f"--gt FILE.flo and --at FRAME are required for {sequence} (only the "
+                         f"bundled yosemite has its ground truth built in)")
     if border < 0:
         raise InputError(f"--border must be >= 0, not {border}")
     directory = resolve_sequence(sequence)
@@ -50,7 +53,7 @@ def evaluate(sequence, gt_path=None, at=None, border=None, sky=False,
     try:
         gt = read_flo(gt_path)
     except (ValueError, OSError) as exc:
-        raise InputError(str(exc)) from None
+        raise read_error(gt_path, exc, "ground truth") from None
     h, w = frames[0].shape
     if gt.shape[:2] != (h, w):
         raise InputError(f"ground truth {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the "

@@ -13,6 +13,7 @@ from ridgeflow.golden.io.flowcolor import flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 
+from ridgeflow.sim.errors import output_dir
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 from ridgeflow.sim.sequences import load_frames
 
@@ -23,8 +24,7 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
                 max_flow=None, invalid_black=False, quiet=False, **options) -> list[Path]:
     cfg = config_or_error(config)
     frames, names = load_frames(sequence)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out)
     n_out = max(0, len(frames) - cfg.frames_needed + 1)
     written = []
     bar = tqdm(total=n_out, unit="frame", desc="flow", disable=quiet or n_out < 2,
@@ -49,8 +49,7 @@ def write_stage_outputs(stage, got, names, cfg, out):
     from ridgeflow.hdl.flow.derivatives import derivative_layout
     from ridgeflow.sim.payload_codec import unpack
     from ridgeflow.sim.harness.expected import decode_flow
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out)
     off = output_centre_offset(stage, cfg)
     written = []
     for n, words in sorted(got.items()):

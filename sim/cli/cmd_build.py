@@ -11,9 +11,8 @@ The vendor tools are not run.
 
 from __future__ import annotations
 
-from pathlib import Path
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import config_or_error
 from ridgeflow.sim.cli.options import add_command
 
@@ -36,7 +35,7 @@ def add_parser(sub):
 def run_build(args):
     from ridgeflow.sim.toolchain.build_plan import write_build_plan
     cfg = config_or_error(args.config)
-    out = Path(args.out or f"build/plan_{args.device}")
+    out = output_dir(args.out or f"build/plan_{args.device}", "plan folder")
     if args.clock_mhz <= 0:
         raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     try:

@@ -18,7 +18,8 @@ from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.toolchain.designs import build_design
-from ridgeflow.sim.toolchain.export import FAMILIES, ToolError, export_verilog, iverilog_compile, lint
+from ridgeflow.sim.toolchain.export import (FAMILIES, LINT_WAIVERS, ToolError, export_verilog,
+                                            iverilog_compile, lint)
 from ridgeflow.sim.cli.options import add_command
 
 __all__ = ["add_parser", "run_export", "STAGES"]
@@ -30,9 +31,11 @@ def add_parser(sub):
     p = add_command(sub, "export", __doc__, "write a stage top's Verilog with AXI4-Stream video ports", None)
     p.add_argument("--out", type=Path, default=Path("build/verilog"),
                    help="output directory (default build/verilog)")
-    p.add_argument("--stage", choices=STAGES, default="flow",
-                   help="der: derivative pipeline; ofc: flow pipeline; flow: the whole flow "
-                        "core (default)")
+    p.add_argument("--stage", choices=STAGES, default="sensor",
+                   help="sensor: the whole sensor with its frame stores behind an AXI4 "
+                        "master (default); der: derivative pipeline; ofc: flow pipeline; "
+                        "flow: the flow core with its frame stores on chip (small frames "
+                        "only: at 640x480 they are 2 x 307,200-word memories)")
     p.add_argument("--width", type=int, default=640,
                    help="largest frame width the hardware takes (default 640)")
     p.add_argument("--height", type=int, default=480,
@@ -47,7 +50,7 @@ def add_parser(sub):
                         "the input port (default for der and ofc); 'onchip' puts them in "
                         "block RAM (default for flow: for small frames; a 640x480 flow "
                         "export then holds 2 x 307,200-word memories)")
-    p.add_argument("--data-width", type=int, default=256,
+    p.add_argument("--data-width", type=int, default=None,
                    help="sensor: AXI4 data width of the external frame store (default 256)")
     p.add_argument("--lint", action="store_true",
                    help="also lint with Verilator and compile with Icarus Verilog")
@@ -64,12 +67,14 @@ def run_export(args):
         if v < 1:
             raise InputError(f"frame {what} must be a positive integer, not {v}")
     name = args.name or f"ridgeflow_{args.stage}"
+    if args.stage != "sensor" and args.data_width is not None:
+        raise InputError("--data-width applies to --stage sensor only")
     try:
         store = args.store or ("onchip" if args.stage == "flow" else "external")
         if args.stage == "sensor":
             from ridgeflow.sim.toolchain.export_sensor import export_sensor
             files = export_sensor(name, args.out, CONFIGS[args.config], args.width,
-                                  args.height, store, args.data_width, args.family)
+                                  args.height, store, args.data_width or 256, args.family)
         else:
             top = build_design(args.stage, store, CONFIGS[args.config], args.width,
                                args.height)
@@ -81,12 +86,15 @@ def run_export(args):
         raise InputError(str(exc)) from None
     except OSError as exc:
         raise InputError(f"cannot write {args.out}: {exc.strerror}") from None
+    for f in files:
+        print(f)
     if args.lint:
         try:
             lint(files[0])
             iverilog_compile(files[0])
         except ToolError as exc:
             raise InputError(str(exc)) from None
-    for f in files:
-        print(f)
+        print(f"lint: {files[0]}: verilator --lint-only -Wall clean (waivers "
+              f"{', '.join(w.removeprefix('-Wno-') for w in LINT_WAIVERS)}, also in the "
+              f"file), iverilog -g2005 compiles it")
     return 0

@@ -107,7 +107,9 @@ def run_scene(args):
         try:
             write_scene(directory, params, progress=progress)
         except OSError as exc:
-            raise InputError(f"cannot write scene {name} to {directory}: {exc}") from None
+            where = exc.filename or directory
+            raise InputError(f"cannot write scene {name} to {where}: "
+                             f"{exc.strerror or exc}") from None
         total += params.frames
     what = f"{len(jobs)} scenes" if len(jobs) > 1 else f"scene {jobs[0][0]}"
     print(f"wrote {what} ({total} frames, {args.width}x{args.height}) to {args.out}")

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from tqdm import tqdm
 
 from ridgeflow.hdl.flow.stage_tops import STAGES, startup_frames
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
 from ridgeflow.sim.sequences import crop_frames, load_frames, parse_crop, parse_slice
@@ -89,6 +90,10 @@ def run_sim(args):
                        "stage keeps its derivative store inside)")
     if args.vblank < 0:
         raise InputError(f"--vblank must be >= 0, not {args.vblank}")
+    if args.out:                       # before a long run, not after it
+        output_dir(args.out)
+    if args.vcd:
+        output_dir(Path(args.vcd).resolve().parent, "waveform folder")
     mem_options = {k: getattr(args, k) for k in SENSOR_DEFAULTS}
     if args.stage == "sensor":
         return _run_sensor(args, cfg, frames, names, a, b, mem_options)

@@ -23,7 +23,7 @@ import re
 import sys
 from pathlib import Path
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
 from ridgeflow.sim.cli.options import add_command
 
@@ -147,7 +147,7 @@ def run_synth(args):
         raise InputError(str(exc)) from None
     size = f"{args.width}x{args.height}"
     name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
-    out = Path(args.out) if args.out else Path("build/synth") / f"{name}_{family}_{size}"
+    out = output_dir(args.out or Path("build/synth") / f"{name}_{family}_{size}")
     try:
         result = synthesise_stage(args.stage, family, dev.name, cfg, args.width, args.height,
                                   out, store=args.store, camera=args.camera,

@@ -60,7 +60,7 @@ from amaranth.lib.wiring import In, Out
 from ridgeflow.sim.payload_codec import fields
 
 __all__ = ["AXISWrapper", "FAMILIES", "LINT_WAIVERS", "verilog_text", "export_verilog",
-           "read_meta", "lint", "iverilog_compile", "ToolError"]
+           "read_meta", "lint", "lint_pragmas", "iverilog_compile", "ToolError"]
 
 #: Values of ``family``: the header only records it (no family-specific logic yet).
 FAMILIES = ("generic", "xc2vp", "xc4v", "xc7")
@@ -84,6 +84,16 @@ LINT_WAIVERS = (
     # values keep the value assigned before the case (the comb default).
     "-Wno-CASEINCOMPLETE",
 )
+
+
+def lint_pragmas() -> str:
+    """Verilator metacomments that waive :data:`LINT_WAIVERS` in the file itself, so that a
+    user's own ``verilator --lint-only -Wall FILE.v`` passes without flags (Icarus and
+    synthesis tools read them as comments)."""
+    names = [w.removeprefix("-Wno-") for w in LINT_WAIVERS]
+    return ("// Lint: what Amaranth's Verilog always emits is waived for Verilator here (see\n"
+            "// ridgeflow.sim.toolchain.export.LINT_WAIVERS); everything else is linted.\n"
+            + "".join(f"/* verilator lint_off {n} */\n" for n in names))
 
 
 class ToolError(RuntimeError):
@@ -248,7 +258,7 @@ def _header(wrapper, name, family, info):
             lines.append(f"// {key}: {info[key]}")
     lines.append("//")
     lines.append("// ridgeflow-meta: " + json.dumps(meta, sort_keys=True))
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + lint_pragmas()
 
 
 def _fast_emit_memory(self, cell_idx, cell):

@@ -14,6 +14,7 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
                    family="generic", camera="default") -> str:
     from ridgeflow.hdl.sensor.core import REGISTERS
     from ridgeflow.hdl.sensor.top import SensorTop
+    from ridgeflow.sim.toolchain.export import lint_pragmas
     top = SensorTop(config, max_width, max_height, store, data_width, camera)
     obstacles = top.sensor.obstacles
     text = verilog.convert(top, name=name, ports=top.port_list(), emit_src=False)
@@ -34,7 +35,8 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
               + (f"// Frame stores: m_axi_* (AXI4 master, {data_width}-bit data).\n"
                  if store == "external" else "// Frame stores: on chip.\n")
               + f"// Registers: s_axi_ctrl_* (AXI4-Lite, 32-bit):\n{regs}\n"
-              f"// Target family: {family}.\n// ridgeflow-meta: {json.dumps(meta)}\n")
+              f"// Target family: {family}.\n// ridgeflow-meta: {json.dumps(meta)}\n"
+              + lint_pragmas())
     return header + text
 
 
