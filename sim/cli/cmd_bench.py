@@ -17,13 +17,14 @@ __all__ = ["add_parser"]
 def add_parser(sub):
     p = add_command(sub, "bench", __doc__, "benchmarks (print figures)", bench.__doc__)
     p.add_argument("what", choices=["golden", "sim"], help="which benchmark")
-    p.add_argument("--config", default="paper")
+    p.add_argument("--config", default="paper",
+                   help="algorithm configuration (default paper)")
     p.add_argument("--stage", default="flow", help="sim: stage to simulate (default flow)")
     p.add_argument("--crop", default="64x48", help="sim: frame size, a crop of Yosemite "
                                                    "(default 64x48)")
     p.add_argument("--frames", type=int, default=5, help="timed frames per size (default 5)")
     p.add_argument("--sizes", default="316x252,640x480", help="WxH list")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_bench)
 
 

@@ -23,11 +23,15 @@ def add_parser(sub):
     from ridgeflow.sim.toolchain.build_plan import DEVICES
     p = add_command(sub, "build", __doc__, "write an ISE or Vivado project for the sensor", None)
     p.add_argument("--device", required=True, help=f"part ({', '.join(DEVICES)})")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--config", default="paper")
+    p.add_argument("--width", type=int, default=640,
+                   help="largest frame width the core takes (default 640)")
+    p.add_argument("--height", type=int, default=480,
+                   help="largest frame height (default 480)")
+    p.add_argument("--config", default="paper",
+                   help="algorithm configuration (default paper)")
     p.add_argument("--data-width", type=int, default=256, help="AXI4 data width")
-    p.add_argument("--clock-mhz", type=float, default=100.0)
+    p.add_argument("--clock-mhz", type=float, default=100.0,
+                   help="clock constraint in MHz (default 100)")
     p.add_argument("--out", help="output folder (default build/plan_<device>)")
     p.set_defaults(func=run_build)
 

@@ -43,13 +43,17 @@ def add_parser(sub):
     p.add_argument("--stage", required=True, choices=(*STAGES, "sensor"),
                    help="der, ofc, flow: a stage top; sensor: the whole sensor with its "
                         "frame stores in a C++ AXI4 memory (--backend verilator)")
-    p.add_argument("--backend", default="pysim", choices=BACKEND_CHOICES)
-    p.add_argument("--config", default="paper")
+    p.add_argument("--backend", default="pysim", choices=BACKEND_CHOICES,
+                   help="simulator: Amaranth's (pysim, small frames) or Verilator on the "
+                        "exported Verilog (default pysim; the sensor needs verilator)")
+    p.add_argument("--config", default="paper",
+                   help="algorithm configuration (default paper)")
     p.add_argument("--crop", help="WxH[+X+Y] (centred without an offset)")
     p.add_argument("--frames", help="A:B, input frames by index (Python slice)")
     p.add_argument("--stall", type=float, default=0.0,
                    help="probability of an input gap and of output back-pressure per cycle")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the stall pattern (default 0)")
     p.add_argument("--vblank", type=int, default=10, help="blank lines between frames")
     p.add_argument("--store", default="onchip", choices=("onchip", "external"),
                    help="frame store: on-chip memory in the design, or (der, ofc) "

@@ -59,3 +59,27 @@ def test_one_error_line_and_status_2(argv, message, blocked, tmp_path, capsys):
     assert len(err) == 1, err
     assert err[0].startswith("ridgeflow: error: ")
     assert re.search(message, err[0]), err[0]
+
+
+def _subparsers():
+    import argparse
+    from ridgeflow.sim.cli.main import build_parser
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_every_option_has_help_in_plain_text():
+    missing, markup = [], []
+    for name, sub in _subparsers().items():
+        texts = [sub.description or ""]
+        for action in sub._actions:
+            if action.dest == "help":
+                continue
+            if not action.help:
+                missing.append(f"{name} {'/'.join(action.option_strings) or action.dest}")
+            texts.append(action.help or "")
+        markup += [f"{name}: {t[:60]}" for t in texts if "``" in t or ":func:" in t
+                   or ":mod:" in t or ":class:" in t]
+    assert not missing, "options without help: " + ", ".join(missing)
+    assert not markup, "RST markup in help: " + "; ".join(markup)
