@@ -41,7 +41,9 @@ def test_der_yosemite_crop_with_stalls(capsys, tmp_path):
 
 @pytest.mark.slow
 def test_flow_core_yosemite_crop(capsys):
-    rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "64x48",
+    # the narrowest frame the row feedback takes (24) and a few rows: Amaranth's
+    # simulator runs the whole flow core at a few hundred cycles per second
+    rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "32x20",
                      "--frames", "4:11")
     assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 1
     assert r["input_stall_cycles"] == 0 and r["pixels_per_clock"] >= 0.99
