@@ -15,6 +15,7 @@ table of the module docstring (Amaranth's simulator, a few minutes);
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +29,9 @@ from ridgeflow.sim.harness.axi_memory_model import AxiMemoryModel, AxiProtocolEr
 from ridgeflow.golden.flow.frame_store import lockstep_words
 
 RAW_BITS, DER_BITS = 8, 24
+#: The C++ of the tests below: test_axi_memory.cpp (unit test of axi_memory.h) and
+#: axi_stores_bench.cpp (the stores' exported Verilog with the C++ memory).
+CPP_DIR = Path(__file__).resolve().parent / "cpp"
 
 
 # --- harness -------------------------------------------------------------------------------
@@ -497,313 +501,15 @@ def test_full_rate_when_the_memory_keeps_up():
 
 # --- the C++ twin ----------------------------------------------------------------------------
 
-CPP_TEST = r'''
-// Unit test of sim/harness/verilator/axi_memory.h, written and built by tests/hdl/memory/test_axi_frame_store.py.
-//   test_axi_memory [TRACE]   self-checks, then replay TRACE (recorded from the Python model)
-#include <cstdint>
-#include <cstdio>
-#include <cstring>
-#include <fstream>
-#include <sstream>
-#include <string>
-
-#include "axi_memory.h"
-
-using ridgeflow::AxiMasterSignals;
-using ridgeflow::AxiMemory;
-using ridgeflow::AxiProtocolError;
-using ridgeflow::AxiSlaveSignals;
-
-static int failures = 0;
-#define CHECK(cond)                                                                        \
-    do {                                                                                   \
-        if (!(cond)) {                                                                     \
-            std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);  \
-            ++failures;                                                                    \
-        }                                                                                  \
-    } while (0)
-
-template <unsigned N>
-struct FakeWide {  // VlWide's interface: operator[] on 32-bit words
-    uint32_t w[N] = {};
-    uint32_t& operator[](size_t k) { return w[k]; }
-    const uint32_t& operator[](size_t k) const { return w[k]; }
-};
-
-struct FakeTop {  // the mangled port names of an Amaranth member `axi`, Verilator's types
-    uint8_t axi___05Farvalid = 0, axi___05Farlen = 0, axi___05Farsize = 0, axi___05Farburst = 0,
-            axi___05Farid = 0, axi___05Farready = 0;
-    uint32_t axi___05Faraddr = 0, axi___05Fawaddr = 0;
-    uint8_t axi___05Fawvalid = 0, axi___05Fawlen = 0, axi___05Fawsize = 0, axi___05Fawburst = 0,
-            axi___05Fawid = 0, axi___05Fawready = 0;
-    uint8_t axi___05Fwvalid = 0, axi___05Fwlast = 0, axi___05Fwready = 0;
-    uint32_t axi___05Fwstrb = 0;
-    FakeWide<8> axi___05Fwdata, axi___05Frdata;
-    uint8_t axi___05Frvalid = 0, axi___05Frid = 0, axi___05Frresp = 0, axi___05Frlast = 0,
-            axi___05Frready = 0;
-    uint8_t axi___05Fbvalid = 0, axi___05Fbid = 0, axi___05Fbresp = 0, axi___05Fbready = 0;
-};
-
-static void test_write_read(unsigned latency) {
-    AxiMemory mem(1 << 16, 32, latency, 8);  // 256-bit bus
-    mem.fill(0xEE);
-    AxiMasterSignals m;
-    m.bready = m.rready = true;
-    m.awvalid = true; m.awaddr = 0x1000; m.awlen = 2; m.awsize = 5; m.awburst = 1; m.awid = 3;
-    unsigned beat = 0;
-    uint64_t wlast_cycle = 0;
-    while (beat < 3) {  // 3 beats, the middle one with half its bytes enabled
-        m.wvalid = true;
-        for (unsigned j = 0; j < 8; ++j) m.wdata[j] = 0x01010101u * (beat * 8 + j);
-        m.wstrb = beat == 1 ? 0x0000FFFFull : 0xFFFFFFFFull;
-        m.wlast = beat == 2;
-        const AxiSlaveSignals s = mem.outputs();
-        const bool aw_done = m.awvalid && s.awready, w_done = m.wvalid && s.wready;
-        if (w_done && m.wlast) wlast_cycle = mem.cycle();
-        mem.tick(m);
-        if (aw_done) m.awvalid = false;
-        if (w_done) ++beat;
-    }
-    m.wvalid = false;
-    for (int k = 0; k < 200 && !mem.outputs().bvalid; ++k) mem.tick(m);
-    CHECK(mem.cycle() == wlast_cycle + 1 + latency);
-    CHECK(mem.outputs().bid == 3 && mem.outputs().bresp == 0);
-    mem.tick(m);
-    CHECK(!mem.outputs().bvalid && mem.writes_outstanding() == 0);
-    uint8_t got[96];
-    mem.read(0x1000, got, 96);
-    CHECK(got[0] == 0 && got[31] == 7 && got[32] == 8 && got[47] == 11);
-    CHECK(got[48] == 0xEE && got[63] == 0xEE && got[64] == 16 && got[95] == 23);
-    m.arvalid = true; m.araddr = 0x1000; m.arlen = 2; m.arsize = 5; m.arburst = 1; m.arid = 5;
-    for (int k = 0; k < 10 && !mem.outputs().arready; ++k) mem.tick(m);
-    const uint64_t ar_cycle = mem.cycle();
-    mem.tick(m);
-    m.arvalid = false;
-    for (int k = 0; k < 200 && !mem.outputs().rvalid; ++k) mem.tick(m);
-    CHECK(mem.cycle() == ar_cycle + 1 + latency);
-    for (unsigned b = 0; b < 3; ++b) {
-        const AxiSlaveSignals& s = mem.outputs();
-        CHECK(s.rvalid && s.rid == 5 && s.rlast == (b == 2));
-        CHECK(s.rdata[0] == (b == 1 ? 0x08080808u : 0x01010101u * (b * 8)));
-        CHECK(s.rdata[7] == (b == 1 ? 0xEEEEEEEEu : 0x01010101u * (b * 8 + 7)));
-        mem.tick(m);
-    }
-    CHECK(!mem.outputs().rvalid);
-    CHECK(mem.stats().ar == 1 && mem.stats().aw == 1 && mem.stats().r_beats == 3 &&
-          mem.stats().w_beats == 3);
-}
-
-static void test_outstanding_limit() {
-    AxiMemory mem(1 << 16, 8, 50, 8);
-    AxiMasterSignals m;
-    m.arvalid = true; m.arsize = 3; m.arburst = 1; m.arlen = 15;
-    unsigned accepted = 0;
-    for (int k = 0; k < 20; ++k) {
-        m.araddr = 128 * accepted;
-        if (mem.outputs().arready) ++accepted;
-        mem.tick(m);
-    }
-    CHECK(accepted == 8 && mem.reads_outstanding() == 8);
-}
-
-template <class F>
-static bool throws(F f) {
-    try {
-        f();
-    } catch (const AxiProtocolError& e) {
-        std::printf("  expected: %s\n", e.what());
-        return true;
-    }
-    return false;
-}
-
-static void test_checks() {
-    CHECK(throws([] {  // a read burst crossing a 4 KB boundary
-        AxiMemory mem(1 << 16, 32);
-        AxiMasterSignals m;
-        m.arvalid = true; m.araddr = 0x0FC0; m.arlen = 3; m.arsize = 5; m.arburst = 1;
-        mem.tick(m);
-    }));
-    CHECK(throws([] {  // a write burst crossing a 4 KB boundary
-        AxiMemory mem(1 << 16, 32);
-        AxiMasterSignals m;
-        m.awvalid = true; m.awaddr = 0x2F00; m.awlen = 15; m.awsize = 5; m.awburst = 1;
-        mem.tick(m);
-    }));
-    CHECK(!throws([] {  // up to the boundary is fine
-        AxiMemory mem(1 << 16, 32);
-        AxiMasterSignals m;
-        m.arvalid = true; m.araddr = 0x0F80; m.arlen = 3; m.arsize = 5; m.arburst = 1;
-        mem.tick(m);
-    }));
-    CHECK(throws([] {  // WRAP
-        AxiMemory mem(1 << 16, 32);
-        AxiMasterSignals m;
-        m.arvalid = true; m.arlen = 3; m.arsize = 5; m.arburst = 2;
-        mem.tick(m);
-    }));
-    CHECK(throws([] {  // narrow beats
-        AxiMemory mem(1 << 16, 32);
-        AxiMasterSignals m;
-        m.arvalid = true; m.arlen = 3; m.arsize = 2; m.arburst = 1;
-        mem.tick(m);
-    }));
-    CHECK(throws([] {  // WLAST on beat 0 of 4
-        AxiMemory mem(1 << 16, 8, 0);
-        AxiMasterSignals m;
-        m.awvalid = true; m.awlen = 3; m.awsize = 3; m.awburst = 1;
-        mem.tick(m);
-        m.awvalid = false;
-        m.wvalid = true; m.wstrb = 0xFF; m.wlast = true;
-        for (int k = 0; k < 4; ++k) mem.tick(m);
-    }));
-    CHECK(throws([] {  // ARVALID dropped before ARREADY
-        AxiMemory mem(1 << 16, 8, 0, 0);
-        AxiMasterSignals m;
-        m.arvalid = true; m.arlen = 0; m.arsize = 3; m.arburst = 1;
-        mem.tick(m);
-        m.arvalid = false;
-        mem.tick(m);
-    }));
-    CHECK(throws([] {  // AR payload changed while waiting
-        AxiMemory mem(1 << 16, 8, 0, 0);
-        AxiMasterSignals m;
-        m.arvalid = true; m.arlen = 0; m.arsize = 3; m.arburst = 1;
-        mem.tick(m);
-        m.araddr = 8;
-        mem.tick(m);
-    }));
-}
-
-static void test_macros() {
-    AxiMemory mem(1 << 16, 32, 0);
-    FakeTop storage;
-    FakeTop* top = &storage;
-    AxiMasterSignals m;
-    top->axi___05Fawvalid = 1; top->axi___05Fawaddr = 0x40; top->axi___05Fawsize = 5;
-    top->axi___05Fawburst = 1;
-    top->axi___05Fwvalid = 1; top->axi___05Fwlast = 1; top->axi___05Fwstrb = 0xFFFFFFFF;
-    for (unsigned j = 0; j < 8; ++j) top->axi___05Fwdata[j] = 0xA0000000u + j;
-    top->axi___05Fbready = 1; top->axi___05Frready = 1;
-    bool aw = false, w = false, b = false;
-    for (int k = 0; k < 20 && !b; ++k) {
-        RIDGEFLOW_AXI_DRIVE(top, axi___05F, mem.outputs(), mem.data_words());
-        RIDGEFLOW_AXI_SAMPLE(m, top, axi___05F, mem.data_words());
-        const bool aw_now = top->axi___05Fawvalid && top->axi___05Fawready;
-        const bool w_now = top->axi___05Fwvalid && top->axi___05Fwready;
-        b = top->axi___05Fbvalid;
-        mem.tick(m);
-        if (aw_now) { aw = true; top->axi___05Fawvalid = 0; }
-        if (w_now) { w = true; top->axi___05Fwvalid = 0; }
-    }
-    CHECK(aw && w && b);
-    top->axi___05Farvalid = 1; top->axi___05Faraddr = 0x40; top->axi___05Farsize = 5;
-    top->axi___05Farburst = 1; top->axi___05Farid = 2;
-    bool r = false;
-    for (int k = 0; k < 20 && !r; ++k) {
-        RIDGEFLOW_AXI_DRIVE(top, axi___05F, mem.outputs(), mem.data_words());
-        RIDGEFLOW_AXI_SAMPLE(m, top, axi___05F, mem.data_words());
-        if (top->axi___05Frvalid) {
-            r = true;
-            CHECK(top->axi___05Frid == 2 && top->axi___05Frlast == 1);
-            for (unsigned j = 0; j < 8; ++j) CHECK(top->axi___05Frdata[j] == 0xA0000000u + j);
-        }
-        const bool ar_now = top->axi___05Farvalid && top->axi___05Farready;
-        mem.tick(m);
-        if (ar_now) top->axi___05Farvalid = 0;
-    }
-    CHECK(r);
-    uint64_t q = 0;
-    uint32_t words[2] = {0x89ABCDEFu, 0x01234567u}, back[2] = {};
-    ridgeflow::axi_set_wide(q, words, 2);
-    CHECK(q == 0x0123456789ABCDEFull);
-    ridgeflow::axi_get_wide(back, q, 2);
-    CHECK(back[0] == words[0] && back[1] == words[1]);
-}
-
-// Trace: a header line (data_bytes size read_latency write_latency max_outstanding
-// max_writes stall reorder seed fill), then per cycle the 18 master and 11 slave signals
-// in hex as sampled at that cycle's edge (order: see the recorder in the Python test).
-static void hex_words(const std::string& h, uint32_t* out, unsigned nwords) {
-    for (unsigned k = 0; k < nwords; ++k) out[k] = 0;
-    unsigned bit = 0;
-    for (size_t i = h.size(); i-- > 0; bit += 4) {
-        const char c = h[i];
-        const unsigned v = c <= '9' ? c - '0' : (c | 0x20) - 'a' + 10;
-        if (bit / 32 < nwords) out[bit / 32] |= v << (bit % 32);
-    }
-}
-
-static int replay(const char* path) {
-    std::ifstream in(path);
-    if (!in) { std::fprintf(stderr, "cannot open %s\n", path); return 1; }
-    unsigned db, rl, wl, mo, mw, reorder, fill;
-    double stall;
-    unsigned long long size, seed;
-    in >> db >> size >> rl >> wl >> mo >> mw >> stall >> reorder >> seed >> fill;
-    AxiMemory mem(size, db, rl, mo);
-    mem.set_write_latency(wl);
-    mem.set_max_outstanding_writes(mw);
-    mem.set_stall(stall, seed);
-    mem.set_reorder(reorder != 0);
-    mem.fill(static_cast<uint8_t>(fill));
-    const unsigned nw = mem.data_words();
-    std::string line;
-    std::getline(in, line);
-    unsigned long long cycle = 0, bad = 0;
-    while (std::getline(in, line)) {
-        if (line.empty()) continue;
-        std::istringstream ls(line);
-        std::string f[29];
-        for (auto& x : f) ls >> x;
-        auto v = [&](int k) { return std::stoull(f[k], nullptr, 16); };
-        AxiMasterSignals m;
-        m.arvalid = v(0); m.araddr = v(1); m.arlen = v(2); m.arsize = v(3); m.arburst = v(4);
-        m.arid = v(5); m.awvalid = v(6); m.awaddr = v(7); m.awlen = v(8); m.awsize = v(9);
-        m.awburst = v(10); m.awid = v(11); m.wvalid = v(12); hex_words(f[13], m.wdata, nw);
-        m.wstrb = v(14); m.wlast = v(15); m.rready = v(16); m.bready = v(17);
-        const AxiSlaveSignals& s = mem.outputs();
-        uint32_t rdata[ridgeflow::kAxiMaxWords];
-        hex_words(f[22], rdata, nw);
-        bool ok = s.arready == bool(v(18)) && s.awready == bool(v(19)) &&
-                  s.wready == bool(v(20)) && s.rvalid == bool(v(21)) && s.bvalid == bool(v(26));
-        if (ok && s.rvalid)
-            ok = s.rid == v(23) && s.rresp == v(24) && s.rlast == bool(v(25)) &&
-                 std::memcmp(s.rdata, rdata, 4 * nw) == 0;
-        if (ok && s.bvalid) ok = s.bid == v(27) && s.bresp == v(28);
-        if (!ok && bad++ < 5) std::fprintf(stderr, "cycle %llu: outputs differ\n", cycle);
-        mem.tick(m);
-        ++cycle;
-    }
-    std::printf("replayed %llu cycles: %llu mismatches, %llu AR, %llu AW\n", cycle, bad,
-                (unsigned long long)mem.stats().ar, (unsigned long long)mem.stats().aw);
-    return bad == 0 && cycle > 0 ? 0 : 1;
-}
-
-int main(int argc, char** argv) {
-    test_write_read(0);
-    test_write_read(32);
-    test_outstanding_limit();
-    test_checks();
-    test_macros();
-    int rc = failures ? 1 : 0;
-    if (argc > 1 && replay(argv[1]) != 0) rc = 1;
-    std::printf("%s (%d failed checks)\n", rc ? "FAIL" : "PASS", failures);
-    return rc;
-}
-'''
-
-
 @pytest.mark.skipif(shutil.which("g++") is None, reason="g++ is not installed")
 def test_cpp_axi_memory(tmp_path):
     """The C++ header: self-checks, and the same outputs as the Python model cycle for cycle
     on a recorded run of the stores (random stalls and reordering)."""
     from ridgeflow.sim.harness.verilator_backend import HARNESS_DIR as header_dir
-    src = tmp_path / "test_axi_memory.cpp"
-    src.write_text(CPP_TEST)
     exe = tmp_path / "test_axi_memory"
     subprocess.run(["g++", "-std=c++17", "-O1", "-Wall", "-Wextra", "-Werror",
-                    f"-I{header_dir}", str(src), "-o", str(exe)], check=True)
+                    f"-I{header_dir}", str(CPP_DIR / "test_axi_memory.cpp"), "-o", str(exe)],
+                   check=True)
 
     record = []
     raw, der = random_frames(5, 3, 4, 16)
@@ -823,131 +529,18 @@ def test_cpp_axi_memory(tmp_path):
 
 # --- full frames in Verilator with the C++ memory ---------------------------------------------
 
-VERILATOR_BENCH = r"""
-// Verilator bench of ExternalFrameStores (top "axi_stores") with ridgeflow::AxiMemory,
-// written and built by tests/hdl/memory/test_axi_frame_store.py.
-//   bench W H FRAMES VBLANK_LINES LATENCY DATA_BYTES COUPLE STALL MEM_BYTES
-// Pixels are a hash of (frame, index); every output lane of a written frame is checked.
-// COUPLE 1: the derivative stream follows the raw output 2 rows + 19 clocks behind (DER).
-#include <cstdio>
-#include <cstdlib>
-#include <vector>
-#include "Vaxi_stores.h"
-#include "verilated.h"
-#include "axi_memory.h"
-
-using namespace ridgeflow;
-
-static uint32_t pix(uint64_t f, uint64_t i, unsigned bits) {
-    return static_cast<uint32_t>(splitmix64((f << 32) ^ i ^ (uint64_t(bits) << 60)) &
-                                 ((1ull << bits) - 1));
-}
-
-int main(int argc, char** argv) {
-    if (argc < 10) return 2;
-    const unsigned W = atoi(argv[1]), H = atoi(argv[2]), N = atoi(argv[3]), VB = atoi(argv[4]);
-    const unsigned LAT = atoi(argv[5]), DB = atoi(argv[6]);
-    const int couple = atoi(argv[7]);
-    const double stall = atof(argv[8]);
-    const unsigned long long mem_bytes = strtoull(argv[9], nullptr, 0);
-    const uint64_t NP = uint64_t(W) * H, total = N * NP;
-    const long lag = 2 * W + 19;
-    Vaxi_stores* top = new Vaxi_stores;
-    AxiMemory mem(mem_bytes, DB, LAT, 8);
-    mem.set_stall(stall, 1);
-    mem.fill_random(7);
-    const unsigned nw = mem.data_words();
-    AxiMasterSignals m;
-    top->width = W; top->height = H; top->clear = 0; top->rst = 1;
-    for (int k = 0; k < 4; ++k) { top->clk = 0; top->eval(); top->clk = 1; top->eval(); }
-    top->rst = 0; top->clk = 0; top->eval();
-    uint64_t raw_sent = 0, der_sent = 0, raw_got = 0, der_got = 0, bad = 0, cycle = 0;
-    long raw_blank = 0;
-    std::vector<uint64_t> raw_cyc, der_cyc;
-    const uint64_t limit = total * 50 + 100000;
-    while ((raw_got < total || der_got < total) && cycle < limit) {
-        RIDGEFLOW_AXI_DRIVE(top, axi___05F, mem.outputs(), nw);      // 1. slave outputs
-        const bool rv = raw_sent < total && raw_blank == 0;
-        if (rv) {
-            const uint64_t f = raw_sent / NP, i = raw_sent % NP;
-            top->raw_i___05Fpayload = pix(f, i, 8) | ((i == 0) << 8) | ((i % W == W - 1) << 9);
-        }
-        top->raw_i___05Fvalid = rv;
-        bool dv = der_sent < total;
-        if (couple) {
-            const uint64_t eof = (der_sent / NP + 1) * NP;
-            dv = dv && raw_got >= (der_sent + lag + 1 < eof ? der_sent + lag + 1 : eof);
-        }
-        if (dv) {
-            const uint64_t f = der_sent / NP, i = der_sent % NP;
-            top->der_i___05Fpayload = pix(f, i, 24) | ((i == 0) << 24) | ((i % W == W - 1) << 25);
-        }
-        top->der_i___05Fvalid = dv;
-        const bool rr = !couple || long(raw_got - der_sent) <= lag + 8;
-        top->raw_o___05Fready = rr;
-        top->der_o___05Fready = 1;
-        top->clk = 0; top->eval();                                     // 2. settle
-        RIDGEFLOW_AXI_SAMPLE(m, top, axi___05F, nw);                   // 3. master outputs
-        const bool raw_in = rv && top->raw_i___05Fready, der_in = dv && top->der_i___05Fready;
-        if (top->raw_o___05Fvalid && rr) {
-            const uint64_t p = top->raw_o___05Fpayload, f = raw_got / NP, i = raw_got % NP;
-            for (unsigned k = 0; k <= 4; ++k) {
-                const long src = long(f) - 4 + k;
-                if (src >= 0 && ((p >> (8 * k)) & 0xFF) != pix(src, i, 8)) ++bad;
-            }
-            if (((p >> 40) & 1) != (i == 0)) ++bad;
-            raw_cyc.push_back(cycle);
-            ++raw_got;
-        }
-        if (top->der_o___05Fvalid) {
-            const auto& w = top->der_o___05Fpayload;
-            const unsigned __int128 p = (unsigned __int128)w[0] | ((unsigned __int128)w[1] << 32) |
-                                        ((unsigned __int128)w[2] << 64);
-            const uint64_t f = der_got / NP, i = der_got % NP;
-            for (unsigned k = 0; k <= 2; ++k) {
-                const long src = long(f) - 2 + k;
-                if (src >= 0 && uint32_t((p >> (24 * k)) & 0xFFFFFF) != pix(src, i, 24)) ++bad;
-            }
-            der_cyc.push_back(cycle);
-            ++der_got;
-        }
-        top->clk = 1; top->eval();                                     // 4. rising edge
-        mem.tick(m);                                                   // 5. handshakes
-        if (raw_in) { if (++raw_sent % NP == 0) raw_blank = long(VB) * W; }
-        else if (raw_blank > 0) --raw_blank;
-        if (der_in) ++der_sent;
-        ++cycle;
-    }
-    double ppc = raw_got == total && der_got == total ? 1e9 : 0.0;
-    for (unsigned f = 1; f < N && ppc > 0; ++f) {
-        const double a = double(NP) / (raw_cyc[(f + 1) * NP - 1] - raw_cyc[f * NP] + 1);
-        const double b = double(NP) / (der_cyc[(f + 1) * NP - 1] - der_cyc[f * NP] + 1);
-        ppc = a < ppc ? a : ppc;
-        ppc = b < ppc ? b : ppc;
-    }
-    std::printf("cycles %llu bad %llu ppc %.4f underrun %u write_stall %u axi_error %u\n",
-                (unsigned long long)cycle, (unsigned long long)bad, ppc, unsigned(top->underrun),
-                unsigned(top->write_stall), unsigned(top->axi_error));
-    delete top;
-    return 0;
-}
-"""
-
-
 def build_verilator_bench(data_width, directory, max_width=640, max_height=480):
-    """Build the bench for ``data_width``; returns ``run(w, h, frames, vblank_lines, latency,
-    couple, stall) -> dict``."""
-    from pathlib import Path
+    """Build the bench (``cpp/axi_stores_bench.cpp``) for ``data_width``; returns
+    ``run(w, h, frames, vblank_lines, latency, couple, stall) -> dict``."""
     from amaranth.back import verilog
     directory = Path(directory)
     from ridgeflow.sim.harness.verilator_backend import HARNESS_DIR as header_dir
     dut = ExternalFrameStores(max_width, max_height, data_width=data_width)
     (directory / "axi_stores.v").write_text(verilog.convert(dut, name="axi_stores"))
-    (directory / "bench.cpp").write_text(VERILATOR_BENCH)
     subprocess.run(["verilator", "--cc", "--exe", "--build", "-j", "2", "-Wno-fatal",
                     "-Wno-WIDTH", "--top-module", "axi_stores", "-Mdir", str(directory / "obj"),
                     "-CFLAGS", f"-O1 -std=c++17 -I{header_dir}", "-o", "bench",
-                    str(directory / "axi_stores.v"), str(directory / "bench.cpp")],
+                    str(directory / "axi_stores.v"), str(CPP_DIR / "axi_stores_bench.cpp")],
                    check=True, capture_output=True)
     exe = directory / "obj" / "bench"
 
