@@ -1,16 +1,15 @@
 // Verilator testbench of the whole sensor (hdl/sensor/top.py, SensorTop with the external
 // frame stores), written for sim/harness/sensor_run.py.
 //
-// The video side runs the timing model of harness.cpp (sim/harness/pysim_backend.py): the same
+// The video side is harness_core.h's, as for every stage (stage_harness.cpp): the same
 // source (vertical blanking of vblank * W cycles after each frame, input gaps where
-// pattern.gap(c)), the same sink (ready low where pattern.hold(c); the mask stream, when
-// the top has one, sees the same ready), the same counters (cycles, pixels, first_in,
-// last_in, first_out, blank_cycles, input_stall_cycles, gap_cycles).  The AXI4 master
-// m_axi_* is served by ridgeflow::AxiMemory (axi_memory.h): read latency, outstanding
-// bursts, optional random stalls, the 4 KB rule and the other protocol checks.  The
-// AXI4-Lite port s_axi_ctrl_* is driven by a small master: before cycle 0 it can write
-// the frame size (--frame-size); after the run it reads the status and counter registers
-// (ridgeflow.hdl.sensor.core.REGISTERS), which are reported.
+// pattern.gap(c)) into s_axis_video_*, the same sink (ready low where pattern.hold(c);
+// the mask stream, when the top has one, sees the same ready) on m_axis_flow_*, the same
+// counters.  The AXI4 master m_axi_* is served by ridgeflow::AxiMemory (axi_memory.h):
+// read latency, outstanding bursts, optional random stalls, the 4 KB rule and the other
+// protocol checks.  The AXI4-Lite port s_axi_ctrl_* is driven by a small master: before
+// cycle 0 it can write the frame size (--frame-size); after the run it reads the status
+// and counter registers (ridgeflow.hdl.sensor.core.REGISTERS), which are reported.
 //
 //   rf_sim --in FRAMES.bin --out FLOW.bin [--mask-out MASK.bin] --vblank N --p-in P
 //          --p-out P --seed N --limit CYCLES --mem-bytes N [--mem-latency N]
@@ -18,57 +17,46 @@
 //          [--frame-size W H] [--drain CYCLES] [--reset-cycles N] [--progress N]
 //          [--vcd FILE]
 //
-// FRAMES.bin: as for harness.cpp (number of frames, then per frame W, H and W*H words;
-// the pixel in the low 8 bits).  FLOW.bin (and MASK.bin): per output transfer two
-// uint64, the data word and the flags (bit 0 = TUSER / sof, bit 1 = TLAST / eol).
-// Stats: one JSON object on stdout.  Exit status: 0 done, 2 bad arguments or files,
-// 3 timeout, 4 an AXI protocol error of the master (messages on stderr).
+// FRAMES.bin: the pixel in the low 8 bits of each word.  FLOW.bin (and MASK.bin): the
+// transfers of m_axis_flow_* (m_axis_mask_*).  Stats: one JSON object on stdout
+// (harness_core.h's keys; setup_cycles, drain_cycles, has_mask, mask_outputs,
+// first_mask, frame_first_in, frame_last_in, out_frame_first, registers, mem).  Exit
+// status: 0 done, 2 bad arguments or files, 3 timeout, 4 an AXI protocol error of the
+// master (messages on stderr).
 //
-// Cycle c (c = 0 is the first cycle after reset and set-up):
+// Cycle c (c = 0 is the first cycle after reset and set-up), harness_core.h's with the
+// memory:
 //   1. the memory's outputs for this cycle (AxiMemory::outputs) onto m_axi_*;
-//   2. source and sink as in harness.cpp;
-//   3. settle (clk low), sample s_axis_video_tready, m_axis_flow_*, m_axis_mask_*, m_axi_*;
+//   2. source and sink;
+//   3. settle, sample s_axis_video_tready, m_axis_flow_*, m_axis_mask_*, m_axi_*;
 //   4. rising edge; AxiMemory::tick with the sampled master signals;
-//   5. account as in harness.cpp.
+//   5. account.
 // The run ends with the last flow output (`cycles`); with a mask stream it then goes on
 // (`drain_cycles`, not in `cycles`) until there are as many mask transfers as flow
 // transfers or --drain cycles pass without one; then the registers are read (the memory
 // keeps running).  The memory's statistics cover every cycle it ran.
 //
 // rf_config.h (written by sim/harness/verilator_backend.py) defines RfTop, RF_SKIP_ICO (see
-// harness.cpp), RF_HAS_MASK (the top has m_axis_mask_*) and RF_AXI_DATA_BYTES.
+// harness_core.h), RF_HAS_MASK (the top has m_axis_mask_*) and RF_AXI_DATA_BYTES.
 
-#include <chrono>
-#include <cinttypes>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
-#include <ctime>
-#include <memory>
 #include <string>
 #include <vector>
 
-#include "verilated.h"
-#if VM_TRACE
-#include "verilated_vcd_c.h"
-#endif
-
 #include "rf_config.h"
+#include "harness_core.h"
 #include "axi_memory.h"
-#include "stall.h"
 
-#ifndef RF_SKIP_ICO
-#define RF_SKIP_ICO 0
-#endif
 #ifndef RF_HAS_MASK
 #define RF_HAS_MASK 0
 #endif
-#if RF_SKIP_ICO
-bool rf_skip_ico = false;
-#endif
+
+using namespace ridgeflow;
 
 namespace {
+
+enum : int { kExitAxiError = 4 };
 
 // Register byte addresses (ridgeflow.hdl.sensor.core.REGISTERS).
 struct RegName { const char* name; uint32_t addr; };
@@ -78,464 +66,255 @@ const RegName kReadBack[] = {
 };
 const uint32_t kFrameSize = 0x0C;
 
-struct Args {
-    std::string in, out, mask_out, vcd;
-    uint64_t vblank = 10, seed = 0, limit = 0, reset_cycles = 2, progress = 0;
+// The options besides harness_core.h's.
+struct MemArgs {
+    std::string mask_out;
     uint64_t mem_bytes = 0, mem_latency = 32, mem_outstanding = 8, mem_seed = 1, mem_fill = 0;
     uint64_t frame_w = 0, frame_h = 0, drain = 100000;
-    double p_in = 0.0, p_out = 0.0, mem_stall = 0.0;
+    double mem_stall = 0.0;
 };
 
-[[noreturn]] void die(const char* msg, const char* arg = "") {
-    std::fprintf(stderr, "rf_sim: %s%s\n", msg, arg);
-    std::exit(2);
-}
-
-uint64_t parse_u64(const char* s) {
-    char* end = nullptr;
-    unsigned long long v = std::strtoull(s, &end, 0);
-    if (!*s || *end || *s == '-') die("not an unsigned integer: ", s);
-    return v;
-}
-
-double parse_double(const char* s) {
-    char* end = nullptr;
-    double v = std::strtod(s, &end);  // accepts Python's float.hex() exactly
-    if (!*s || *end) die("not a number: ", s);
-    return v;
-}
-
-Args parse_args(int argc, char** argv) {
-    Args a;
-    bool have_limit = false;
-    for (int k = 1; k < argc; ++k) {
-        std::string opt = argv[k];
-        if (opt.rfind("+verilator", 0) == 0) continue;
-        if (k + 1 >= argc) die("missing value for ", argv[k]);
-        const char* v = argv[++k];
-        if (opt == "--in") a.in = v;
-        else if (opt == "--out") a.out = v;
-        else if (opt == "--mask-out") a.mask_out = v;
-        else if (opt == "--vcd") a.vcd = v;
-        else if (opt == "--vblank") a.vblank = parse_u64(v);
-        else if (opt == "--seed") a.seed = parse_u64(v);
-        else if (opt == "--limit") { a.limit = parse_u64(v); have_limit = true; }
-        else if (opt == "--reset-cycles") a.reset_cycles = parse_u64(v);
-        else if (opt == "--progress") a.progress = parse_u64(v);
-        else if (opt == "--p-in") a.p_in = parse_double(v);
-        else if (opt == "--p-out") a.p_out = parse_double(v);
-        else if (opt == "--mem-bytes") a.mem_bytes = parse_u64(v);
-        else if (opt == "--mem-latency") a.mem_latency = parse_u64(v);
-        else if (opt == "--mem-outstanding") a.mem_outstanding = parse_u64(v);
-        else if (opt == "--mem-stall") a.mem_stall = parse_double(v);
-        else if (opt == "--mem-seed") a.mem_seed = parse_u64(v);
-        else if (opt == "--mem-fill") a.mem_fill = parse_u64(v);
-        else if (opt == "--drain") a.drain = parse_u64(v);
+VideoArgs parse_args(int argc, char** argv, MemArgs& m) {
+    const VideoArgs a = parse_video_args(argc, argv, [&](const std::string& opt, const char* v,
+                                                         char** av, int& k) {
+        if (opt == "--mask-out") m.mask_out = v;
+        else if (opt == "--mem-bytes") m.mem_bytes = parse_u64(v);
+        else if (opt == "--mem-latency") m.mem_latency = parse_u64(v);
+        else if (opt == "--mem-outstanding") m.mem_outstanding = parse_u64(v);
+        else if (opt == "--mem-stall") m.mem_stall = parse_double(v);
+        else if (opt == "--mem-seed") m.mem_seed = parse_u64(v);
+        else if (opt == "--mem-fill") m.mem_fill = parse_u64(v);
+        else if (opt == "--drain") m.drain = parse_u64(v);
         else if (opt == "--frame-size") {
             if (k + 1 >= argc) die("--frame-size needs W and H");
-            a.frame_w = parse_u64(v);
-            a.frame_h = parse_u64(argv[++k]);
-        } else die("unknown option ", opt.c_str());
-    }
-    if (a.in.empty() || a.out.empty() || !have_limit || a.mem_bytes == 0)
-        die("--in, --out, --limit and --mem-bytes are required");
-    if (!(a.p_in >= 0.0 && a.p_in < 1.0) || !(a.p_out >= 0.0 && a.p_out < 1.0) ||
-        !(a.mem_stall >= 0.0 && a.mem_stall < 1.0))
-        die("stall probabilities must be in [0, 1)");
-    if (a.mem_outstanding < 1 || a.mem_outstanding > 1024)
+            m.frame_w = parse_u64(v);
+            m.frame_h = parse_u64(av[++k]);
+        } else return false;
+        return true;
+    });
+    if (m.mem_bytes == 0) die("--mem-bytes is required");
+    if (!is_probability(m.mem_stall)) die("stall probabilities must be in [0, 1)");
+    if (m.mem_outstanding < 1 || m.mem_outstanding > 1024)
         die("--mem-outstanding must be in [1, 1024]");
-    if (a.mem_latency > 1000000) die("--mem-latency must be at most 1000000");
-    if (a.mem_fill > 255) die("--mem-fill must be a byte value");
-    if ((a.frame_w != 0) != (a.frame_h != 0) || a.frame_w > 0xFFFF || a.frame_h > 0xFFFF)
+    if (m.mem_latency > 1000000) die("--mem-latency must be at most 1000000");
+    if (m.mem_fill > 255) die("--mem-fill must be a byte value");
+    if ((m.frame_w != 0) != (m.frame_h != 0) || m.frame_w > 0xFFFF || m.frame_h > 0xFFFF)
         die("--frame-size W H: both in [1, 65535]");
-#if !VM_TRACE
-    if (!a.vcd.empty()) die("--vcd needs a model built with --trace");
-#endif
     return a;
 }
 
-struct Frames {
-    std::vector<uint8_t> words;       // pixels of all frames, in order
-    std::vector<uint8_t> flags;       // bit 0 sof, bit 1 eol
-    std::vector<uint64_t> frame_end;  // cumulative pixel counts
-    std::vector<uint64_t> w, h;
-};
-
-Frames read_frames(const std::string& path) {
-    Frames f;
-    FILE* fp = std::fopen(path.c_str(), "rb");
-    if (!fp) die("cannot open ", path.c_str());
-    uint64_t nframes = 0;
-    if (std::fread(&nframes, 8, 1, fp) != 1) die("truncated input file ", path.c_str());
-    uint64_t total = 0;
-    std::vector<uint64_t> buf;
-    for (uint64_t i = 0; i < nframes; ++i) {
-        uint64_t wh[2];
-        if (std::fread(wh, 8, 2, fp) != 2) die("truncated input file ", path.c_str());
-        if (wh[0] == 0 || wh[1] == 0) die("empty frame in ", path.c_str());
-        const uint64_t n = wh[0] * wh[1];
-        buf.resize(n);
-        if (std::fread(buf.data(), 8, n, fp) != n) die("truncated input file ", path.c_str());
-        f.words.resize(total + n);
-        for (uint64_t j = 0; j < n; ++j) f.words[total + j] = static_cast<uint8_t>(buf[j]);
-        f.flags.resize(total + n, 0);
-        f.flags[total] |= 1;
-        for (uint64_t y = 0; y < wh[1]; ++y) f.flags[total + y * wh[0] + wh[0] - 1] |= 2;
-        total += n;
-        f.frame_end.push_back(total);
-        f.w.push_back(wh[0]);
-        f.h.push_back(wh[1]);
-    }
-    std::fclose(fp);
-    return f;
-}
-
-void write_words(const std::string& path, const std::vector<uint64_t>& v) {
-    FILE* fo = std::fopen(path.c_str(), "wb");
-    if (!fo) die("cannot write ", path.c_str());
-    if (!v.empty() && std::fwrite(v.data(), 8, v.size(), fo) != v.size())
-        die("cannot write ", path.c_str());
-    std::fclose(fo);
-}
-
-// The AXI4-Lite master's outputs for one cycle, and what it saw.
+// The AXI4-Lite master's outputs for one cycle, and the handshakes it saw.
 struct Lite {
     bool awvalid = false, wvalid = false, bready = false, arvalid = false, rready = false;
     uint32_t awaddr = 0, wdata = 0, araddr = 0;
 };
+struct LiteSeen { bool aw, w, b, ar, r; uint32_t bresp, rdata, rresp; };
 
-}  // namespace
+// The sensor with its memory and its AXI4-Lite master, outside the video run.
+class SideBus {
+public:
+    SideBus(ModelClock<RfTop>& top, AxiMemory& mem) : top_(top), mem_(mem) {}
 
-int main(int argc, char** argv) {
-    Args args = parse_args(argc, argv);
-    Frames fr = read_frames(args.in);
-    const uint64_t n = fr.words.size();
-    ridgeflow::StallPattern pattern(args.p_in, args.p_out, args.seed);
-
-    ridgeflow::AxiMemory mem(args.mem_bytes, RF_AXI_DATA_BYTES,
-                             static_cast<unsigned>(args.mem_latency),
-                             static_cast<unsigned>(args.mem_outstanding));
-    if (args.mem_stall > 0.0) mem.set_stall(args.mem_stall, args.mem_seed);
-    else mem.set_seed(args.mem_seed);
-    mem.fill(static_cast<uint8_t>(args.mem_fill));
-    const unsigned nw = mem.data_words();
-    ridgeflow::AxiMasterSignals msig;
-    const ridgeflow::AxiSlaveSignals idle_slave{};
-
-    auto ctx = std::make_unique<VerilatedContext>();
-    ctx->commandArgs(argc, argv);
-    auto top = std::make_unique<RfTop>(ctx.get(), "TOP");
-
-    const uint64_t half = 5000;  // half a 10 ns clock period in VCD time units (1 ps)
-    uint64_t t = 0;
-#if VM_TRACE
-    std::unique_ptr<VerilatedVcdC> tfp;
-    if (!args.vcd.empty()) {
-        ctx->traceEverOn(true);
-        tfp = std::make_unique<VerilatedVcdC>();
-        top->trace(tfp.get(), 99);
-        tfp->open(args.vcd.c_str());
+    void drive(const Lite& l) {
+        top_->s_axi_ctrl_awvalid = l.awvalid;
+        top_->s_axi_ctrl_awaddr = l.awaddr;
+        top_->s_axi_ctrl_awprot = 0;
+        top_->s_axi_ctrl_wvalid = l.wvalid;
+        top_->s_axi_ctrl_wdata = l.wdata;
+        top_->s_axi_ctrl_wstrb = 0xF;
+        top_->s_axi_ctrl_bready = l.bready;
+        top_->s_axi_ctrl_arvalid = l.arvalid;
+        top_->s_axi_ctrl_araddr = l.araddr;
+        top_->s_axi_ctrl_arprot = 0;
+        top_->s_axi_ctrl_rready = l.rready;
     }
-#define RF_DUMP()              \
-    do {                       \
-        if (tfp) tfp->dump(t); \
-    } while (0)
-#else
-#define RF_DUMP() do {} while (0)
-#endif
 
-    auto drive_lite = [&](const Lite& l) {
-        top->s_axi_ctrl_awvalid = l.awvalid;
-        top->s_axi_ctrl_awaddr = l.awaddr;
-        top->s_axi_ctrl_awprot = 0;
-        top->s_axi_ctrl_wvalid = l.wvalid;
-        top->s_axi_ctrl_wdata = l.wdata;
-        top->s_axi_ctrl_wstrb = 0xF;
-        top->s_axi_ctrl_bready = l.bready;
-        top->s_axi_ctrl_arvalid = l.arvalid;
-        top->s_axi_ctrl_araddr = l.araddr;
-        top->s_axi_ctrl_arprot = 0;
-        top->s_axi_ctrl_rready = l.rready;
-    };
-    // The rising edge (and the memory's tick when it runs).
-    auto edge = [&](bool mem_runs) {
-        t += half;
-        top->clk = 1;
-#if RF_SKIP_ICO
-        rf_skip_ico = true;  // only clk changed since the settle eval
-        top->eval();
-        rf_skip_ico = false;
-#else
-        top->eval();
-#endif
-        RF_DUMP();
-        t += half;
-        if (mem_runs) mem.tick(msig);
-    };
     // One cycle outside the video run: source idle, sink ready, the given AXI4-Lite
     // outputs; the memory idle (mem_runs false: its inputs held, READY/VALID low) or
-    // running.  Returns the AXI4-Lite handshakes seen.
-    struct LiteSeen { bool aw, w, b, ar, r; uint32_t bresp, rdata, rresp; };
-    auto side_cycle = [&](const Lite& l, bool mem_runs) {
-        RIDGEFLOW_AXI_DRIVE(top, m_axi_, mem_runs ? mem.outputs() : idle_slave, nw);
-        top->s_axis_video_tvalid = 0;
-        top->m_axis_flow_tready = 1;
+    // running.
+    LiteSeen cycle(const Lite& l, bool mem_runs) {
+        const unsigned nw = mem_.data_words();
+        RIDGEFLOW_AXI_DRIVE(top_, m_axi_, mem_runs ? mem_.outputs() : idle_, nw);
+        top_->s_axis_video_tvalid = 0;
+        top_->m_axis_flow_tready = 1;
 #if RF_HAS_MASK
-        top->m_axis_mask_tready = 1;
+        top_->m_axis_mask_tready = 1;
 #endif
-        drive_lite(l);
-        top->clk = 0;
-        top->eval();
-        RF_DUMP();
-        LiteSeen s{l.awvalid && top->s_axi_ctrl_awready, l.wvalid && top->s_axi_ctrl_wready,
-                   l.bready && top->s_axi_ctrl_bvalid, l.arvalid && top->s_axi_ctrl_arready,
-                   l.rready && top->s_axi_ctrl_rvalid, top->s_axi_ctrl_bresp,
-                   top->s_axi_ctrl_rdata, top->s_axi_ctrl_rresp};
-        RIDGEFLOW_AXI_SAMPLE(msig, top, m_axi_, nw);
-        edge(mem_runs);
+        drive(l);
+        top_.settle();
+        const LiteSeen s{l.awvalid && top_->s_axi_ctrl_awready, l.wvalid && top_->s_axi_ctrl_wready,
+                         l.bready && top_->s_axi_ctrl_bvalid, l.arvalid && top_->s_axi_ctrl_arready,
+                         l.rready && top_->s_axi_ctrl_rvalid, top_->s_axi_ctrl_bresp,
+                         top_->s_axi_ctrl_rdata, top_->s_axi_ctrl_rresp};
+        RIDGEFLOW_AXI_SAMPLE(msig, top_, m_axi_, nw);
+        top_.edge();
+        if (mem_runs) mem_.tick(msig);
+        ++cycles;
         return s;
-    };
-    uint64_t side_cycles = 0;
-    auto lite_write = [&](uint32_t addr, uint32_t data, bool mem_runs) {
+    }
+
+    uint32_t write(uint32_t addr, uint32_t data, bool mem_runs) {
         Lite l;
         l.awvalid = l.wvalid = l.bready = true;
         l.awaddr = addr;
         l.wdata = data;
         for (int k = 0; k < 1000; ++k) {
-            const LiteSeen s = side_cycle(l, mem_runs);
-            ++side_cycles;
+            const LiteSeen s = cycle(l, mem_runs);
             if (s.aw) l.awvalid = false;
             if (s.w) l.wvalid = false;
             if (s.b && !l.awvalid && !l.wvalid) return s.bresp;
         }
         die("no AXI4-Lite write response from the sensor");
-    };
-    auto lite_read = [&](uint32_t addr, bool mem_runs, uint32_t* resp) {
+    }
+
+    uint32_t read(uint32_t addr, bool mem_runs, uint32_t* resp) {
         Lite l;
         l.arvalid = l.rready = true;
         l.araddr = addr;
         for (int k = 0; k < 1000; ++k) {
-            const LiteSeen s = side_cycle(l, mem_runs);
-            ++side_cycles;
+            const LiteSeen s = cycle(l, mem_runs);
             if (s.ar) l.arvalid = false;
             if (s.r && !l.arvalid) { *resp = s.rresp; return s.rdata; }
         }
         die("no AXI4-Lite read response from the sensor");
-    };
+    }
+
+    AxiMasterSignals msig;  // the master's signals sampled in the last cycle
+    uint64_t cycles = 0;    // cycles run by cycle()
+
+private:
+    ModelClock<RfTop>& top_;
+    AxiMemory& mem_;
+    const AxiSlaveSignals idle_{};
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    MemArgs margs;
+    const VideoArgs args = parse_args(argc, argv, margs);
+    const Frames<uint8_t> fr = read_frames<uint8_t>(args.in);
+    const uint64_t n = fr.pixels();
+    VideoStream<uint8_t> video(fr, args);
+    OutputStream flow(n, args.progress), mask(RF_HAS_MASK ? n : 0, 0);
+
+    AxiMemory mem(margs.mem_bytes, RF_AXI_DATA_BYTES, static_cast<unsigned>(margs.mem_latency),
+                  static_cast<unsigned>(margs.mem_outstanding));
+    if (margs.mem_stall > 0.0) mem.set_stall(margs.mem_stall, margs.mem_seed);
+    else mem.set_seed(margs.mem_seed);
+    mem.fill(static_cast<uint8_t>(margs.mem_fill));
+    const unsigned nw = mem.data_words();
+
+    ModelClock<RfTop> top(argc, argv, args.vcd);
+    SideBus side(top, mem);
 
     // Reset: rst high for reset_cycles rising edges, everything idle.
-    top->clk = 0;
-    top->rst = args.reset_cycles ? 1 : 0;
-    top->s_axis_video_tdata = 0;
-    top->s_axis_video_tuser = 0;
-    top->s_axis_video_tlast = 0;
-    top->s_axis_video_tvalid = 0;
-    top->m_axis_flow_tready = 0;
+    RIDGEFLOW_VIDEO_IDLE(top, s_axis_video_, m_axis_flow_);
 #if RF_HAS_MASK
     top->m_axis_mask_tready = 0;
 #endif
-    drive_lite(Lite{});
-    RIDGEFLOW_AXI_DRIVE(top, m_axi_, idle_slave, nw);
-    top->eval();
-    for (uint64_t r = 0; r < args.reset_cycles; ++r) {
-        RF_DUMP();
-        t += half;
-        top->clk = 1;
-        top->eval();
-        RF_DUMP();
-        t += half;
-        top->clk = 0;
-        top->eval();
-    }
-    top->rst = 0;
+    side.drive(Lite{});
+    RIDGEFLOW_AXI_DRIVE(top, m_axi_, AxiSlaveSignals{}, nw);
+    top.reset(args.reset_cycles);
 
     // Set-up (not counted): the frame size register, before the first pixel.
     uint64_t setup_cycles = 0;
-    if (args.frame_w) {
-        const uint32_t resp = lite_write(kFrameSize, static_cast<uint32_t>(
-                                             args.frame_w | args.frame_h << 16), false);
+    if (margs.frame_w) {
+        const uint32_t resp = side.write(
+            kFrameSize, static_cast<uint32_t>(margs.frame_w | margs.frame_h << 16), false);
         if (resp != 0) {
             std::fprintf(stderr, "rf_sim: writing frame_size answered %u\n", resp);
-            return 2;
+            return kExitBadInput;
         }
-        setup_cycles = side_cycles;
+        setup_cycles = side.cycles;
     }
-    drive_lite(Lite{});
+    side.drive(Lite{});
     top->m_axis_flow_tready = 0;
 
-    std::vector<uint64_t> out, mask_out;
-    out.reserve(2 * n);
-    uint64_t n_out = 0, n_mask = 0;
-    uint64_t c = 0, k = 0, blank = 0, f_idx = 0;
-    int64_t first_in = -1, last_in = -1, first_out = -1, first_mask = -1;
-    uint64_t stalls = 0, gaps = 0, blank_total = 0, blank_at_last = 0, hold_cycles = 0;
-    std::vector<int64_t> frame_first(fr.w.size(), -1), frame_last(fr.w.size(), -1);
-    std::vector<int64_t> out_frame_first;
-    uint64_t next_progress = args.progress ? args.progress : UINT64_MAX;
-    uint64_t cycles = 0, drain_cycles = 0;
-
-    std::timespec cpu0{}, cpu1{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu0);
-    auto t0 = std::chrono::steady_clock::now();
+    uint64_t c = 0, cycles = 0, drain_cycles = 0;
+    JsonSummary regs;
+    LoopTimer timer;
+    timer.start();
     try {
+#if RF_HAS_MASK
         uint64_t mask_idle = 0;
+#endif
         bool flow_done = n == 0;
         while (true) {
             if (flow_done) {
 #if RF_HAS_MASK
-                if (n_mask >= n_out || mask_idle > args.drain) break;
+                if (mask.count >= flow.count || mask_idle > margs.drain) break;
 #else
                 break;
 #endif
             }
-            if (c > args.limit) {
-                std::fprintf(stderr, "timeout: %" PRIu64 " of %" PRIu64 " output pixels after %"
-                             PRIu64 " cycles\n", n_out, n, c);
-                return 3;
-            }
+            if (timed_out(c, args.limit, flow.count, n)) return kExitTimeout;
             RIDGEFLOW_AXI_DRIVE(top, m_axi_, mem.outputs(), nw);
-            int valid = 0;
-            if (blank > 0) {
-                --blank;
-                ++blank_total;
-            } else if (k < n) {
-                if (pattern.gap(c)) {
-                    ++gaps;
-                } else {
-                    valid = 1;
-                    top->s_axis_video_tdata = fr.words[k];
-                    top->s_axis_video_tuser = fr.flags[k] & 1;
-                    top->s_axis_video_tlast = (fr.flags[k] >> 1) & 1;
-                }
-            }
-            top->s_axis_video_tvalid = valid;
-            const int ready = pattern.hold(c) ? 0 : 1;
+            const Pixel<uint8_t> px = video.source(c);
+            RIDGEFLOW_VIDEO_DRIVE(top, s_axis_video_, px);
+            const bool ready = video.sink_ready(c);
             top->m_axis_flow_tready = ready;
 #if RF_HAS_MASK
             top->m_axis_mask_tready = ready;
 #endif
-            top->clk = 0;
-            top->eval();
-            RF_DUMP();
-            const int i_ready = top->s_axis_video_tready;
-            const int o_valid = top->m_axis_flow_tvalid;
-            const uint64_t o_data = static_cast<uint64_t>(top->m_axis_flow_tdata);
-            const uint64_t o_flags = static_cast<uint64_t>(top->m_axis_flow_tuser) |
-                                     (static_cast<uint64_t>(top->m_axis_flow_tlast) << 1);
+            top.settle();
+            const bool i_ready = top->s_axis_video_tready;
+            const Beat o = RIDGEFLOW_VIDEO_SAMPLE(top, m_axis_flow_);
 #if RF_HAS_MASK
-            const int m_valid = top->m_axis_mask_tvalid;
-            const uint64_t m_data = static_cast<uint64_t>(top->m_axis_mask_tdata);
-            const uint64_t m_flags = static_cast<uint64_t>(top->m_axis_mask_tuser) |
-                                     (static_cast<uint64_t>(top->m_axis_mask_tlast) << 1);
+            const Beat m = RIDGEFLOW_VIDEO_SAMPLE(top, m_axis_mask_);
 #endif
-            RIDGEFLOW_AXI_SAMPLE(msig, top, m_axi_, nw);
-            edge(true);
-            if (valid && i_ready) {
-                if (first_in < 0) first_in = static_cast<int64_t>(c);
-                last_in = static_cast<int64_t>(c);
-                if (frame_first[f_idx] < 0) frame_first[f_idx] = static_cast<int64_t>(c);
-                frame_last[f_idx] = static_cast<int64_t>(c);
-                blank_at_last = blank_total;
-                ++k;
-                if (k == fr.frame_end[f_idx]) {
-                    blank = args.vblank * fr.w[f_idx];
-                    ++f_idx;
-                }
-            } else if (valid) {
-                ++stalls;
-            }
-            if (!flow_done && o_valid && ready) {
-                if (first_out < 0) first_out = static_cast<int64_t>(c);
-                if (o_flags & 1) out_frame_first.push_back(static_cast<int64_t>(c));
-                out.push_back(o_data);
-                out.push_back(o_flags);
-                ++n_out;
-                if (n_out >= next_progress) {
-                    std::fprintf(stderr, "progress %" PRIu64 " %" PRIu64 "\n", n_out, n);
-                    std::fflush(stderr);
-                    next_progress += args.progress;
-                }
-                if (n_out == n) {
+            RIDGEFLOW_AXI_SAMPLE(side.msig, top, m_axi_, nw);
+            top.edge();
+            mem.tick(side.msig);
+            video.input(c, px.valid, i_ready);
+            if (!flow_done) {
+                flow.beat(c, o, ready);
+                if (flow.count == n) {
                     flow_done = true;
                     cycles = c + 1;
                 }
-            } else if (!flow_done && o_valid) {
-                ++hold_cycles;
             }
 #if RF_HAS_MASK
             ++mask_idle;
-            if (m_valid && ready) {
-                if (first_mask < 0) first_mask = static_cast<int64_t>(c);
-                mask_out.push_back(m_data);
-                mask_out.push_back(m_flags);
-                ++n_mask;
+            if (m.valid && ready) {
+                mask.transfer(c, m.data, m.flags);
                 mask_idle = 0;
             }
 #endif
             if (flow_done && c + 1 > cycles) ++drain_cycles;
             ++c;
         }
-    } catch (const ridgeflow::AxiProtocolError& e) {
-        std::fprintf(stderr, "axi: %s\n", e.what());
-        return 4;
-    }
-    auto t1 = std::chrono::steady_clock::now();
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu1);
+        timer.stop();
 
-    // Read the registers back (the memory keeps running: write-backs may still finish).
-    std::string regs;
-    try {
+        // Read the registers back (the memory keeps running: write-backs may still finish).
         for (const auto& r : kReadBack) {
             uint32_t resp = 0;
-            const uint32_t v = lite_read(r.addr, true, &resp);
-            char buf[96];
-            std::snprintf(buf, sizeof buf, "%s\"%s\": %s", regs.empty() ? "" : ", ", r.name,
-                          resp == 0 ? std::to_string(v).c_str() : "null");
-            regs += buf;
+            const uint32_t v = side.read(r.addr, true, &resp);
+            regs.raw(r.name, resp == 0 ? std::to_string(v) : "null");
         }
-    } catch (const ridgeflow::AxiProtocolError& e) {
+    } catch (const AxiProtocolError& e) {
         std::fprintf(stderr, "axi: %s\n", e.what());
-        return 4;
+        return kExitAxiError;
     }
-    top->clk = 0;
-    top->eval();
-    RF_DUMP();
-#if VM_TRACE
-    if (tfp) tfp->close();
-#endif
-    top->final();
+    top.finish();
 
-    write_words(args.out, out);
-    if (!args.mask_out.empty()) write_words(args.mask_out, mask_out);
+    write_words(args.out, flow.words);
+    if (!margs.mask_out.empty()) write_words(margs.mask_out, mask.words);
 
-    const double secs = std::chrono::duration<double>(t1 - t0).count();
-    const double cpu = (cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * (cpu1.tv_nsec - cpu0.tv_nsec);
-    auto opt = [](int64_t v) { return v < 0 ? std::string("null") : std::to_string(v); };
-    auto list = [&](const std::vector<int64_t>& v) {
-        std::string s = "[";
-        for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + opt(v[i]);
-        return s + "]";
-    };
     const auto& ms = mem.stats();
-    std::printf("{\"cycles\": %" PRIu64 ", \"pixels\": %" PRIu64 ", \"first_in\": %s, "
-                "\"last_in\": %s, \"first_out\": %s, \"blank_cycles\": %" PRIu64
-                ", \"input_stall_cycles\": %" PRIu64 ", \"gap_cycles\": %" PRIu64
-                ", \"outputs\": %" PRIu64 ", \"output_hold_cycles\": %" PRIu64
-                ", \"reset_cycles\": %" PRIu64 ", \"setup_cycles\": %" PRIu64
-                ", \"drain_cycles\": %" PRIu64 ", \"has_mask\": %d, \"mask_outputs\": %" PRIu64
-                ", \"first_mask\": %s, \"frame_first_in\": %s, \"frame_last_in\": %s"
-                ", \"out_frame_first\": %s, \"registers\": {%s}"
-                ", \"mem\": {\"cycles\": %" PRIu64 ", \"ar\": %" PRIu64 ", \"aw\": %" PRIu64
-                ", \"r_beats\": %" PRIu64 ", \"w_beats\": %" PRIu64 ", \"max_reads\": %" PRIu64
-                ", \"max_writes\": %" PRIu64 "}"
-                ", \"sim_seconds\": %.9g, \"sim_cpu_seconds\": %.9g, \"sim_cycles_per_s\": %.6g"
-                ", \"skip_ico\": %d}\n",
-                cycles, k, opt(first_in).c_str(), opt(last_in).c_str(), opt(first_out).c_str(),
-                blank_at_last, stalls, gaps, n_out, hold_cycles, args.reset_cycles,
-                setup_cycles, drain_cycles, RF_HAS_MASK, n_mask, opt(first_mask).c_str(),
-                list(frame_first).c_str(), list(frame_last).c_str(),
-                list(out_frame_first).c_str(), regs.c_str(),
-                ms.cycles, ms.ar, ms.aw, ms.r_beats, ms.w_beats, ms.max_reads, ms.max_writes,
-                secs, cpu, secs > 0 ? c / secs : 0.0, RF_SKIP_ICO);
-    return 0;
+    JsonSummary mj;
+    mj.add("cycles", ms.cycles).add("ar", ms.ar).add("aw", ms.aw).add("r_beats", ms.r_beats)
+        .add("w_beats", ms.w_beats).add("max_reads", ms.max_reads).add("max_writes", ms.max_writes);
+    JsonSummary j;
+    add_video_stats(j, cycles, video, flow, args.reset_cycles);
+    j.add("setup_cycles", setup_cycles).add("drain_cycles", drain_cycles)
+        .add("has_mask", RF_HAS_MASK).add("mask_outputs", mask.count)
+        .add_cycle("first_mask", mask.first)
+        .add_cycles("frame_first_in", video.frame_first)
+        .add_cycles("frame_last_in", video.frame_last)
+        .add_cycles("out_frame_first", flow.frame_first)
+        .add_object("registers", regs).add_object("mem", mj);
+    add_loop_timing(j, timer, c);
+    j.print();
+    return kExitDone;
 }
