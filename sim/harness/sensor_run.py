@@ -51,9 +51,7 @@ from __future__ import annotations
 import dataclasses
 import fcntl
 import hashlib
-import json
 import os
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -62,9 +60,9 @@ import numpy as np
 
 from ridgeflow.sim.harness.expected import (compare_sensor_frames, compare_sensor_masks,
                                             sensor_expected_words)
-from ridgeflow.sim.toolchain.export import ToolError
-from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frames_from_words, _pattern_args,
-                                _write_frames)
+from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frames_from_words,
+                                                    require_data_width, require_ports,
+                                                    run_model, _pattern_args)
 
 __all__ = ["SENSOR_HARNESS", "DATA_WIDTHS", "run_sensor", "sensor_verilog_file",
            "MASK_PORTS", "FATAL_FLAGS", "SIGNED_REGISTERS", "check_sensor_parameters"]
@@ -80,22 +78,18 @@ _EXPORT_VERSION = 1
 
 
 def _check_sensor_ports(ports, name):
-    need = {"clk": "input", "rst": "input",
-            "s_axis_video_tdata": "input", "s_axis_video_tuser": "input",
-            "s_axis_video_tlast": "input", "s_axis_video_tvalid": "input",
-            "s_axis_video_tready": "output",
-            "m_axis_flow_tdata": "output", "m_axis_flow_tuser": "output",
-            "m_axis_flow_tlast": "output", "m_axis_flow_tvalid": "output",
-            "m_axis_flow_tready": "input",
-            "m_axi_arvalid": "output", "m_axi_rdata": "input", "m_axi_wdata": "output",
-            "s_axi_ctrl_awvalid": "input", "s_axi_ctrl_rdata": "output"}
-    for port, d in need.items():
-        if port not in ports or ports[port][0] != d:
-            raise ValueError(f"module {name} has no {d} port {port} (export it with "
-                             f"ridgeflow.sim.toolchain.export_sensor.export_sensor, store='external')")
-    if ports["m_axis_flow_tdata"][1] > 64:
-        raise ValueError(f"m_axis_flow_tdata of {name} is {ports['m_axis_flow_tdata'][1]} "
-                         f"bits wide; the sensor harness moves at most 64")
+    require_ports(ports, {
+        "clk": "input", "rst": "input",
+        "s_axis_video_tdata": "input", "s_axis_video_tuser": "input",
+        "s_axis_video_tlast": "input", "s_axis_video_tvalid": "input",
+        "s_axis_video_tready": "output",
+        "m_axis_flow_tdata": "output", "m_axis_flow_tuser": "output",
+        "m_axis_flow_tlast": "output", "m_axis_flow_tvalid": "output",
+        "m_axis_flow_tready": "input",
+        "m_axi_arvalid": "output", "m_axi_rdata": "input", "m_axi_wdata": "output",
+        "s_axi_ctrl_awvalid": "input", "s_axi_ctrl_rdata": "output"},
+        name, "ridgeflow.sim.toolchain.export_sensor.export_sensor, store='external'")
+    require_data_width(ports, ("m_axis_flow_tdata",), name, "sensor harness")
     if ports["m_axi_rdata"][1] not in DATA_WIDTHS:
         raise ValueError(f"m_axi_rdata of {name} is {ports['m_axi_rdata'][1]} bits wide, not "
                          f"one of {', '.join(map(str, DATA_WIDTHS))}")
@@ -107,9 +101,8 @@ def _check_sensor_ports(ports, name):
         d = "input" if p.endswith("tready") else "output"
         if ports[p][0] != d:
             raise ValueError(f"port {p} of {name} is an {ports[p][0]}, not an {d}")
-    if mask and ports["m_axis_mask_tdata"][1] > 64:
-        raise ValueError(f"m_axis_mask_tdata of {name} is {ports['m_axis_mask_tdata'][1]} "
-                         f"bits wide; the sensor harness moves at most 64")
+    if mask:
+        require_data_width(ports, ("m_axis_mask_tdata",), name, "sensor harness")
 
 
 def _sensor_defines(ports):
@@ -118,9 +111,7 @@ def _sensor_defines(ports):
 
 
 #: The whole-sensor testbench (``sensor_harness.cpp``, with the C++ AXI4 memory).
-SENSOR_HARNESS = Harness("sensor_harness.cpp",
-                         ("sensor_harness.cpp", "axi_memory.h", "stall.h"),
-                         _check_sensor_ports, _sensor_defines)
+SENSOR_HARNESS = Harness("sensor_harness.cpp", _check_sensor_ports, _sensor_defines)
 
 
 def _export_sources() -> list[Path]:
@@ -290,53 +281,19 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     stores = sensor_stores(cfg, mw, mh, data_width, obstacles=has_mask, elaborate=False)
     from ridgeflow.sim.harness.stall import StallPattern
     pattern = StallPattern(stall, stall, seed)
-    n = sum(int(f.size) for f in frames)
-    limit = timeout_factor * n + 100000
     drain = mask_drain if mask_drain is not None else 2 * w * h + 10000
 
-    with tempfile.TemporaryDirectory(prefix="rf_sensor_") as tmp:
-        tmp = Path(tmp)
-        _write_frames(tmp / "in.bin", [np.asarray(f, np.uint64) for f in frames], 0xFF,
-                      model.ports, False)
-        cmd = [str(model.exe), "--in", str(tmp / "in.bin"), "--out", str(tmp / "flow.bin"),
-               "--mask-out", str(tmp / "mask.bin"), "--vblank", str(int(vblank)),
-               *_pattern_args(pattern), "--limit", str(limit),
+    options = ["--vblank", str(int(vblank)), *_pattern_args(pattern),
                "--reset-cycles", str(int(reset_cycles)),
                "--mem-bytes", str(stores.memory_bytes), "--mem-latency", str(mem_latency),
-               "--mem-outstanding", str(mem_outstanding), "--mem-stall",
-               float(mem_stall).hex(), "--mem-seed", str(int(mem_seed)),
-               "--drain", str(int(drain))]
-        if (w, h) != (mw, mh):
-            cmd += ["--frame-size", str(w), str(h)]
-        if progress is not None:
-            cmd += ["--progress", str(max(1, min(65536, n // 100 or 1)))]
-        if vcd is not None:
-            Path(vcd).parent.mkdir(parents=True, exist_ok=True)
-            cmd += ["--vcd", str(vcd)]
-        errors = []
-        with open(tmp / "stdout", "w+") as out:
-            proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.PIPE, text=True)
-            for line in proc.stderr:
-                if line.startswith("progress ") and progress is not None:
-                    k, total = map(int, line.split()[1:3])
-                    progress(k, total)
-                else:
-                    errors.append(line)
-            rc = proc.wait()
-            out.seek(0)
-            stdout = out.read()
-        if rc == 3:
-            raise TimeoutError("".join(errors).strip().removeprefix("timeout: "))
-        if rc == 4:
-            raise ToolError("the sensor broke the AXI4 protocol: "
-                            + "".join(errors).strip().removeprefix("axi: "))
-        if rc != 0:
-            raise ToolError(f"{model.exe} failed ({rc}):\n{''.join(errors)}{stdout}")
-        raw = json.loads([ln for ln in stdout.splitlines() if ln.startswith("{")][-1])
-        flow = np.fromfile(tmp / "flow.bin", dtype=np.uint64).reshape(-1, 2)
-        mask = np.fromfile(tmp / "mask.bin", dtype=np.uint64).reshape(-1, 2)
-    if progress is not None:
-        progress(int(raw["outputs"]), n)
+               "--mem-outstanding", str(mem_outstanding), "--mem-stall", float(mem_stall).hex(),
+               "--mem-seed", str(int(mem_seed)), "--drain", str(int(drain))]
+    if (w, h) != (mw, mh):
+        options += ["--frame-size", str(w), str(h)]
+    raw, streams = run_model(model, [np.asarray(f, np.uint64) for f in frames], options,
+                             data_mask=0xFF, timeout_factor=timeout_factor, progress=progress,
+                             vcd=vcd, streams=("--out", "--mask-out"))
+    flow, mask = streams["--out"], streams["--mask-out"]
     outs = frames_from_words(flow[:, 0], flow[:, 1], 40)
     masks = frames_from_words(mask[:, 0], mask[:, 1], 8) if raw["has_mask"] else []
     wall = time.perf_counter() - t0

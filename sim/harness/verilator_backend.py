@@ -18,16 +18,20 @@ model once.  Verilator's runtime library (``verilated*.o``, most of a small
 design's build time) is compiled once per flag set and reused
 (``build_dir/runtime-*``).  The frame size is a run-time input, so one build
 serves every frame size up to the design's elaboration maxima.  Speed: the
-model is built from :func:`verilator_source` (the exported Verilog with each
-register's next-value logic in its clocked block, so that Verilator evaluates
-the design once a cycle, not twice), and the generated model is patched so
-that the rising-edge ``eval()`` skips Verilator's input-combinational pass,
-redundant there (see :func:`_patch_ico`).
+model is built from :func:`ridgeflow.sim.harness.verilator_source.verilator_source`
+(the exported Verilog with each register's next-value logic in its clocked block, so
+that Verilator evaluates the design once a cycle, not twice), and the generated model
+is patched so that the rising-edge ``eval()`` skips Verilator's input-combinational
+pass, redundant there (:func:`ridgeflow.sim.harness.verilator_source.patch_ico`).
 
 The C++ testbench is a :class:`Harness` (:data:`STAGE_HARNESS`, ``stage_harness.cpp``,
 by default): :mod:`ridgeflow.sim.harness.sensor_run` builds the whole sensor with its own
 (``sensor_harness.cpp``, with the C++ AXI4 memory ``axi_memory.h``) through the
-same :func:`build_model` and cache.
+same :func:`build_model` and cache.  Both testbenches are built on one core,
+``harness_core.h`` (command line, frame files, the timing model's source and sink,
+output recording, progress lines, timeout, JSON summary), and both run through one
+function, :func:`run_model` (the subprocess, its progress lines, its exit status and
+its summary).
 
 Extra statistics: ``sim_seconds`` / ``sim_cycles_per_s`` (the cycle loop,
 timed inside the C++ harness, wall clock), ``sim_cpu_seconds`` (its CPU
@@ -39,7 +43,6 @@ has an ``error`` port), ``model_dir``.
 
 from __future__ import annotations
 
-import collections
 import fcntl
 import functools
 import hashlib
@@ -56,15 +59,16 @@ from typing import Callable
 
 import numpy as np
 
-from ridgeflow.sim.toolchain.export import LINT_WAIVERS, ToolError, drop_zero_memory_inits, verilog_text
+from ridgeflow.sim.toolchain.export import LINT_WAIVERS, ToolError, verilog_text
 from ridgeflow.sim.harness.pysim_backend import split_frames
+from ridgeflow.sim.harness.verilator_source import SOURCE_VERSION, patch_ico, verilator_source
 
-__all__ = ["Model", "Harness", "STAGE_HARNESS", "HARNESS_DIR", "build_model", "run_frames",
-           "frames_from_words", "verilator_version", "verilog_ports", "bench_cycles_per_s",
-           "MODEL_COUNTERS"]
+__all__ = ["Model", "Harness", "STAGE_HARNESS", "HARNESS_DIR", "build_model", "run_model",
+           "run_frames", "frames_from_words", "harness_sources", "require_ports",
+           "require_data_width", "verilator_version",
+           "verilog_ports", "bench_cycles_per_s", "MODEL_COUNTERS"]
 
 HARNESS_DIR = Path(__file__).resolve().parent / "verilator"
-HARNESS_SOURCES = ("stage_harness.cpp", "stall.h")
 
 #: The statistics both backends compute identically.
 MODEL_COUNTERS = ("cycles", "pixels", "first_in", "last_in", "first_out", "blank_cycles",
@@ -129,11 +133,36 @@ class Model:
         return "error" in self.ports
 
 
-def _key(text, trace, sources=HARNESS_SOURCES):
+_INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]+"([^"]+)"', re.M)
+
+
+def harness_sources(main, directory=None) -> tuple:
+    """``main`` and every file of ``directory`` (default :data:`HARNESS_DIR`) it includes
+    (``#include "..."``, at any depth), in the order they are first included: the
+    testbench's sources.
+
+    Includes of files that are not in ``directory`` (Verilator's headers, the generated
+    ``rf_config.h``) are not followed.
+    """
+    directory = Path(HARNESS_DIR if directory is None else directory)
+    seen, todo = [], [main]
+    while todo:
+        src = todo.pop(0)
+        path = directory / src
+        if src in seen or not path.is_file():
+            continue
+        seen.append(src)
+        todo += _INCLUDE.findall(path.read_text())
+    return tuple(seen)
+
+
+def _key(text, trace, sources, rewrite=True):
+    """The cache key of a model: the build's versions and flags, every testbench source
+    (name and contents) and the Verilog ``text`` it is built from."""
     h = hashlib.sha256()
-    h.update(f"ridgeflow-verilator-model {_FORMAT} {_SOURCE_VERSION}\n".encode())
+    h.update(f"ridgeflow-verilator-model {_FORMAT} {SOURCE_VERSION}\n".encode())
     h.update(verilator_version().encode())
-    h.update(repr((BUILD_FLAGS, MAKE_FLAGS, bool(trace))).encode())
+    h.update(repr((BUILD_FLAGS, MAKE_FLAGS, bool(trace), bool(rewrite))).encode())
     for src in sources:
         h.update(src.encode() + b"\0" + (HARNESS_DIR / src).read_bytes() + b"\0")
     h.update(text.encode())
@@ -171,248 +200,33 @@ def _save_runtime(runtime, obj_dir):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-#: Version of :func:`verilator_source` (part of the cache key).
-_SOURCE_VERSION = 2
-
-# A memory initialised to all zeros (`initial begin mem[0] = 8'h00; ... end`, which
-# Amaranth writes even for `init=[]`) is dropped by ridgeflow.sim.toolchain.export.drop_zero_memory_inits:
-# Verilator compiles it into one statement per word, most of a large frame store's build
-# time; --x-initial 0 gives the same zeros.
-# Amaranth's sync logic: `always @* begin $N = ...; if (rst) begin $N = C; end end` computes
-# the next value, `always @(posedge clk) q <= $N;` stores it.
-_COMB_RESET = re.compile(
-    r"^  always @\* begin\n((?:    .*\n)*?)    if \(rst\) begin\n      (\\\$\d+ ) = "
-    r"(\d+'[hdb][0-9a-fA-F]+);\n    end\n  end\n", re.M)
-_FLOP = re.compile(r"^  always @\(posedge clk\)\n    (\S.*?) <= (\\\$\d+ );\n", re.M)
-_MODULE = re.compile(r"^module .*?^endmodule\n", re.M | re.S)
-
-
-_TEMP = re.compile(r"\\\$\d+ ")
-_TEMP_DECL = re.compile(r"^  reg (?:\[\d+:0\] )?(\\\$\d+ );$", re.M)
-
-
-def _temps(module):
-    """``(uses, declared)``: how often each Yosys temporary ``$N`` occurs in ``module``,
-    and how often it is declared as a plain ``reg``."""
-    return (collections.Counter(_TEMP.findall(module)),
-            collections.Counter(_TEMP_DECL.findall(module)))
-
-
-def _fold_resets(module):
-    """Move the synchronous reset of ``module``'s registers from the comb logic into the flops.
-
-    ``if (rst) $N = C;`` at the end of the block that computes a register's next value
-    becomes ``if (rst) q <= C; else q <= $N;`` in the register's clocked block: the same
-    register values on every edge.  Only when ``$N`` feeds that one register and nothing
-    else, so no other logic sees a different value while ``rst`` is high.
-    """
-    flops = {}
-    for m in _FLOP.finditer(module):
-        flops.setdefault(m.group(2), []).append(m)
-    folds = {}
-    uses, declared = _temps(module)
-    for m in _COMB_RESET.finditer(module):
-        var = m.group(2)
-        if len(flops.get(var, ())) != 1 or var in folds:
-            continue
-        body = m.group(1)
-        # Inside its block the variable may only be assigned (possibly a slice of it).
-        if any(var in ln and not ln.lstrip().startswith(var) for ln in body.splitlines()):
-            continue
-        outside = uses[var] - body.count(var) - 2   # the reset and the flop
-        if declared[var] != 1 or outside != 1:
-            continue
-        folds[var] = m
-    if not folds:
-        return module
-    out, pos = [], 0
-    edits = [(m.start(), m.end(), f"  always @* begin\n{m.group(1)}  end\n")
-             for m in folds.values()]
-    for var, m in folds.items():
-        f = flops[var][0]
-        edits.append((f.start(), f.end(),
-                      f"  always @(posedge clk)\n    if (rst) {f.group(1)} <= {m.group(3)};\n"
-                      f"    else {f.group(1)} <= {var};\n"))
-    for start, end, repl in sorted(edits):
-        out.append(module[pos:start])
-        out.append(repl)
-        pos = end
-    out.append(module[pos:])
-    return "".join(out)
-
-
-_COMB_BLOCK = re.compile(r"^  always @\* begin\n((?:    .*\n)*?)  end\n", re.M)
-_DUMMY = re.compile(r"^    if \(\\\$auto\$verilog_backend\S* \) begin end\n", re.M)
-
-
-def _clock_next_values(module):
-    """Compute each register's next value inside its clocked block.
-
-    Amaranth's ``always @* begin $N = q; if (ce) $N = d; ... if (rst) $N = C; end`` and
-    ``always @(posedge clk) q <= $N;`` become ``always @(posedge clk) begin if (ce) q <= d;
-    ... if (rst) q <= C; end``: the same statements on the same (pre-edge) values, with
-    non-blocking assignments to ``q`` in place of blocking ones to ``$N`` (the last one
-    wins in both).  Only for ``$N`` that the block assigns (whole or a slice) and never
-    reads, that feeds that one register and nothing else, in a block that assigns nothing
-    else.  Verilator then evaluates the next-value logic once, at the edge, instead of
-    after every change of its inputs, and keeps no ``$N``.
-    """
-    flops = {}
-    for m in _FLOP.finditer(module):
-        flops.setdefault(m.group(2), []).append(m)
-    edits = []
-    uses, declared = _temps(module)
-    for m in _COMB_BLOCK.finditer(module):
-        body = _DUMMY.sub("", m.group(1))
-        stmts = [ln.strip() for ln in body.splitlines() if ln.rstrip().endswith(";")]
-        if not stmts:
-            continue
-        var = stmts[0].split(" ", 1)[0] + " "
-        if not var.startswith("\\$") or len(flops.get(var, ())) != 1:
-            continue
-        if any(not st.startswith(var) for st in stmts):
-            continue
-        if any(var in ln and not ln.lstrip().startswith(var) for ln in body.splitlines()):
-            continue
-        if uses[var] - m.group(1).count(var) != 2 or declared[var] != 1:  # declaration, flop
-            continue
-        f = flops[var][0]
-        q = f.group(1)
-        lines = body.splitlines(keepends=True)
-        first = lines[0].strip() if lines else ""
-        if first == f"{var} = {q};" or first == f"{var} = {q} ;":
-            lines = lines[1:]                                     # q <= q
-        new = []
-        for ln in lines:
-            ind = ln[:len(ln) - len(ln.lstrip())]
-            st = ln.lstrip()
-            if st.startswith(var):
-                rest = st[len(var):]
-                if rest.startswith(" = "):
-                    st = f"{q} <= {rest[3:]}"
-                elif rest.startswith("["):
-                    sl, _, val = rest.partition("] = ")
-                    st = f"{q}{sl}] <= {val}"
-                else:
-                    new = None
-                    break
-            new.append(ind + st)
-        if new is None:
-            continue
-        edits.append((m.start(), m.end(), ""))
-        edits.append((f.start(), f.end(),
-                      "  always @(posedge clk) begin\n" + "".join(new) + "  end\n"))
-    if not edits:
-        return module
-    out, pos = [], 0
-    for start, end, repl in sorted(edits):
-        out.append(module[pos:start])
-        out.append(repl)
-        pos = end
-    out.append(module[pos:])
-    return "".join(out)
-
-
-_CONCAT = re.compile(r"^(  assign \S.*? = )\{ (.*) \};$", re.M)
-_CONCAT_ITEM = re.compile(
-    r"(?:\\\S+ |[A-Za-z_][\w$]*)(?: ?\[\d+(?::\d+)?\])?|\d+'[hdb][0-9a-fA-F]+")
-
-
-def _replicate_runs(match):
-    """``{ x [7], x [7], x [7], x [7:3] }`` (how Amaranth's Verilog sign-extends a shift)
-    as ``{ {3{x [7]}}, x [7:3] }``: Verilator builds the former bit by bit, with the
-    expression behind ``x`` copied into every bit."""
-    items = match.group(2).split(", ")
-    if len(items) < 3 or not all(_CONCAT_ITEM.fullmatch(it) for it in items):
-        return match.group(0)
-    out, i = [], 0
-    while i < len(items):
-        j = i
-        while j + 1 < len(items) and items[j + 1] == items[i]:
-            j += 1
-        out.append(items[i] if j == i else f"{{{j - i + 1}{{{items[i]}}}}}")
-        i = j + 1
-    if len(out) == len(items):
-        return match.group(0)
-    return f"{match.group(1)}{{ {', '.join(out)} }};"
-
-
-def verilator_source(text):
-    """The Verilog that the model is built from: ``text`` (as exported) made faster to
-    compile and to simulate, with the same register values at every clock edge.
-
-    - Memories initialised to all zeros lose their ``initial`` block (the build uses
-      ``--x-initial 0``): Verilator compiles one statement per word, minutes of compile
-      time for an on-chip frame store.
-    - Each register's next-value logic moves into its clocked block
-      (:func:`_clock_next_values`; where that does not apply, at least the synchronous
-      reset does, :func:`_fold_resets`).  Amaranth writes it as combinational
-      ``always @*`` blocks that all read ``rst``, a top-level input; Verilator evaluates
-      the logic fed by an input at every ``eval()`` (its "ico" region) and again after
-      each edge, so all of the design ran twice a cycle, and every register kept a
-      next-value copy.
-    """
-    text = drop_zero_memory_inits(text)
-    text = _CONCAT.sub(_replicate_runs, text)
-    return _MODULE.sub(lambda m: _fold_resets(_clock_next_values(m.group(0))), text)
-
-
-_ICO_TRIGGER = "vlSelf->__VicoTriggered.at(0U) = (0U == vlSelf->__VicoIterCount);"
-
-
-def _patch_ico(obj_dir, name):
-    """Let the harness skip the redundant input-combinational pass of the edge eval().
-
-    Verilator 5 runs its "ico" region (all logic fed by top-level inputs other
-    than clocks) at the start of every ``eval()``.  The harness calls
-    ``eval()`` twice a cycle: after changing the inputs (clk low) and at the
-    rising edge, when only clk has changed, so the second pass recomputes
-    exactly what the first computed (the logic fed by ``m_axis_tready``, the
-    frame size and the input stream; on Amaranth's own Verilog, where every
-    register's next value reads ``rst``, it was all of the design).  The patch
-    makes the ico trigger also test a flag (``rf_skip_ico``) that the harness
-    sets around the edge ``eval()``.  It is applied only when the generated trigger has the
-    exact form of the Verilator versions this was checked with and the ico
-    logic does not read ``clk``; otherwise the model is left as generated.
-    Returns whether it was applied.
-    """
-    patched = False
-    for path in sorted(obj_dir.glob(f"V{name}___024root__DepSet_*.cpp")):
-        text = path.read_text()
-        if "vlSelf->clk" in _ico_bodies(text):
-            return False
-    for path in sorted(obj_dir.glob(f"V{name}___024root__DepSet_*.cpp")):
-        text = path.read_text()
-        if f"___eval_triggers__ico(V{name}___024root* vlSelf) {{" in text and _ICO_TRIGGER in text:
-            if text.count(_ICO_TRIGGER) != 1 or patched:
-                return False
-            text = text.replace(_ICO_TRIGGER, _ICO_TRIGGER[:-1] + " && !rf_skip_ico;")
-            path.write_text("extern bool rf_skip_ico;  // sim/harness/verilator_backend.py\n" + text)
-            patched = True
-    return patched
-
-
-def _ico_bodies(text):
-    out = []
-    for m in re.finditer(r"___ico_sequent__\w*\([^)]*\) \{\n", text):
-        end = text.find("\n}\n", m.end())
-        out.append(text[m.end():end])
-    return "".join(out)
-
-
-def _check_ports(ports, name):
-    need = {"clk": "input", "rst": "input", "s_axis_tdata": "input", "s_axis_tuser": "input",
-            "s_axis_tlast": "input", "s_axis_tvalid": "input", "s_axis_tready": "output",
-            "m_axis_tdata": "output", "m_axis_tuser": "output", "m_axis_tlast": "output",
-            "m_axis_tvalid": "output", "m_axis_tready": "input"}
+def require_ports(ports, need, name, export_hint):
+    """Raise :class:`ValueError` unless ``ports`` (``{port: (direction, width)}`` of module
+    ``name``) has every port of ``need`` (``{port: direction}``); the message names the
+    first one missing and how to export a top that has it (``export_hint``)."""
     for port, d in need.items():
         if port not in ports or ports[port][0] != d:
             raise ValueError(f"module {name} has no {d} port {port} (export it with "
-                             f"ridgeflow.sim.toolchain.export.export_verilog)")
-    for port in ("s_axis_tdata", "m_axis_tdata"):
+                             f"{export_hint})")
+
+
+def require_data_width(ports, stream_ports, name, harness="Verilator harness"):
+    """Raise :class:`ValueError` when a ``*_tdata`` port of ``stream_ports`` is wider than
+    the 64 bits a testbench moves per transfer."""
+    for port in stream_ports:
         if ports[port][1] > 64:
-            raise ValueError(f"{port} of {name} is {ports[port][1]} bits wide; the Verilator "
-                             f"harness moves at most 64 bits of data per pixel")
+            raise ValueError(f"{port} of {name} is {ports[port][1]} bits wide; the {harness} "
+                             f"moves at most 64 bits of data per pixel")
+
+
+def _check_ports(ports, name):
+    require_ports(ports, {
+        "clk": "input", "rst": "input", "s_axis_tdata": "input", "s_axis_tuser": "input",
+        "s_axis_tlast": "input", "s_axis_tvalid": "input", "s_axis_tready": "output",
+        "m_axis_tdata": "output", "m_axis_tuser": "output", "m_axis_tlast": "output",
+        "m_axis_tvalid": "output", "m_axis_tready": "input"},
+        name, "ridgeflow.sim.toolchain.export.export_verilog")
+    require_data_width(ports, ("s_axis_tdata", "m_axis_tdata"), name)
 
 
 def _stage_defines(ports):
@@ -428,29 +242,39 @@ class Harness:
     ----------
     main : str
         The source file compiled with the model (it includes ``rf_config.h``).
-    sources : tuple of str
-        Every file of the testbench, hashed into the model's cache key.
     check_ports : callable
         ``check_ports(ports, name)`` raises :class:`ValueError` when the top's ports
         (``{port: (direction, width)}``) do not fit the testbench.
     defines : callable
         ``defines(ports)`` gives the ``{macro: value}`` that ``rf_config.h`` defines
         besides ``RfTop`` and ``RF_SKIP_ICO``.
+
+    Every file of the testbench (:attr:`sources`) is hashed into the model's cache key.
     """
     main: str
-    sources: tuple
     check_ports: Callable
     defines: Callable
 
+    @property
+    def sources(self) -> tuple:
+        """``main`` and the files of :data:`HARNESS_DIR` it includes (:func:`harness_sources`)."""
+        return harness_sources(self.main)
+
 
 #: The generic stage testbench (``stage_harness.cpp``) of :func:`run_frames`.
-STAGE_HARNESS = Harness("stage_harness.cpp", HARNESS_SOURCES, _check_ports, _stage_defines)
+STAGE_HARNESS = Harness("stage_harness.cpp", _check_ports, _stage_defines)
 
 
 def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
-                harness=STAGE_HARNESS) -> Model:
+                harness=STAGE_HARNESS, rewrite=True) -> Model:
     """Verilate and compile the exported top in file ``verilog`` with ``harness``
-    (a :class:`Harness`, by default the stage testbench; cached, see module doc)."""
+    (a :class:`Harness`, by default the stage testbench; cached, see module doc).
+
+    ``rewrite=False`` builds the exported Verilog as it is, without
+    :func:`~ridgeflow.sim.harness.verilator_source.verilator_source` and without
+    :func:`~ridgeflow.sim.harness.verilator_source.patch_ico` (slower to build and to run;
+    the same outputs: tests compare the two).
+    """
     verilog = Path(verilog)
     text = verilog.read_text()
     if name is None:
@@ -458,11 +282,11 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
         name = m.group(1) if m else verilog.stem
     ports = verilog_ports(text, name)
     harness.check_ports(ports, name)
-    vtext = verilator_source(text)
-    key = _key(vtext, trace, harness.sources)
+    vtext = verilator_source(text) if rewrite else text
+    key = _key(vtext, trace, harness.sources, rewrite)
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
-    tag = f"{name}-{key[:16]}" + ("-trace" if trace else "")
+    tag = f"{name}-{key[:16]}" + ("-trace" if trace else "") + ("" if rewrite else "-plain")
     mdir = build_dir / tag
     stamp = mdir / "model.json"
     exe = mdir / "obj" / "rf_sim"
@@ -499,7 +323,7 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
             runtime = _runtime_dir(build_dir, trace)
             skip_ico = False
             if proc.returncode == 0:
-                skip_ico = _patch_ico(mdir / "obj", name)
+                skip_ico = rewrite and patch_ico(mdir / "obj", name)
                 defines = {**harness.defines(ports), "RF_SKIP_ICO": int(skip_ico)}
                 (mdir / "obj" / "rf_config.h").write_text(
                     "// Written by sim/harness/verilator_backend.py: the model under test.\n"
@@ -565,6 +389,9 @@ def frames_from_words(data, flags, data_width):
 
 
 def _write_frames(path, frames, d_mask, ports, has_size):
+    """The frame file of the testbenches (see ``harness_core.h``): every word masked with
+    ``d_mask``; with ``has_size`` each frame's size must fit the frame_width /
+    frame_height ports.  Returns the sizes ``(w, h)``."""
     sizes = []
     with open(path, "wb") as fp:
         np.array([len(frames)], dtype=np.uint64).tofile(fp)
@@ -582,6 +409,103 @@ def _write_frames(path, frames, d_mask, ports, has_size):
             (a & np.uint64(d_mask)).tofile(fp)
             sizes.append((w, h))
     return sizes
+
+
+#: Exit status of a testbench (``harness_core.h``, ``sensor_harness.cpp``).
+EXIT_TIMEOUT, EXIT_AXI_ERROR = 3, 4
+
+
+def run_model(model, frames, options=(), *, data_mask, check_size=False, timeout_factor=20,
+              progress=None, vcd=None, streams=("--out",)):
+    """Run the testbench of a built ``model`` on ``frames``; return ``(summary, streams)``.
+
+    The one way a model runs, for every testbench of :data:`HARNESS_DIR`: the frames go
+    to a temporary frame file (:func:`_write_frames` with ``data_mask`` and, when
+    ``check_size``, the frame size checked against the frame_width / frame_height ports),
+    the testbench runs as a subprocess with ``options`` (a list of command-line
+    arguments besides ``--in``, the output files, ``--limit``, ``--progress`` and
+    ``--vcd``), and its output files are read back.
+
+    Parameters
+    ----------
+    model : Model
+    frames : list of 2-D arrays
+        The input frames (data words).
+    options : sequence of str
+        The testbench's other options (``--vblank``, the stall pattern, ...).
+    timeout_factor : int
+        The run fails (:class:`TimeoutError`) after ``timeout_factor`` cycles per input
+        pixel, + 100000.
+    progress : callable or None
+        ``progress(outputs done, total)``, called while the testbench runs, as each of
+        its progress lines arrives on stderr (about every 1 % of the outputs), and once at
+        the end.
+    vcd : path or None
+        ``--vcd`` (the model must be a trace build).
+    streams : sequence of str
+        The testbench's output-file options (``--out``; ``--mask-out`` for the sensor).
+
+    Returns
+    -------
+    summary : dict
+        The JSON object the testbench printed on stdout.
+    streams : dict
+        ``{option: (N, 2) uint64 array}``: per output transfer the data word and the
+        flags (bit 0 sof, bit 1 eol).
+
+    Raises
+    ------
+    TimeoutError
+        The testbench timed out (exit status 3), with its message.
+    ToolError
+        An AXI protocol error of the design (exit status 4), or any other failure.
+    """
+    n = sum(int(np.asarray(f).size) for f in frames)
+    limit = timeout_factor * n + 100000
+    if limit < 0 and n:
+        raise TimeoutError(f"0 of {n} output pixels after 0 cycles")
+    with tempfile.TemporaryDirectory(prefix="rf_vl_") as tmp:
+        tmp = Path(tmp)
+        _write_frames(tmp / "in.bin", frames, data_mask, model.ports, check_size)
+        files = {opt: tmp / f"stream{k}.bin" for k, opt in enumerate(streams)}
+        cmd = [str(model.exe), "--in", str(tmp / "in.bin"),
+               *(a for opt, path in files.items() for a in (opt, str(path))),
+               *map(str, options), "--limit", str(limit)]
+        if progress is not None:
+            cmd += ["--progress", str(max(1, min(65536, n // 100 or 1)))]
+        if vcd is not None:
+            Path(vcd).parent.mkdir(parents=True, exist_ok=True)
+            cmd += ["--vcd", str(vcd)]
+        errors = []
+        with open(tmp / "stdout", "w+") as out:
+            # stderr line by line as the testbench writes it (it flushes each progress line).
+            proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.PIPE, text=True)
+            for line in proc.stderr:
+                if line.startswith("progress ") and progress is not None:
+                    k, total = map(int, line.split()[1:3])
+                    progress(k, total)
+                else:
+                    errors.append(line)
+            rc = proc.wait()
+            out.seek(0)
+            stdout = out.read()
+        message = "".join(errors).strip()
+        if rc == EXIT_TIMEOUT:
+            raise TimeoutError(message.removeprefix("timeout: "))
+        if rc == EXIT_AXI_ERROR:
+            raise ToolError(f"{model.name} broke the AXI4 protocol: "
+                            + message.removeprefix("axi: "))
+        if rc != 0:
+            raise ToolError(f"{model.exe} failed ({rc}):\n{''.join(errors)}{stdout}")
+        lines = [ln for ln in stdout.splitlines() if ln.startswith("{")]
+        if not lines:
+            raise ToolError(f"{model.exe} printed no summary:\n{''.join(errors)}{stdout}")
+        summary = json.loads(lines[-1])
+        out_streams = {opt: np.fromfile(path, dtype=np.uint64).reshape(-1, 2)
+                       for opt, path in files.items()}
+    if progress is not None and n:
+        progress(int(summary["outputs"]), n)
+    return summary, out_streams
 
 
 def _pattern_args(pattern):
@@ -631,46 +555,13 @@ def run_frames(top_or_verilog, frames, pattern, vblank=10, vcd=None, name=None,
     build_seconds = 0.0 if model.cached else time.perf_counter() - t_build
     ports = model.ports
     d_w, od_w = ports["s_axis_tdata"][1], ports["m_axis_tdata"][1]
-    n = sum(int(np.asarray(f).size) for f in frames)
-    limit = timeout_factor * n + 100000
-    if limit < 0 and n:
-        raise TimeoutError(f"0 of {n} output pixels after 0 cycles")
-
-    with tempfile.TemporaryDirectory(prefix="rf_vl_") as tmp:
-        tmp = Path(tmp)
-        _write_frames(tmp / "in.bin", frames, (1 << d_w) - 1, ports, model.has_size)
-        cmd = [str(model.exe), "--in", str(tmp / "in.bin"), "--out", str(tmp / "out.bin"),
-               "--vblank", str(int(vblank)), *_pattern_args(pattern), "--limit", str(limit),
-               "--reset-cycles", str(int(reset_cycles))]
-        if progress is not None:
-            cmd += ["--progress", str(max(1, min(65536, n // 100 or 1)))]
-        if vcd is not None:
-            vcd = Path(vcd)
-            vcd.parent.mkdir(parents=True, exist_ok=True)
-            cmd += ["--vcd", str(vcd)]
-        errors = []
-        with open(tmp / "stdout", "w+") as out:
-            proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.PIPE, text=True)
-            for line in proc.stderr:
-                if line.startswith("progress ") and progress is not None:
-                    k, total = map(int, line.split()[1:3])
-                    progress(k, total)
-                else:
-                    errors.append(line)
-            rc = proc.wait()
-            out.seek(0)
-            stdout = out.read()
-        if rc == 3:
-            msg = "".join(errors).strip()
-            raise TimeoutError(msg.removeprefix("timeout: "))
-        if rc != 0:
-            raise ToolError(f"{model.exe} failed ({rc}):\n{''.join(errors)}{stdout}")
-        raw = json.loads([ln for ln in stdout.splitlines() if ln.startswith("{")][-1])
-        rec = np.fromfile(tmp / "out.bin", dtype=np.uint64).reshape(-1, 2)
-
+    summary, streams = run_model(
+        model, frames, ["--vblank", str(int(vblank)), *_pattern_args(pattern),
+                        "--reset-cycles", str(int(reset_cycles))],
+        data_mask=(1 << d_w) - 1, check_size=model.has_size, timeout_factor=timeout_factor,
+        progress=progress, vcd=vcd)
+    raw, rec = summary, streams["--out"]
     outputs = frames_from_words(rec[:, 0], rec[:, 1], od_w)
-    if progress is not None and n:
-        progress(int(raw["outputs"]), n)
     stats = {k: raw[k] for k in MODEL_COUNTERS}
     stats["wall_seconds"] = time.perf_counter() - t_start
     stats.update(sim_seconds=raw["sim_seconds"], sim_cpu_seconds=raw["sim_cpu_seconds"],
@@ -680,6 +571,7 @@ def run_frames(top_or_verilog, frames, pattern, vblank=10, vcd=None, name=None,
     if "error_cycles" in raw:
         stats["error_cycles"] = raw["error_cycles"]
     if vcd is not None:
+        vcd = Path(vcd)
         gtkw = Path(gtkw) if gtkw is not None else vcd.with_suffix(".gtkw")
         from ridgeflow.sim.harness.vcd_compare import verilator_signals, write_sidecar, write_verilator_gtkw
         signals = verilator_signals(model.name)

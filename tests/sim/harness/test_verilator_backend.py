@@ -213,6 +213,131 @@ def test_frame_size_must_fit_ports(verilog):
                       build_dir=BUILD)
 
 
+# --- the testbenches' sources and the runner ----------------------------------------------------
+
+def test_harness_sources_are_hashed_into_the_key(tmp_path, monkeypatch):
+    from ridgeflow.sim.harness.sensor_run import SENSOR_HARNESS
+    assert vb.STAGE_HARNESS.sources == ("stage_harness.cpp", "harness_core.h", "stall.h")
+    assert SENSOR_HARNESS.sources == ("sensor_harness.cpp", "harness_core.h", "axi_memory.h",
+                                      "stall.h")
+    # Every source is installed with the package.
+    import tomllib
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    globs = data["tool"]["setuptools"]["package-data"]["ridgeflow.sim"]
+    sim_dir = vb.HARNESS_DIR.parents[1]
+    for src in vb.HARNESS_DIR.iterdir():
+        rel = src.relative_to(sim_dir)
+        assert any(rel.match(g) for g in globs), f"{rel} is not in pyproject's package-data"
+    # A change of any source, the shared core among them, changes the key of every model.
+    copy = tmp_path / "verilator"
+    shutil.copytree(vb.HARNESS_DIR, copy)
+    monkeypatch.setattr(vb, "HARNESS_DIR", copy)
+    monkeypatch.setattr(vb, "verilator_version", lambda: "Verilator 0.0 (test)")
+    harnesses = (vb.STAGE_HARNESS, SENSOR_HARNESS)
+    keys = [vb._key("module m; endmodule\n", False, h.sources) for h in harnesses]
+    assert keys[0] != keys[1]
+    for src in ("harness_core.h", "stall.h"):
+        (copy / src).write_text((copy / src).read_text() + "// changed\n")
+        new = [vb._key("module m; endmodule\n", False, h.sources) for h in harnesses]
+        assert new[0] != keys[0] and new[1] != keys[1], src
+        keys = new
+    assert vb._key("module m; endmodule\n", False, vb.STAGE_HARNESS.sources, rewrite=False) \
+        != keys[0]
+
+
+FAKE_TESTBENCH = r"""#!{python}
+# A stand-in for a built testbench: echoes the frame file as output transfers.
+import json, os, sys, time
+import numpy as np
+args = sys.argv[1:]
+opts = dict(zip(args[::2], args[1::2]))
+out_dir = os.path.dirname(os.path.abspath(__file__))
+with open(os.path.join(out_dir, "argv.json"), "w") as fp:
+    json.dump(args, fp)
+mode = opts["--mode"]
+if mode == "timeout":
+    sys.stderr.write("timeout: 1 of 4 output pixels after 99 cycles\n")
+    sys.exit(3)
+if mode == "axi":
+    sys.stderr.write("axi: burst crosses a 4 KB boundary\n")
+    sys.exit(4)
+if mode == "fail":
+    sys.stderr.write("boom\n")
+    sys.exit(1)
+if mode == "silent":
+    sys.exit(0)
+raw = np.fromfile(opts["--in"], dtype=np.uint64)
+words = raw[3:]
+sys.stderr.write("a note\nprogress 1 4\n")
+sys.stderr.flush()
+# The runner must pass that line on while this process still runs: the callback creates
+# the file this waits for.
+go = os.path.join(out_dir, "go")
+for _ in range(200):
+    if os.path.exists(go):
+        break
+    time.sleep(0.05)
+else:
+    sys.exit(9)
+sys.stderr.write("progress 4 4\n")
+flags = np.array([1, 2, 0, 2], dtype=np.uint64)
+np.stack([words, flags], axis=1).astype(np.uint64).tofile(opts["--out"])
+print("some text")
+print(json.dumps({"outputs": 4, "cycles": 9}))
+"""
+
+
+def _fake_model(tmp_path):
+    exe = tmp_path / "rf_sim"
+    exe.write_text(FAKE_TESTBENCH.replace("{python}", sys.executable))
+    exe.chmod(0o755)
+    return vb.Model("fake", tmp_path, exe, "key", False, {}, 0.0, True)
+
+
+def test_run_model_passes_progress_on_while_the_testbench_runs(tmp_path):
+    model = _fake_model(tmp_path)
+    calls = []
+
+    def progress(done, total):
+        calls.append((done, total))
+        (tmp_path / "go").touch()
+
+    frame = np.array([[5, 6], [7, 300]], dtype=np.uint64)
+    summary, streams = vb.run_model(model, [frame], ["--mode", "ok", "--vblank", "3"],
+                                    data_mask=0xFF, progress=progress)
+    assert summary == {"outputs": 4, "cycles": 9}
+    assert calls == [(1, 4), (4, 4), (4, 4)]        # two lines, then once at the end
+    np.testing.assert_array_equal(streams["--out"], [[5, 1], [6, 2], [7, 0], [44, 2]])
+    argv = json.loads((tmp_path / "argv.json").read_text())
+    opts = dict(zip(argv[::2], argv[1::2]))
+    assert opts["--limit"] == str(20 * 4 + 100000) and opts["--progress"] == "1"
+    assert opts["--vblank"] == "3" and "--vcd" not in opts
+
+
+@pytest.mark.parametrize("mode, error, message", [
+    ("timeout", TimeoutError, "^1 of 4 output pixels after 99 cycles$"),
+    ("axi", vb.ToolError, "^fake broke the AXI4 protocol: burst crosses a 4 KB boundary$"),
+    ("fail", vb.ToolError, r"rf_sim failed \(1\):\nboom"),
+    ("silent", vb.ToolError, "rf_sim printed no summary"),
+])
+def test_run_model_exit_status(tmp_path, mode, error, message):
+    with pytest.raises(error, match=message):
+        vb.run_model(_fake_model(tmp_path), [np.zeros((2, 2), np.uint64)], ["--mode", mode],
+                     data_mask=0xFF)
+
+
+@needs_tools
+def test_progress_lines_come_during_the_run(verilog):
+    """The testbench reports about every 1 % of the outputs (here every 2 of 295)."""
+    calls = []
+    out, stats = vb.run_frames(verilog, make_frames(), StallPattern(0.2, 0.2, seed=1),
+                               vblank=VBLANK, build_dir=BUILD,
+                               progress=lambda k, n: calls.append((k, n)))
+    n = sum(h * w for h, w in SIZES)
+    assert calls[-1] == (n, n) and {total for _, total in calls} == {n}
+    assert [k for k, _ in calls[:-1]] == list(range(2, n + 1, 2))
+
+
 def test_frames_from_words_matches_split_frames():
     rng = np.random.default_rng(5)
     d = rng.integers(0, 1 << 11, 12, dtype=np.uint64)
