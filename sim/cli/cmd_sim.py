@@ -102,13 +102,12 @@ def run_sim(args):
                        f"for one output, got {len(frames)}")
     h, w = frames[0].shape
     _, _, max_size = _check_size(args, cfg, frames, flow=args.stage != "der")
-    bar = None
-    if not args.quiet:
-        bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
-                   file=sys.stderr, mininterval=0.5)
+    bar = _progress_bar(args, frames)
 
     def progress(done, total):
-        if bar is not None and (done % 256 == 0 or done == total):
+        # pysim reports every output pixel, Verilator about every 1 %: update in steps.
+        if bar is not None and (done - bar.n >= 256 or done == total):
+            _started(bar)
             bar.update(done - bar.n)
 
     sidecar = {"sequence": args.sequence, "crop": args.crop, "frames_slice": [a, b],
@@ -136,6 +135,28 @@ def run_sim(args):
               f"{result['input_stall_cycles']} input stall cycles, latency "
               f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
     return 1 if result["mismatches"] else 0
+
+
+#: What the progress bar says until the first pixel comes out of a Verilator run.
+BUILD_NOTE = "exporting and building the Verilator model (cached after the first run)"
+
+
+def _progress_bar(args, frames):
+    """The run's progress bar over the input pixels (None with --quiet); for Verilator it
+    says that the model is being made until the simulation reports (see _started)."""
+    if args.quiet:
+        return None
+    bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
+               file=sys.stderr, mininterval=0.5)
+    if args.backend == "verilator":
+        bar.set_postfix_str(BUILD_NOTE)
+    return bar
+
+
+def _started(bar):
+    """The simulation reports progress: drop the build note."""
+    if bar.postfix:
+        bar.set_postfix_str("", refresh=False)
 
 
 def _check_size(args, cfg, frames, flow=True):
@@ -181,13 +202,11 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
         raise InputError(f"stage sensor of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")
     _, _, max_size = _check_size(args, cfg, frames)
-    bar = None
-    if not args.quiet:
-        bar = tqdm(total=sum(f.size for f in frames), unit="px", desc="sim sensor",
-                   file=sys.stderr, mininterval=0.5)
+    bar = _progress_bar(args, frames)
 
     def progress(done, total):
         if bar is not None:
+            _started(bar)
             bar.update(done - bar.n)
 
     try:

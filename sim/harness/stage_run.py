@@ -26,7 +26,8 @@ def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
     """Simulate ``stage`` on ``frames`` (uint8 arrays); returns (result dict, outputs).
 
     ``store="external"`` (der, ofc) simulates the core without its frame store,
-    fed by :func:`ridgeflow.golden.flow.frame_store.lockstep_words`.
+    fed by :func:`ridgeflow.golden.flow.frame_store.lockstep_words`.  ``progress``
+    (``progress(outputs done, total)``) is called as the run goes, on either backend.
     """
     inputs, _ = stage_input_frames(stage, frames, cfg, store)
     h = max(f.shape[0] for f in inputs)
@@ -35,9 +36,8 @@ def run_stage(stage, frames, cfg, backend="pysim", stall=0.0, seed=0, vblank=10,
     top = build_stage(stage, cfg, mw, mh, store)
     pattern = StallPattern(stall, stall, seed)
     check_backend(backend)
-    if backend == "pysim":
-        backend_options["progress"] = progress
-    else:
+    backend_options["progress"] = progress
+    if backend == "verilator":
         backend_options["name"] = f"ridgeflow_{stage}_{cfg.name}_{store}"
     params = None
     if vcd is not None:
