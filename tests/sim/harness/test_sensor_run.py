@@ -40,16 +40,18 @@ def test_sensor_bit_exact(capsys, argv):
     assert r["frames"] == 3 and r["startup_frames"] == 6 and r["input_frames"] == 9
     assert r["pixels"] == 9 * 128 * 48 and r["errors"] == []
     assert r["registers"]["frames_in"] == r["registers"]["frames_flow"] == 9
-    if r["has_mask"]:
-        assert r["mask_mismatches"] == 0 and r["mask_frames"] == 9
-        assert r["registers"]["frames_mask"] == 9
+    # The sensor has the obstacle pipeline: its mask stream is there and compared.
+    assert r["has_mask"] is True and r["camera"] is not None
+    assert r["mask_mismatches"] == 0 and r["flow_mismatches"] == 0
+    assert r["mask_frames"] == 9 and r["mask_outputs"] == r["pixels"]
+    assert r["registers"]["frames_mask"] == 9
     assert r["data_width"] == 256 and r["burst_beats"] == 16
     assert r["mem_ar"] > 0 and r["mem_aw"] > 0 and r["mem_max_reads"] <= r["mem_outstanding"]
     if not argv:
         assert r["mem_latency"] == 32 and r["mem_outstanding"] == 8
-        # Without the obstacle pipeline the memory is the only limit: 1.0 after the first
-        # frame; the obstacle pipeline costs a clock or so per row at this width.
-        assert r["min_frame_pixels_per_clock"] >= (0.98 if r["has_mask"] else 1.0)
+        # The obstacle pipeline costs a clock or so per row at this width (the memory
+        # alone keeps 1.0 after the first frame).
+        assert r["min_frame_pixels_per_clock"] >= 0.98
         assert r["pixels_per_clock"] > 0.95
         assert r["status_flags"] == []
     else:
@@ -64,9 +66,8 @@ def test_sensor_at_128_bits_keeps_one_pixel_per_clock(capsys):
     staged beat let W carry only half a beat per clock: 0.90)."""
     rc, r = sensor_json(capsys, "--data-width", "128")
     assert rc == 0 and r["mismatches"] == 0 and r["data_width"] == 128
-    if r["has_mask"]:
-        assert r["mask_mismatches"] == 0
-    assert r["min_frame_pixels_per_clock"] >= (0.98 if r["has_mask"] else 1.0)
+    assert r["has_mask"] is True and r["mask_mismatches"] == 0 and r["mask_frames"] == 9
+    assert r["min_frame_pixels_per_clock"] >= 0.98
     assert r["status_flags"] == []
 
 
