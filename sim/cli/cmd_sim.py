@@ -130,7 +130,7 @@ def run_sim(args):
         print(f"{args.stage} ({cfg.name}, {args.backend}): {result['frames']} frames, "
               f"{result['mismatches']} mismatches"
               + (f" (flow {result['flow_mismatches']}, mask {result['mask_mismatches']})"
-                 if result["mask_mismatches"] is not None else "")
+                 if result.get("mask_mismatches") is not None else "")
               + f", {result['pixels_per_clock']:.3f} px/clock, "
               f"{result['input_stall_cycles']} input stall cycles, latency "
               f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
@@ -146,11 +146,9 @@ def _progress_bar(args, frames):
     says that the model is being made until the simulation reports (see _started)."""
     if args.quiet:
         return None
-    bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
-               file=sys.stderr, mininterval=0.5)
-    if args.backend == "verilator":
-        bar.set_postfix_str(BUILD_NOTE)
-    return bar
+    return tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
+                file=sys.stderr, mininterval=0.5,
+                postfix=BUILD_NOTE if args.backend == "verilator" else None)
 
 
 def _started(bar):

@@ -77,13 +77,14 @@ def test_verilator_der_and_vcd_round_trip(capsys, tmp_path):
 
 def test_verilator_progress_bar_reaches_the_end(capsys, tmp_path):
     """The Verilator backend reports progress to the bar (it stayed at 0 %), and the bar
-    says that the model is being built until the simulation reports."""
+    says that the model is being built until the simulation reports; then the summary."""
     from ridgeflow.sim.cli.cmd_sim import BUILD_NOTE
     rc = main(["sim", "yosemite", "--stage", "der", "--backend", "verilator", "--crop",
                "40x24", "--frames", "6:12", "--stall", "0.3", "--seed", "2",
-               "--vcd", str(tmp_path / "der.vcd"), "--json"])
-    err = capsys.readouterr().err
+               "--vcd", str(tmp_path / "der.vcd")])
+    out, err = capsys.readouterr()
     assert rc == 0
+    assert out.startswith("der (paper, verilator): 2 frames, 0 mismatches, ")
     states = [s for s in err.replace("\n", "\r").split("\r") if s.startswith("sim der")]
     assert BUILD_NOTE in states[0] and "0/5760" in states[0]
     assert "100%" in states[-1] and "5760/5760" in states[-1]
