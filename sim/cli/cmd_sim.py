@@ -152,9 +152,11 @@ def _progress_bar(args, frames):
 
 
 def _started(bar):
-    """The simulation reports progress: drop the build note."""
+    """The simulation reports progress: drop the build note, and time the rate (and the
+    time left) from here, not from the start of the build."""
     if bar.postfix:
         bar.set_postfix_str("", refresh=False)
+        bar.reset()
 
 
 def _check_size(args, cfg, frames, flow=True):

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 from ridgeflow.sim.harness import verilator_backend as vb
-from ridgeflow.sim.harness.stall import StallPattern
 from ridgeflow.sim.harness.verilator_source import (clock_next_values, fold_resets, patch_ico,
                                                     replicate_concat_runs, verilator_source)
 from ridgeflow.sim.toolchain.export import export_verilog
