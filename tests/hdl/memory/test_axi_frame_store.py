@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from amaranth.hdl import Cat, Module, Signal, Value, unsigned
+from amaranth.hdl import Cat, Module, Shape, Signal, Value, unsigned
 from amaranth.sim import Simulator
 
 from ridgeflow.hdl.memory.axi4 import AXI4Signature
@@ -299,6 +299,17 @@ def test_connects_to_the_stage_tops():
     wiring.connect(m, stores.raw_o, der.i)
     wiring.connect(m, der.o, stores.der_i)
     wiring.connect(m, stores.der_o, ofc.i)
+    # the lockstep words are what the stage tops take: 5 raw frames (4 stored and the
+    # current one), 3 derivative sets (2 stored and the new one)
+    for a, b in ((stores.raw_o, der.i), (der.o, stores.der_i), (stores.der_o, ofc.i)):
+        assert a.signature.members["payload"].shape == b.signature.members["payload"].shape
+    assert Shape.cast(der.i.payload.shape()["data"].shape).width == 5 * 8
+    assert Shape.cast(ofc.i.payload.shape()["data"].shape).width == 3 * 24
+    from amaranth.back import rtlil
+    assert "cell" in rtlil.convert(m, ports=[])       # the connected design elaborates
+    # the wrong pairing is refused
+    with pytest.raises(wiring.ConnectionError):
+        wiring.connect(Module(), stores.raw_o, ofc.i)
 
 
 # --- the memory model ------------------------------------------------------------------------
