@@ -10,7 +10,13 @@ port (flat member names, as Xilinx IP uses them: ``awaddr``, ``awvalid``,
 - ``w1c``: sticky status bits: an input pulse ``<name>`` sets a bit, writing
   1 to it from the bus clears it; ``<name>_clear`` (``Out(width)``) pulses the
   bits written with 1 for one clock, so that a source with sticky flags of its
-  own can clear them too.
+  own can clear them too;
+- ``const``: reads its ``reset`` value (no member).
+
+A register may name its bit fields (:class:`Field`, as a SystemRDL description
+does, see :mod:`ridgeflow.hdl.sensor.register_map`): bits outside every field
+read 0 and ignore writes.  Without fields the register is one field of its
+width.
 
 One transaction at a time per direction; a write completes 2 clocks after
 both address and data are offered, a read returns its data 2 clocks after the
@@ -23,10 +29,13 @@ from amaranth.hdl import Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["AXI4LiteSignature", "Register", "RegisterFile", "RESP_OKAY", "RESP_SLVERR"]
+__all__ = ["AXI4LiteSignature", "Field", "Register", "RegisterFile", "ACCESS",
+           "RESP_OKAY", "RESP_SLVERR"]
 
 RESP_OKAY = 0b00
 RESP_SLVERR = 0b10
+#: The access kinds of a :class:`Register`.
+ACCESS = ("rw", "ro", "w1c", "const")
 
 
 class AXI4LiteSignature(wiring.Signature):
@@ -49,23 +58,55 @@ class AXI4LiteSignature(wiring.Signature):
 
 
 @dataclass(frozen=True)
+class Field:
+    """Bits ``lsb .. lsb + width - 1`` of a register, named."""
+    name: str
+    lsb: int
+    width: int
+    doc: str = ""
+
+    @property
+    def mask(self):
+        return ((1 << self.width) - 1) << self.lsb
+
+
+@dataclass(frozen=True)
 class Register:
     name: str
     addr: int
     width: int = 32
-    access: str = "rw"          # "rw", "ro" or "w1c"
+    access: str = "rw"          # "rw", "ro", "w1c" or "const"
     reset: int = 0
     doc: str = ""
+    fields: tuple = ()          # of Field; () is one field of the whole width
 
     def __post_init__(self):
-        if self.access not in ("rw", "ro", "w1c"):
-            raise ValueError(f"register {self.name}: access must be rw, ro or w1c, "
+        if self.access not in ACCESS:
+            raise ValueError(f"register {self.name}: access must be rw, ro, w1c or const, "
                              f"not {self.access!r}")
         if self.addr % 4:
             raise ValueError(f"register {self.name}: address {self.addr:#x} is not "
                              f"32-bit aligned")
         if not 1 <= self.width <= 32:
             raise ValueError(f"register {self.name}: width must be 1..32, not {self.width}")
+        used = 0
+        for f in self.fields:
+            if f.width < 1 or f.lsb < 0 or f.lsb + f.width > self.width:
+                raise ValueError(f"register {self.name}: field {f.name} (bits {f.lsb}.."
+                                 f"{f.lsb + f.width - 1}) outside its {self.width} bits")
+            if used & f.mask:
+                raise ValueError(f"register {self.name}: field {f.name} overlaps another")
+            used |= f.mask
+        if self.reset & ~self.mask:
+            raise ValueError(f"register {self.name}: reset {self.reset:#x} sets bits "
+                             f"outside its fields")
+
+    @property
+    def mask(self):
+        """The bits of the register's fields."""
+        if not self.fields:
+            return (1 << self.width) - 1
+        return sum(f.mask for f in self.fields)
 
 
 class RegisterFile(wiring.Component):
@@ -80,6 +121,8 @@ class RegisterFile(wiring.Component):
     -------
     bus : In(AXI4LiteSignature(addr_width))
     <name> : Out(width) for rw registers, In(width) for ro and w1c registers.
+    <name>_clear : Out(width) for w1c registers
+        The bits written with 1, for one clock.
     """
 
     def __init__(self, registers, addr_width=12):
@@ -95,6 +138,8 @@ class RegisterFile(wiring.Component):
         self.registers = list(registers)
         members = {"bus": In(AXI4LiteSignature(addr_width))}
         for r in registers:
+            if r.access == "const":
+                continue
             members[r.name] = Out(r.width, init=r.reset) if r.access == "rw" else In(r.width)
             if r.access == "w1c":
                 members[f"{r.name}_clear"] = Out(r.width)
@@ -124,8 +169,8 @@ class RegisterFile(wiring.Component):
                         reg = getattr(self, r.name)
                         bits = []
                         for b in range((r.width + 7) // 8):
-                            hi = min(8 * b + 8, r.width)
-                            bits.append((b, reg[8 * b:hi], bus.wdata[8 * b:hi]))
+                            for lo, hi in _runs(r.mask, 8 * b, min(8 * b + 8, r.width)):
+                                bits.append((b, reg[lo:hi], bus.wdata[lo:hi]))
                         for b, dst, src in bits:
                             with m.If(bus.wstrb[b]):
                                 m.d.sync += dst.eq(src)
@@ -146,7 +191,24 @@ class RegisterFile(wiring.Component):
             m.d.sync += [bus.rvalid.eq(1), bus.rdata.eq(0), bus.rresp.eq(RESP_SLVERR)]
             word = bus.araddr[2:]
             for r in self.registers:
-                value = sticky[r.name] if r.access == "w1c" else getattr(self, r.name)
+                if r.access == "const":
+                    value = r.reset
+                else:
+                    value = sticky[r.name] if r.access == "w1c" else getattr(self, r.name)
+                    if r.mask != (1 << r.width) - 1:
+                        value = value & r.mask
                 with m.If(word == r.addr // 4):
                     m.d.sync += [bus.rdata.eq(value), bus.rresp.eq(RESP_OKAY)]
         return m
+
+
+def _runs(mask, lo, hi):
+    """The runs of set bits of ``mask`` within bits ``lo .. hi - 1``: [(start, end)]."""
+    runs, start = [], None
+    for b in range(lo, hi + 1):
+        if b < hi and mask >> b & 1:
+            start = b if start is None else start
+        elif start is not None:
+            runs.append((start, b))
+            start = None
+    return runs

@@ -14,9 +14,9 @@ one byte per pixel instead of 38 RAMB16 at 640x480)
 The frame stores are either :class:`~ridgeflow.hdl.memory.axi_frame_store.ExternalFrameStores`
 (one AXI4 master port, frames in external memory: what a 640x480 system
 needs) or the on-chip stores of :mod:`ridgeflow.hdl.flow.stage_tops` (small frames).  An
-AXI4-Lite register block (:data:`REGISTERS`) sets the run-time frame size and
-enable, and reports status, frame counters and the obstacle pipeline's
-ego-motion estimate.
+AXI4-Lite register block (:data:`REGISTERS`, described in SystemRDL in
+``registers.rdl``) sets the run-time frame size and enable, and reports
+status, frame counters and the obstacle pipeline's ego-motion estimate.
 
 Bad input never hangs the core: the guard enforces the frame size, marks
 damaged frames, and :class:`~ridgeflow.hdl.sensor.frame_validity.FrameValidity` clears the
@@ -34,7 +34,8 @@ from amaranth.lib.wiring import In, Out
 
 from ridgeflow.golden.flow.config import FlowConfig, get_config
 
-from ridgeflow.hdl.memory.axi_lite import AXI4LiteSignature, Register, RegisterFile
+from ridgeflow.hdl.memory.axi_lite import AXI4LiteSignature, RegisterFile
+from ridgeflow.hdl.sensor.register_map import sensor_registers
 from ridgeflow.hdl.arith.fixed import saturate
 from ridgeflow.hdl.flow.derivatives import Derivatives
 from ridgeflow.hdl.flow.pipeline import FlowPipeline, flow_layout
@@ -44,40 +45,24 @@ from ridgeflow.hdl.sensor.frame_validity import FrameValidity
 from ridgeflow.hdl.stream.pixel import pixel_signature
 from ridgeflow.hdl.flow.derivatives import derivative_layout
 
-__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "build_sensor", "sensor_stores"]
-
-SENSOR_ID = 0x52464C57          # "RFLW"
-
-STATUS_BITS = ("short_line", "long_line", "missing_sof", "early_end", "flow_error",
-               "store_underrun", "store_axi_error", "store_sync_error", "obstacle_error")
-
+__all__ = ["Sensor", "REGISTERS", "SENSOR_ID", "STATUS_BITS", "registers", "build_sensor",
+           "sensor_stores"]
 
 def registers(max_width, max_height):
-    """The register map (byte addresses on the AXI4-Lite port)."""
-    return [
-        Register("id", 0x00, 32, "ro", doc="0x52464C57, 'RFLW'"),
-        Register("max_size", 0x04, 32, "ro", doc="elaboration maxima: width | height << 16"),
-        Register("control", 0x08, 1, "rw", reset=1,
-                 doc="bit 0 enable: when 0 the video input is accepted and dropped"),
-        Register("frame_size", 0x0C, 32, "rw", reset=max_width | max_height << 16,
-                 doc="width | height << 16, up to the maxima, taken at a start of frame"),
-        Register("status", 0x10, len(STATUS_BITS), "w1c",
-                 doc="sticky error flags, write 1 to clear: " + ", ".join(
-                     f"bit {i} {n}" for i, n in enumerate(STATUS_BITS))),
-        Register("frames_in", 0x14, 32, "ro", doc="frames started by the input guard"),
-        Register("frames_flow", 0x18, 32, "ro", doc="flow frames sent"),
-        Register("frames_bad", 0x1C, 32, "ro", doc="frames the guard marked bad"),
-        Register("frames_mask", 0x20, 32, "ro", doc="obstacle masks sent"),
-        Register("yaw", 0x24, 32, "ro",
-                 doc="ego-motion, rotation: the last frame's rho (signed, 2^-28 / px; "
-                     "yaw = -rho * focal_px / 2^28 rad/frame, positive = right), 0 until known"),
-        Register("translation", 0x28, 32, "ro",
-                 doc="ego-motion, translation: the last frame's K (signed, 2^-24 / px / frame; "
-                     "speed = K * focal_px * height_m / 2^24 m/frame), 0 until known"),
-    ]
+    """The register map (byte addresses on the AXI4-Lite port), from the SystemRDL
+    source ``registers.rdl`` (:func:`ridgeflow.hdl.sensor.register_map.sensor_registers`)."""
+    return sensor_registers(max_width, max_height)
 
 
+#: The register map at the default maxima (640 x 480).
 REGISTERS = registers(640, 480)
+_BY_NAME = {r.name: r for r in REGISTERS}
+#: The ``id`` register's value ("RFLW").
+SENSOR_ID = _BY_NAME["id"].reset
+#: The sticky flags of the ``status`` register, by bit (bit ``i`` is ``STATUS_BITS[i]``;
+#: a bit that no field names is ``None``).
+STATUS_BITS = tuple({f.lsb: f.name for f in _BY_NAME["status"].fields}.get(b)
+                    for b in range(_BY_NAME["status"].width))
 
 
 def sensor_stores(config, max_width, max_height, data_width=256, obstacle_params=None,
@@ -176,7 +161,6 @@ class Sensor(wiring.Component):
             height = regs.frame_size[16:]
         else:                               # calibrated for one frame size
             width, height = Const(W, 16), Const(H, 16)
-        m.d.comb += [regs.id.eq(SENSOR_ID), regs.max_size.eq(W | H << 16)]
 
         # Enable gate: when disabled, accept and drop.
         m.submodules.guard = guard = FrameGuard(unsigned(8), W, H)
@@ -188,7 +172,11 @@ class Sensor(wiring.Component):
 
         m.submodules.der = der = Derivatives(cfg, W, H)
         m.submodules.ofc = ofc = FlowPipeline(cfg, W, H)
-        status = {n: Const(0, 1) for n in STATUS_BITS}
+        # The status flags' sources (0 where this configuration has none), by name.
+        status_reg = self._register("status")
+        bit_of = {f.name: f.lsb for f in status_reg.fields}
+        status = {n: Const(0, 1) for n in ("store_underrun", "store_axi_error",
+                                           "store_sync_error", "obstacle_error")}
         if self.store == "external":
             stores = self._stores
             m.submodules.stores = stores
@@ -209,8 +197,9 @@ class Sensor(wiring.Component):
                 prev = Signal(name=f"{bit}_prev")
                 m.d.sync += prev.eq(level)
                 status[bit] = level & ~prev
-            first_store_bit = STATUS_BITS.index("store_underrun")
-            m.d.comb += stores.clear.eq(regs.status_clear[first_store_bit:first_store_bit + 3] != 0)
+            m.d.comb += stores.clear.eq(Cat(
+                regs.status_clear[bit_of[n]]
+                for n in ("store_underrun", "store_axi_error", "store_sync_error")).any())
         else:
             m.submodules.frames = frames = OnChipFrameStore(
                 unsigned(8), len(cfg.derivative_taps) - 1, W, H)
@@ -241,7 +230,13 @@ class Sensor(wiring.Component):
         status.update(short_line=guard.short_line, long_line=guard.long_line,
                       missing_sof=guard.missing_sof, early_end=guard.early_end,
                       flow_error=ofc.error)
-        m.d.comb += regs.status.eq(Cat(*(status[n] for n in STATUS_BITS)))
+        unknown = sorted(set(bit_of) - set(status))
+        if unknown:
+            raise ValueError(f"status bits {', '.join(unknown)} of registers.rdl have no "
+                             f"source in the sensor core")
+        name_of = {b: n for n, b in bit_of.items()}
+        m.d.comb += regs.status.eq(Cat(*(status[name_of[b]] if b in name_of else Const(0, 1)
+                                         for b in range(status_reg.width))))
         prev_num = Signal.like(guard.frame_number)
         m.d.sync += prev_num.eq(guard.frame_number)
         with m.If(guard.frame_number != prev_num):      # a frame started; the last is final
@@ -251,6 +246,9 @@ class Sensor(wiring.Component):
         with m.If(self.flow.valid & self.flow.ready & self.flow.payload.sof):
             m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
         return m
+
+    def _register(self, name):
+        return next(r for r in self.registers if r.name == name)
 
     def mask_window(self):
         """Input frames behind one mask frame: the flow window and the vote's frames."""

@@ -3,7 +3,7 @@
 import pytest
 from amaranth.sim import Simulator
 
-from ridgeflow.hdl.memory.axi_lite import RESP_OKAY, RESP_SLVERR, Register, RegisterFile
+from ridgeflow.hdl.memory.axi_lite import RESP_OKAY, RESP_SLVERR, Field, Register, RegisterFile
 
 REGS = [Register("control", 0x0, 8, "rw", reset=1),
         Register("size", 0x4, 32, "rw", reset=0x00300040),
@@ -93,7 +93,7 @@ def test_register_validation():
         Register("x", 0x2)
     with pytest.raises(ValueError, match="duplicate name or address"):
         RegisterFile([Register("a", 0), Register("b", 0)])
-    with pytest.raises(ValueError, match="access must be rw, ro or w1c"):
+    with pytest.raises(ValueError, match="access must be rw, ro, w1c or const, not .wo."):
         Register("x", 0, access="wo")
 
 
@@ -120,3 +120,55 @@ def test_w1c_clear_pulse():
     sim.add_testbench(bench)
     sim.run()
     assert seen.count(0b0110) == 1 and set(seen) <= {0, 0b0110}
+
+
+FIELDED = [Register("size", 0x0, 32, "rw", reset=0x00180020,
+                    fields=(Field("width", 0, 12), Field("height", 16, 12))),
+           Register("ident", 0x4, 32, "const", reset=0x52464C57),
+           Register("flags", 0x8, 6, "w1c", fields=(Field("a", 0, 1), Field("b", 4, 2)))]
+
+
+def test_fields_and_constants():
+    """Bits outside every field read 0 and keep 0 when written; a const register reads
+    its reset value whatever is written; a w1c register reads only its fields."""
+    dut = RegisterFile(FIELDED)
+    log = {}
+
+    async def bench(ctx):
+        b = dut.bus
+        log["size0"] = await read(ctx, b, 0x0)
+        assert await write(ctx, b, 0x0, 0xFFFFFFFF) == RESP_OKAY
+        log["size1"] = await read(ctx, b, 0x0)
+        log["size_out"] = ctx.get(dut.size)
+        assert await write(ctx, b, 0x0, 0xABCD1234, strb=0b0011) == RESP_OKAY
+        log["size2"] = await read(ctx, b, 0x0)
+        log["ident0"] = await read(ctx, b, 0x4)
+        assert await write(ctx, b, 0x4, 0) == RESP_OKAY
+        log["ident1"] = await read(ctx, b, 0x4)
+        ctx.set(dut.flags, 0b111111)
+        await ctx.tick()
+        ctx.set(dut.flags, 0)
+        log["flags0"] = await read(ctx, b, 0x8)
+        assert await write(ctx, b, 0x8, 0b010001) == RESP_OKAY
+        log["flags1"] = await read(ctx, b, 0x8)
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    assert not hasattr(dut, "ident")
+    assert log["size0"] == (0x00180020, RESP_OKAY)
+    assert log["size1"] == (0x0FFF0FFF, RESP_OKAY) and log["size_out"] == 0x0FFF0FFF
+    assert log["size2"] == (0x0FFF0234, RESP_OKAY)
+    assert log["ident0"] == log["ident1"] == (0x52464C57, RESP_OKAY)
+    assert log["flags0"] == (0b110001, RESP_OKAY)
+    assert log["flags1"] == (0b100000, RESP_OKAY)
+
+
+def test_field_validation():
+    with pytest.raises(ValueError, match=r"register r: field b \(bits 4..11\) outside its 8 bits"):
+        Register("r", 0, 8, fields=(Field("b", 4, 8),))
+    with pytest.raises(ValueError, match="register r: field b overlaps another"):
+        Register("r", 0, 32, fields=(Field("a", 0, 8), Field("b", 4, 8)))
+    with pytest.raises(ValueError, match=r"register r: reset 0x100 sets bits outside its fields"):
+        Register("r", 0, 32, reset=0x100, fields=(Field("a", 0, 8),))
