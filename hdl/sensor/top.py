@@ -17,18 +17,74 @@ pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
 valid, the rest 0; the mask ports exist when the sensor has the obstacle
 pipeline (``camera``: ``"default"`` is :func:`default_camera` for the frame
 size, ``None`` none).
+
+Clock and reset: ``clk`` and ``rst`` (active high, synchronous), or with
+``reset="aresetn"`` ``aclk`` and ``aresetn`` (active low, synchronous: what
+AXI IP expects).  Every port carries Vivado's interface attributes
+(``X_INTERFACE_INFO``, and ``X_INTERFACE_PARAMETER`` on one port of each
+interface: the stream widths and flags, the AXI protocol and widths, the
+clock's associated interfaces and reset, the reset's polarity), so a block
+design infers the interfaces of :meth:`SensorTop.interfaces` (the same
+description ``ridgeflow package`` writes as IP-XACT bus interfaces).  The
+output streams have ``TKEEP`` (all ones: every byte of every transfer is
+data) for a VDMA's or an AXI4-Stream interconnect's input; the AXI4 master
+has the signals an interconnect expects (``AxLOCK``, ``AxCACHE``,
+``AxPROT``, ``AxQOS``; see :mod:`ridgeflow.hdl.memory.axi4`).
 """
 
-from amaranth.hdl import Module
+from dataclasses import dataclass, field
+
+from amaranth.hdl import ClockDomain, Module, Shape
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.hdl.sensor.core import Sensor
 
-__all__ = ["SensorTop", "FLOW_TDATA_BITS", "MASK_TDATA_BITS", "default_camera"]
+__all__ = ["SensorTop", "BusInterface", "FLOW_TDATA_BITS", "MASK_TDATA_BITS", "RESETS",
+           "default_camera"]
 
 FLOW_TDATA_BITS = 40
 MASK_TDATA_BITS = 8
+#: The clock and reset port names of each ``reset`` option.
+RESETS = {"rst": ("clk", "rst"), "aresetn": ("aclk", "aresetn")}
+
+
+@dataclass(frozen=True)
+class BusInterface:
+    """One interface of the top, as Vivado and IP-XACT name it.
+
+    ``kind`` is ``"axis"``, ``"aximm"``, ``"clock"`` or ``"reset"`` (the
+    ``xilinx.com`` bus definitions of :attr:`vlnv`); ``mode`` ``"master"`` or
+    ``"slave"``; ``ports`` maps each physical port to its logical name
+    (``TDATA``, ``AWADDR``, ``CLK``, ``RST``); ``parameters`` the interface
+    parameters (``X_INTERFACE_PARAMETER``).
+    """
+    name: str
+    kind: str
+    mode: str
+    ports: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+
+    @property
+    def vlnv(self):
+        """(vendor, library, name, version) of the bus definition."""
+        library = "signal" if self.kind in ("clock", "reset") else "interface"
+        return ("xilinx.com", library, self.kind, "1.0")
+
+    @property
+    def abstraction_vlnv(self):
+        """(vendor, library, name, version) of the RTL abstraction definition."""
+        vendor, library, name, version = self.vlnv
+        return (vendor, library, f"{name}_rtl", version)
+
+    def info(self, port):
+        """The ``X_INTERFACE_INFO`` of ``port``."""
+        return f"{':'.join(self.vlnv)} {self.name} {self.ports[port]}"
+
+    def parameter(self):
+        """The ``X_INTERFACE_PARAMETER`` (on the interface's first port)."""
+        return ", ".join([f"XIL_INTERFACENAME {self.name}"]
+                         + [f"{k} {v}" for k, v in self.parameters.items()])
 
 
 def default_camera(width, height):
@@ -47,28 +103,37 @@ def _flat_members(signature, prefix):
 
 
 class SensorTop(wiring.Component):
-    """Flat-named ports around a :class:`Sensor` (same parameters)."""
+    """Flat-named ports around a :class:`Sensor` (same parameters).
+
+    ``reset``: ``"rst"`` (ports ``clk``, ``rst``, active high) or ``"aresetn"``
+    (``aclk``, ``aresetn``, active low); both synchronous.
+    """
 
     def __init__(self, config="paper", max_width=640, max_height=480, store="external",
-                 data_width=256, camera="default", obstacle_params=None):
+                 data_width=256, camera="default", obstacle_params=None, reset="rst"):
+        if reset not in RESETS:
+            raise ValueError(f"reset must be 'rst' or 'aresetn', not {reset!r}")
+        self.reset = reset
+        self.clock_port, self.reset_port = RESETS[reset]
         if isinstance(camera, str) and camera == "default":
             camera = default_camera(max_width, max_height)
         self.sensor = Sensor(config, max_width, max_height, store, data_width, camera,
                              obstacle_params)
         s = self.sensor
         members = {
+            self.clock_port: In(1), self.reset_port: In(1),
             "s_axis_video_tdata": In(8), "s_axis_video_tuser": In(1),
             "s_axis_video_tlast": In(1), "s_axis_video_tvalid": In(1),
             "s_axis_video_tready": Out(1),
             "m_axis_flow_tdata": Out(FLOW_TDATA_BITS), "m_axis_flow_tuser": Out(1),
             "m_axis_flow_tlast": Out(1), "m_axis_flow_tvalid": Out(1),
-            "m_axis_flow_tready": In(1),
+            "m_axis_flow_tready": In(1), "m_axis_flow_tkeep": Out(FLOW_TDATA_BITS // 8),
         }
         if s.obstacles is not None:
             members.update({
                 "m_axis_mask_tdata": Out(MASK_TDATA_BITS), "m_axis_mask_tuser": Out(1),
                 "m_axis_mask_tlast": Out(1), "m_axis_mask_tvalid": Out(1),
-                "m_axis_mask_tready": In(1),
+                "m_axis_mask_tready": In(1), "m_axis_mask_tkeep": Out(MASK_TDATA_BITS // 8),
             })
         self._buses = []
         for attr, prefix in (("ctrl", "s_axi_ctrl_"), ("axi", "m_axi_")):
@@ -78,13 +143,67 @@ class SensorTop(wiring.Component):
                     members[port] = d(shape)
                 self._buses.append((attr, flat))
         super().__init__(members)
+        for bus in self.interfaces():
+            for i, port in enumerate(bus.ports):
+                attrs = getattr(self, port).attrs
+                attrs["X_INTERFACE_INFO"] = bus.info(port)
+                if i == 0 and bus.parameters:
+                    attrs["X_INTERFACE_PARAMETER"] = bus.parameter()
 
     def port_list(self):
         return [getattr(self, n) for n in self.signature.members]
 
+    def interfaces(self) -> list[BusInterface]:
+        """The interfaces of the ports (every port belongs to one), in port order."""
+        names = list(self.signature.members)
+
+        def ports(prefix):
+            return {n: n[len(prefix):].upper() for n in names if n.startswith(prefix)}
+
+        def axis(name, mode, nbytes):
+            return BusInterface(name, "axis", mode, ports(name + "_"), {
+                "TDATA_NUM_BYTES": nbytes, "TUSER_WIDTH": 1, "TDEST_WIDTH": 0,
+                "TID_WIDTH": 0, "HAS_TREADY": 1, "HAS_TSTRB": 0,
+                "HAS_TKEEP": int(f"{name}_tkeep" in names), "HAS_TLAST": 1})
+
+        streams = [axis("s_axis_video", "slave", 1),
+                   axis("m_axis_flow", "master", FLOW_TDATA_BITS // 8)]
+        if self.sensor.obstacles is not None:
+            streams.append(axis("m_axis_mask", "master", MASK_TDATA_BITS // 8))
+        mm = []
+        for attr, flat in self._buses:
+            sig = getattr(self.sensor, attr).signature
+            if attr == "ctrl":
+                mm.append(BusInterface("s_axi_ctrl", "aximm", "slave", ports("s_axi_ctrl_"), {
+                    "PROTOCOL": "AXI4LITE", "DATA_WIDTH": sig.data_width,
+                    "ADDR_WIDTH": sig.addr_width, "READ_WRITE_MODE": "READ_WRITE",
+                    "HAS_PROT": 1, "HAS_WSTRB": 1, "HAS_BRESP": 1, "HAS_RRESP": 1}))
+            else:
+                m = {n: Shape.cast(v.shape) for n, v in sig.members.items()}
+                mm.append(BusInterface("m_axi", "aximm", "master", ports("m_axi_"), {
+                    "PROTOCOL": "AXI4", "DATA_WIDTH": m["wdata"].width,
+                    "ADDR_WIDTH": m["awaddr"].width, "ID_WIDTH": m["awid"].width,
+                    "READ_WRITE_MODE": "READ_WRITE", "HAS_BURST": 1, "HAS_LOCK": 1,
+                    "HAS_CACHE": 1, "HAS_PROT": 1, "HAS_QOS": 1, "HAS_REGION": 0,
+                    "HAS_WSTRB": 1, "HAS_BRESP": 1, "HAS_RRESP": 1,
+                    "SUPPORTS_NARROW_BURST": 0, "AWUSER_WIDTH": 0, "ARUSER_WIDTH": 0,
+                    "WUSER_WIDTH": 0, "RUSER_WIDTH": 0, "BUSER_WIDTH": 0}))
+        busifs = streams + mm
+        clock = BusInterface(self.clock_port, "clock", "slave", {self.clock_port: "CLK"}, {
+            "ASSOCIATED_BUSIF": ":".join(b.name for b in busifs),
+            "ASSOCIATED_RESET": self.reset_port})
+        reset = BusInterface(self.reset_port, "reset", "slave", {self.reset_port: "RST"}, {
+            "POLARITY": "ACTIVE_LOW" if self.reset == "aresetn" else "ACTIVE_HIGH"})
+        return [clock, reset] + busifs
+
     def elaborate(self, platform):
         m = Module()
         s = self.sensor
+        # The sensor's sync domain, on the top's own clock and reset ports.
+        m.domains.sync = cd = ClockDomain("sync", local=True)
+        rst = getattr(self, self.reset_port)
+        m.d.comb += [cd.clk.eq(getattr(self, self.clock_port)),
+                     cd.rst.eq(~rst if self.reset == "aresetn" else rst)]
         m.submodules.sensor = s
         m.d.comb += [
             s.video.payload.data.eq(self.s_axis_video_tdata),
@@ -97,6 +216,7 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tlast.eq(s.flow.payload.eol),
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
+            self.m_axis_flow_tkeep.eq(-1),
         ]
         if s.obstacles is not None:
             d = s.mask.payload.data
@@ -106,6 +226,7 @@ class SensorTop(wiring.Component):
                 self.m_axis_mask_tlast.eq(s.mask.payload.eol),
                 self.m_axis_mask_tvalid.eq(s.mask.valid),
                 s.mask.ready.eq(self.m_axis_mask_tready),
+                self.m_axis_mask_tkeep.eq(-1),
             ]
         for attr, flat in self._buses:
             bus = getattr(s, attr)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from amaranth.hdl import ClockDomain, Elaboratable, Fragment, Module
+from amaranth.hdl import Elaboratable, Fragment, Module
 from amaranth.vendor import XilinxPlatform
 
 __all__ = ["CorePlatform", "DEVICES", "write_build_plan"]
@@ -59,15 +59,14 @@ class CorePlatform(XilinxPlatform):
 
 
 class _ClockedCore(Elaboratable):
-    """The core with an explicit ``sync`` domain whose clock is constrained."""
+    """The core as the top, its ports (its own ``clk`` and ``rst`` among them) kept."""
 
     def __init__(self, core):
         self.core = core
 
     def elaborate(self, platform):
         m = Module()
-        m.domains.sync = cd = ClockDomain("sync")
-        platform._core_ports = [*self.core.port_list(), cd.clk, cd.rst]
+        platform._core_ports = self.core.port_list()
         m.submodules.core = self.core
         return m
 
