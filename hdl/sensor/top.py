@@ -199,11 +199,17 @@ class SensorTop(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         s = self.sensor
-        # The sensor's sync domain, on the top's own clock and reset ports.
+        # The sensor's sync domain, on the top's own clock and reset ports.  The clock
+        # port is the domain's clock signal itself: through an assignment (`assign clk =
+        # aclk;`) a simulator would see the flops' clock a delta cycle after the
+        # port's, and a test bench that drives inputs at the port's edge would race.
         m.domains.sync = cd = ClockDomain("sync", local=True)
+        cd.clk = getattr(self, self.clock_port)
         rst = getattr(self, self.reset_port)
-        m.d.comb += [cd.clk.eq(getattr(self, self.clock_port)),
-                     cd.rst.eq(~rst if self.reset == "aresetn" else rst)]
+        if self.reset == "aresetn":
+            m.d.comb += cd.rst.eq(~rst)
+        else:
+            cd.rst = rst
         m.submodules.sensor = s
         m.d.comb += [
             s.video.payload.data.eq(self.s_axis_video_tdata),

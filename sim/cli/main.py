@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_flow",
     "ridgeflow.sim.cli.cmd_sim",
     "ridgeflow.sim.cli.cmd_export",
+    "ridgeflow.sim.cli.cmd_package",
     "ridgeflow.sim.cli.cmd_compare",
     "ridgeflow.sim.cli.cmd_build",
     "ridgeflow.sim.cli.cmd_synth",

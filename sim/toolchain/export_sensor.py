@@ -11,15 +11,18 @@ __all__ = ["sensor_verilog", "export_sensor"]
 
 
 def sensor_verilog(name, config, max_width, max_height, store="external", data_width=256,
-                   family="generic", camera="default", reset="rst") -> str:
+                   family="generic", camera="default", reset="rst", top=None) -> str:
     """The sensor's Verilog with a header that documents its ports and registers.
 
     ``reset``: ``"rst"`` (``clk``, ``rst`` active high: the Verilator harness's
-    ports) or ``"aresetn"`` (``aclk``, ``aresetn`` active low, as AXI IP).
+    ports) or ``"aresetn"`` (``aclk``, ``aresetn`` active low, as AXI IP).  ``top``:
+    the :class:`~ridgeflow.hdl.sensor.top.SensorTop` of these parameters, when the caller
+    has made it already.
     """
     from ridgeflow.hdl.sensor.core import REGISTERS
     from ridgeflow.hdl.sensor.top import SensorTop
-    top = SensorTop(config, max_width, max_height, store, data_width, camera, reset=reset)
+    if top is None:
+        top = SensorTop(config, max_width, max_height, store, data_width, camera, reset=reset)
     obstacles = top.sensor.obstacles
     text = verilog.convert(top, name=name, ports=top.port_list(), emit_src=False)
     regs = "\n".join(

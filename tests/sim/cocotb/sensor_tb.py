@@ -9,10 +9,15 @@ the geometry in the environment:
     RIDGEFLOW_MEM_BYTES   size of the AxiRam (what the stores' layout needs)
     RIDGEFLOW_VBLANK      lines of vertical blanking between frames
     RIDGEFLOW_SEED        seed of the frames and the pause generators
+    RIDGEFLOW_RESET       the export's reset: aresetn (aclk, active low) or rst (clk)
+    RIDGEFLOW_DRIVER_LIB  the C driver (sw/) built as a shared library, for driver_sequence
 
 The testbench (cocotbext-axi): AxiStreamSource on s_axis_video (TUSER = start of
 frame, TLAST = end of line, random pauses), AxiStreamSink on m_axis_flow (random
-back-pressure), AxiRam on m_axi_*, AxiLiteMaster on s_axi_ctrl_*.  Expected outputs:
+back-pressure; TKEEP must be all ones), AxiRam on m_axi_*, AxiLiteMaster on s_axi_ctrl_*;
+the reset (``aresetn`` active low, or ``rst``) is held from time 0.  ``driver_sequence``
+programs the sensor with the C driver itself (ctypes; its register reads and writes
+are AXI4-Lite transfers of the AxiLiteMaster, through cocotb's bridge/resume).  Expected outputs:
 ridgeflow.golden.sensor.frame_guard.guard_frames on the exact pixel stream driven (repaired frames,
 bad flags), then ridgeflow.golden.flow.model.FlowModel per output frame (window of frames_needed),
 packed with ridgeflow.sim.harness.expected.sensor_expected_words_of_stream; an output frame whose window reaches before
@@ -49,6 +54,10 @@ MAX_H = int(os.environ.get("RIDGEFLOW_MAX_HEIGHT", str(H)))
 MEM_BYTES = int(os.environ.get("RIDGEFLOW_MEM_BYTES", str(1 << 20)))
 VBLANK = int(os.environ.get("RIDGEFLOW_VBLANK", "10"))
 SEED = int(os.environ.get("RIDGEFLOW_SEED", "1"))
+RESET = os.environ.get("RIDGEFLOW_RESET", "aresetn")
+CLOCK_PORT, RESET_PORT = {"rst": ("clk", "rst"), "aresetn": ("aclk", "aresetn")}[RESET]
+RESET_ACTIVE = int(RESET == "rst")      # the reset port's active level
+FLOW_BYTES = 5                          # m_axis_flow: 40-bit TDATA, 5 TKEEP bits
 N = CFG.frames_needed
 # The export's obstacle pipeline: the default camera at the maxima (= the driven size).
 CAMERA = default_camera(MAX_W, MAX_H)
@@ -167,15 +176,19 @@ class Bench:
     def __init__(self, dut, in_pause=0.3, out_pause=0.3, seed=SEED):
         self.dut, self.log = dut, logging.getLogger("cocotb.sensor_tb")
         self.log.setLevel(logging.INFO)
-        dut.rst.value = Immediate(1)       # in reset from time 0 (no X into the models)
+        self.clk, self.rst = getattr(dut, CLOCK_PORT), getattr(dut, RESET_PORT)
+        self.rst.value = Immediate(RESET_ACTIVE)   # in reset from time 0 (no X into the models)
+        clk, rst, level = self.clk, self.rst, {"reset_active_level": bool(RESET_ACTIVE)}
         self.source = AxiStreamSource(AxiStreamBus.from_prefix(dut, "s_axis_video"),
-                                      dut.clk, dut.rst)
-        self.sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_flow"),
-                                  dut.clk, dut.rst, byte_lanes=1)
-        self.mask_sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_mask"),
-                                       dut.clk, dut.rst, byte_lanes=1)
-        self.ram = AxiRam(AxiBus.from_prefix(dut, "m_axi"), dut.clk, dut.rst, size=MEM_BYTES)
-        self.ctrl = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axi_ctrl"), dut.clk, dut.rst)
+                                      clk, rst, **level)
+        # With TKEEP the sinks count byte lanes: 5 for a flow word, 1 for a mask word.
+        self.sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_flow"), clk, rst,
+                                  **level)
+        self.mask_sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_mask"), clk, rst,
+                                       **level)
+        assert self.sink.byte_lanes == FLOW_BYTES and self.mask_sink.byte_lanes == 1
+        self.ram = AxiRam(AxiBus.from_prefix(dut, "m_axi"), clk, rst, size=MEM_BYTES, **level)
+        self.ctrl = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axi_ctrl"), clk, rst, **level)
         for obj in (self.source, self.sink, self.mask_sink, self.ram.write_if, self.ram.read_if,
                     self.ctrl.write_if, self.ctrl.read_if):
             obj.log.setLevel(logging.WARNING)        # no line per frame / transfer
@@ -188,13 +201,13 @@ class Bench:
         self.mask_frames = []
         self.out_rows = 0          # rows of the frame being received
         self.pixels_sent = 0
-        cocotb.start_soon(Clock(dut.clk, CLK_NS, unit="ns").start())
+        cocotb.start_soon(Clock(self.clk, CLK_NS, unit="ns").start())
 
     async def reset(self):
-        self.dut.rst.value = 1
-        await ClockCycles(self.dut.clk, 10)
-        self.dut.rst.value = 0
-        await ClockCycles(self.dut.clk, 5)
+        self.rst.value = RESET_ACTIVE
+        await ClockCycles(self.clk, 10)
+        self.rst.value = 1 - RESET_ACTIVE
+        await ClockCycles(self.clk, 5)
 
     # registers
     async def read(self, name):
@@ -251,7 +264,7 @@ class Bench:
                                f"sending camera frame {k}")
             self.pixels_sent += n
             if vblank:
-                await ClockCycles(self.dut.clk, vblank * W)
+                await ClockCycles(self.clk, vblank * W)
         return pixels
 
     async def receive(self, n_frames, masks=False):
@@ -260,16 +273,23 @@ class Bench:
         sink, out = (self.mask_sink, self.mask_frames) if masks else (self.sink, self.out_frames)
         while len(out) < n_frames:
             rows = []
+            lanes = sink.byte_lanes
             for y in range(H):
                 line = await sink.recv()
                 k = len(out)
-                assert len(line.tdata) == W, \
-                    f"output frame {k} row {y}: {len(line.tdata)} words up to TLAST, expected {W}"
-                tuser = line.tuser if isinstance(line.tuser, list) else [line.tuser] * W
-                sof = [i for i, u in enumerate(tuser) if u]
+                # The sink keeps only the bytes with TKEEP = 1: a word with a clear TKEEP
+                # bit would be short here.
+                assert len(line.tdata) == W * lanes, \
+                    f"output frame {k} row {y}: {len(line.tdata)} bytes (TKEEP = 1) up to " \
+                    f"TLAST, expected {W} words of {lanes}"
+                n = len(line.tdata)
+                tuser = line.tuser if isinstance(line.tuser, list) else [line.tuser] * n
+                sof = [i for i, u in enumerate(tuser[::lanes]) if u]
                 assert sof == ([0] if y == 0 else []), \
                     f"output frame {k} row {y}: TUSER at columns {sof}"
-                rows.append(line.tdata)
+                lane_bytes = np.frombuffer(bytes(line.tdata), np.uint8).reshape(W, lanes)
+                rows.append(sum(lane_bytes[:, i].astype(np.uint64) << np.uint64(8 * i)
+                                for i in range(lanes)))
                 if not masks:
                     self.out_rows = y + 1
             out.append(np.array(rows, np.uint64))
@@ -289,7 +309,7 @@ class Bench:
         await self.bounded(rx_mask, timeout_cycles or (20 * (H + VBLANK) * W + 2000),
                            f"receiving {n_out} mask frames")
         # Nothing more comes out.
-        await ClockCycles(self.dut.clk, 4 * W)
+        await ClockCycles(self.clk, 4 * W)
         assert self.sink.empty(), "output words beyond the expected frames"
         assert self.mask_sink.empty(), "mask words beyond the expected frames"
         return pixels
@@ -446,7 +466,7 @@ async def disabled_input_dropped(dut):
     cycles = (get_sim_time("ns") - t0) / CLK_NS
     # One pixel per clock without pauses: never back-pressured (plus a few clocks).
     assert cycles <= 2 * W * H + 8, f"{cycles} cycles for {2 * W * H} dropped pixels"
-    await ClockCycles(dut.clk, 20 * W)
+    await ClockCycles(bench.clk, 20 * W)
     assert bench.sink.empty() and not bench.out_frames, "output while disabled"
     for name in ("frames_in", "frames_flow", "frames_bad", "status"):
         assert await bench.read(name) == 0, name
@@ -461,7 +481,7 @@ async def disabled_input_dropped(dut):
     # Disabled again after the run: one more frame goes nowhere.
     await bench.write("control", 0)
     await bench.send_frames(clean_frames(1, seed=SEED + 200), vblank=0)
-    await ClockCycles(dut.clk, 20 * W)
+    await ClockCycles(bench.clk, 20 * W)
     assert bench.sink.empty(), "output while disabled"
     await bench.check_registers(len(exp), 0, 0)
 
@@ -487,3 +507,123 @@ async def store_status_clear(dut):
     after = await bench.read("status")
     assert after == 0, (f"status {after:#04x} "
                         f"{[n for n in STATUS_BITS if after & BIT[n]]} after writing 1s")
+
+
+# -- the C driver --------------------------------------------------------------------
+
+class Driver:
+    """The C driver of sw/ (a shared library) on the bench's AxiLiteMaster: every
+    register access the driver makes is one AXI4-Lite transfer, in the driver's order
+    (recorded in ``accesses``).  Each driver call runs in a cocotb bridge thread."""
+
+    def __init__(self, bench, path):
+        import ctypes
+        from cocotb.task import bridge, resume
+        self.ct, self.bench, self.accesses = ctypes, bench, []
+        self.lib = lib = ctypes.CDLL(path)
+        u32, ptr = ctypes.c_uint32, ctypes.c_void_p
+        read_fn = ctypes.CFUNCTYPE(u32, ptr, u32)
+        write_fn = ctypes.CFUNCTYPE(None, ptr, u32, u32)
+
+        class Dev(ctypes.Structure):
+            _fields_ = [("read32", read_fn), ("write32", write_fn), ("ctx", ptr),
+                        ("max_width", u32), ("max_height", u32)]
+
+        class Counters(ctypes.Structure):
+            _fields_ = [(n, u32) for n in ("frames_in", "frames_flow", "frames_bad",
+                                           "frames_mask")]
+
+        class Ego(ctypes.Structure):
+            _fields_ = [("rho", ctypes.c_int32), ("k", ctypes.c_int32)]
+
+        self.Counters, self.Ego = Counters, Ego
+        for name, res in (("ridgeflow_init", ctypes.c_int), ("ridgeflow_set_frame_size",
+                                                             ctypes.c_int),
+                          ("ridgeflow_status", u32), ("ridgeflow_start", None),
+                          ("ridgeflow_stop", None), ("ridgeflow_clear_status", None),
+                          ("ridgeflow_read_counters", None), ("ridgeflow_read_ego_motion", None)):
+            getattr(lib, name).restype = res
+
+        @resume
+        async def bus_read(offset):
+            resp = await bench.ctrl.read(offset, 4)
+            assert resp.resp == AxiResp.OKAY, f"driver read {offset:#x}: {resp.resp!r}"
+            value = int.from_bytes(resp.data, "little")
+            self.accesses.append(("read", offset, value))
+            return value
+
+        @resume
+        async def bus_write(offset, value):
+            resp = await bench.ctrl.write(offset, int(value).to_bytes(4, "little"))
+            assert resp.resp == AxiResp.OKAY, f"driver write {offset:#x}: {resp.resp!r}"
+            self.accesses.append(("write", offset, int(value)))
+
+        # Kept referenced: the C side holds the function pointers.
+        self._read = read_fn(lambda ctx, offset: bus_read(offset))
+        self._write = write_fn(lambda ctx, offset, value: bus_write(offset, value))
+        self.dev = Dev()
+        lib.ridgeflow_bind(ctypes.byref(self.dev), self._read, self._write, None)
+        self._call = bridge(lambda fn, *args: fn(ctypes.byref(self.dev), *args))
+
+    async def __call__(self, name, *args):
+        return await self._call(getattr(self.lib, f"ridgeflow_{name}"), *args)
+
+    async def counters(self):
+        c = self.Counters()
+        await self("read_counters", self.ct.byref(c))
+        return {n: getattr(c, n) for n, _ in c._fields_}
+
+    async def ego_motion(self):
+        e = self.Ego()
+        await self("read_ego_motion", self.ct.byref(e))
+        return e.rho, e.k
+
+
+@cocotb.test(**TIMEOUT)
+async def driver_sequence(dut):
+    """The C driver programs the sensor (init: id, maxima, stop, clear; frame size;
+    start), mask window + 1 clean frames under random pauses and back-pressure, then
+    the driver reads the status, the counters and the ego-motion and clears the sticky
+    flags: flow and masks bit-exact, the counters and the ego-motion as the golden
+    models say."""
+    from ridgeflow.golden.fixedpoint import saturate
+    bench = Bench(dut)
+    await bench.reset()
+    drv = Driver(bench, os.environ["RIDGEFLOW_DRIVER_LIB"])
+    assert await drv("init") == 0
+    assert (drv.dev.max_width, drv.dev.max_height) == (MAX_W, MAX_H)
+    st = REG["status"]
+    assert [a[:2] for a in drv.accesses] == [("read", REG["id"]), ("read", REG["max_size"]),
+                                             ("write", REG["control"]), ("read", st),
+                                             ("write", st)], drv.accesses
+    assert await bench.read("control") == 0                 # init stops the sensor
+    assert await drv("set_frame_size", MAX_W + 1, H) == -2  # beyond the maxima: refused
+    assert await drv("set_frame_size", W, H) == 0
+    assert drv.accesses[-1] == ("write", REG["frame_size"], W | H << 16)
+    await drv("start")
+    assert drv.accesses[-1] == ("write", REG["control"], 1)
+
+    frames = clean_frames(MASK_WINDOW + 1)
+    flat = await bench.run(frames)
+    exp, bad = expected(flat)
+    assert not any(bad)
+    valid = check_frames(bench.log, bench.out_frames, exp)
+    assert all(v > 0 for v in valid[N - 1:]), valid
+    masks = expected_masks(flat)
+    assert check_masks(bench.mask_frames, masks) == 2
+    assert any(m[1].any() for m in masks)
+
+    status = await drv("status")
+    assert status & (FATAL_BITS | GUARD_BITS) == 0, f"status {status:#x}"
+    n = len(exp)
+    assert await drv.counters() == {"frames_in": n, "frames_flow": n, "frames_bad": 0,
+                                    "frames_mask": n}
+    last = sensor_expected_words_of_stream(flat, W, H, CFG, CAMERA)[0][-1]
+    want = (last["rho"] or 0, 0 if last["speed_k"] is None else int(saturate(last["speed_k"], 32)))
+    assert last["rho"] is not None, "no ego-motion estimate to compare"
+    assert await drv.ego_motion() == want
+    # Clearing the sticky flags the driver read (none, or store_underrun at most here).
+    await drv("clear_status", status)
+    assert await drv("status") == 0
+    await drv("stop")
+    bench.log.info("driver: %d register accesses, ego-motion %s", len(drv.accesses), want)

@@ -6,6 +6,12 @@ parameters and the sources the Verilog comes from), compiled with cocotb's Icaru
 runner, and each cocotb test of ``tests/sim/cocotb/sensor_tb.py`` runs in its own
 simulator process (so pytest-xdist spreads them over the cores).  A pytest item
 fails when its cocotb test fails (read from the results XML).
+
+The export is the drop-in IP's top: ``aclk`` / ``aresetn`` (active low) and TKEEP on the
+output streams (the Verilator harness runs the ``clk`` / ``rst`` export).  The
+``driver_sequence`` case runs the C driver of ``sw/`` itself, built with
+``gcc -Wall -Wextra -Werror`` against the header PeakRDL generates from the register
+map's SystemRDL source.
 """
 
 from __future__ import annotations
@@ -41,9 +47,10 @@ TIMESCALE = ("1ns", "1ps")
 # once at time 0) makes no event, so combinational outputs that never change stay X
 # (m_axi_wvalid was X from time 0 on).  Amaranth's Verilog is Verilog-2005 anyway.
 BUILD_ARGS = ["-g2005"]
+RESET = "aresetn"
 
 CASES = ["clean_stream", "short_line", "long_line", "missing_sof", "early_end",
-         "disabled_input_dropped", "store_status_clear"]
+         "disabled_input_dropped", "store_status_clear", "driver_sequence"]
 
 needs_iverilog = pytest.mark.skipif(
     shutil.which("iverilog") is None or shutil.which("vvp") is None,
@@ -54,12 +61,13 @@ def _key():
     """Cache key: parameters, tool versions and every source the Verilog comes from."""
     import amaranth
     h = hashlib.sha256()
-    h.update(repr((CONFIG, MAX_WIDTH, MAX_HEIGHT, DATA_WIDTH, TIMESCALE, BUILD_ARGS,
+    h.update(repr((CONFIG, MAX_WIDTH, MAX_HEIGHT, DATA_WIDTH, TIMESCALE, BUILD_ARGS, RESET,
                    amaranth.__version__)).encode())
     h.update(subprocess.run(["iverilog", "-V"], capture_output=True, text=True).stdout
              .splitlines()[0].encode())
     from ridgeflow.sim.harness.sensor_run import _export_sources
-    for p in _export_sources():
+    from ridgeflow.hdl.sensor.register_map import RDL_PATH
+    for p in [*_export_sources(), RDL_PATH]:
         h.update(p.relative_to(ROOT).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
@@ -87,7 +95,7 @@ def sensor_build():
             if not done.exists():
                 shutil.rmtree(bdir, ignore_errors=True)
                 export_sensor(TOP, bdir, CONFIG, MAX_WIDTH, MAX_HEIGHT, store="external",
-                              data_width=DATA_WIDTH)
+                              data_width=DATA_WIDTH, reset=RESET)
             runner.build(sources=[verilog], hdl_toplevel=TOP, build_dir=bdir,
                          build_args=BUILD_ARGS, timescale=TIMESCALE,
                          always=not done.exists())
@@ -101,6 +109,25 @@ def sensor_build():
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
     return runner, bdir
+
+
+def _driver_library(out_dir):
+    """The C driver (sw/ridgeflow_driver.c) as a shared library, against the generated
+    header; None (the case is skipped) without PeakRDL-cheader or gcc."""
+    if shutil.which("gcc") is None:
+        return None
+    from ridgeflow.sim.errors import InputError
+    from ridgeflow.sim.toolchain.register_docs import write_register_header
+    try:
+        header = write_register_header(out_dir / "ridgeflow_regs.h", MAX_WIDTH, MAX_HEIGHT)
+    except InputError:              # PeakRDL-cheader (the ip extra) is not installed
+        return None
+    lib = out_dir / "libridgeflow_driver.so"
+    subprocess.run(["gcc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
+                    "-I", str(header.parent), "-I", str(ROOT / "sw"),
+                    str(ROOT / "sw" / "ridgeflow_driver.c"), "-o", str(lib)],
+                   check=True, capture_output=True, text=True)
+    return lib
 
 
 @contextlib.contextmanager
@@ -130,13 +157,20 @@ def _results(xml_path):
 def test_cocotb_sensor(sensor_build, case, tmp_path):
     runner, bdir = sensor_build
     results = tmp_path / "results.xml"
+    driver = None
+    if case == "driver_sequence":
+        driver = _driver_library(tmp_path)
+        if driver is None:
+            pytest.skip("the C driver needs gcc and peakrdl-cheader (pip install -e \".[ip]\")")
     env = {
         "RIDGEFLOW_CONFIG": CONFIG,
         "RIDGEFLOW_WIDTH": str(WIDTH), "RIDGEFLOW_HEIGHT": str(HEIGHT),
         "RIDGEFLOW_MAX_WIDTH": str(MAX_WIDTH), "RIDGEFLOW_MAX_HEIGHT": str(MAX_HEIGHT),
         "RIDGEFLOW_MEM_BYTES": str(_memory_bytes()),
-        "RIDGEFLOW_VBLANK": str(VBLANK), "RIDGEFLOW_SEED": "1",
+        "RIDGEFLOW_VBLANK": str(VBLANK), "RIDGEFLOW_SEED": "1", "RIDGEFLOW_RESET": RESET,
     }
+    if driver is not None:
+        env["RIDGEFLOW_DRIVER_LIB"] = str(driver)
     log = tmp_path / "sim.log"
     t0, cpu0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     with _on_path(TB_DIR):
