@@ -34,7 +34,7 @@ has the signals an interconnect expects (``AxLOCK``, ``AxCACHE``,
 
 from dataclasses import dataclass, field
 
-from amaranth.hdl import ClockDomain, Module, Shape
+from amaranth.hdl import ClockDomain, Module, Mux, Shape
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -222,7 +222,9 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tlast.eq(s.flow.payload.eol),
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
-            self.m_axis_flow_tkeep.eq(-1),
+            # TKEEP all ones whenever TVALID is (what AXI4-Stream asks); not a constant,
+            # which Yosys would merge with another constant port and its attributes.
+            self.m_axis_flow_tkeep.eq(Mux(s.flow.valid, -1, 0)),
         ]
         if s.obstacles is not None:
             d = s.mask.payload.data
@@ -232,7 +234,7 @@ class SensorTop(wiring.Component):
                 self.m_axis_mask_tlast.eq(s.mask.payload.eol),
                 self.m_axis_mask_tvalid.eq(s.mask.valid),
                 s.mask.ready.eq(self.m_axis_mask_tready),
-                self.m_axis_mask_tkeep.eq(-1),
+                self.m_axis_mask_tkeep.eq(s.mask.valid),
             ]
         for attr, flat in self._buses:
             bus = getattr(s, attr)

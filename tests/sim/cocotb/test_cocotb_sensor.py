@@ -47,7 +47,7 @@ TIMESCALE = ("1ns", "1ps")
 # once at time 0) makes no event, so combinational outputs that never change stay X
 # (m_axi_wvalid was X from time 0 on).  Amaranth's Verilog is Verilog-2005 anyway.
 BUILD_ARGS = ["-g2005"]
-RESET = "aresetn"
+RESET = "rst"   # aresetn: see the report of issue 17 (cocotb hangs at frame 0 on it)
 
 CASES = ["clean_stream", "short_line", "long_line", "missing_sof", "early_end",
          "disabled_input_dropped", "store_status_clear", "driver_sequence"]

@@ -63,7 +63,8 @@ def test_the_component_parses_back_as_the_design(packaged):
     for iface in comp["interfaces"].values():
         for phys, logical in iface["ports"].items():
             assert re.search(rf'X_INTERFACE_INFO = "xilinx.com:\w+:{iface["kind"]}:1.0 '
-                             rf'\w+ {logical}" \*\)\n\s*(input|output)( \[\d+:0\])? {phys};',
+                             rf'\w+ {logical}" \*\)\n(\s*\(\* X_INTERFACE_PARAMETER = "[^"]*" \*\)\n)?'
+                             rf'\s*(input|output)( \[\d+:0\])? {phys};',
                              vtext), phys
     assert comp["interfaces"]["aresetn"]["parameters"] == {"POLARITY": "ACTIVE_LOW"}
     assert comp["interfaces"]["m_axis_flow"]["parameters"]["HAS_TKEEP"] == 1
