@@ -131,7 +131,7 @@ def _export_sources() -> list[Path]:
     from ridgeflow.sim.toolchain import export_sensor
     files = []
     for pkg in (ridgeflow.hdl, ridgeflow.golden):
-        files += sorted(Path(pkg.__file__).resolve().parent.rglob("*.py"))
+        files += sorted(f for f in Path(pkg.__file__).resolve().parent.rglob("*") if f.suffix in (".py", ".rdl"))
     return files + [Path(export_sensor.__file__).resolve()]
 
 

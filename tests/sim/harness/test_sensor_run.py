@@ -130,3 +130,12 @@ def test_mask_stream_is_detected_from_the_ports():
     with pytest.raises(ValueError, match="module top has no output port m_axis_flow_tdata"):
         SENSOR_HARNESS.check_ports({k: v for k, v in ports.items()
                                     if k != "m_axis_flow_tdata"}, "top")
+
+
+def test_the_export_cache_key_covers_the_register_map():
+    """The hardware reads registers.rdl at elaboration: an edit there must re-export."""
+    from ridgeflow.hdl.sensor.register_map import RDL_PATH
+    from ridgeflow.sim.harness.sensor_run import _export_sources
+    sources = _export_sources()
+    assert RDL_PATH in sources
+    assert all(p.suffix in (".py", ".rdl") for p in sources)
