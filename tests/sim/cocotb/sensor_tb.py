@@ -34,7 +34,6 @@ import warnings
 import cocotb
 import numpy as np
 from cocotb.clock import Clock
-from cocotb.handle import Immediate
 from cocotb.triggers import ClockCycles, SimTimeoutError, with_timeout
 from cocotb.utils import get_sim_time
 from cocotbext.axi import (AxiBus, AxiLiteBus, AxiLiteMaster, AxiRam, AxiResp,
@@ -177,7 +176,14 @@ class Bench:
         self.dut, self.log = dut, logging.getLogger("cocotb.sensor_tb")
         self.log.setLevel(logging.INFO)
         self.clk, self.rst = getattr(dut, CLOCK_PORT), getattr(dut, RESET_PORT)
-        self.rst.value = Immediate(RESET_ACTIVE)   # in reset from time 0 (no X into the models)
+        # In reset from the first clock edge on: a scheduled write (applied in time 0's
+        # ReadWrite phase), never an Immediate one.  Icarus 11 loses a vpi_put_value made
+        # at time 0 before its own initialisation (iverilog issues #1041, #1111), and
+        # with it the continuous assignment that reads the port: `assign rst =
+        # ~aresetn;` stayed Z for the whole run, so the sensor never left (or entered)
+        # reset consistently and held s_axis_video_tready at 0 from frame 0 on, while
+        # the register file still answered.  (The rst export has no such assignment.)
+        self.rst.value = RESET_ACTIVE
         clk, rst, level = self.clk, self.rst, {"reset_active_level": bool(RESET_ACTIVE)}
         self.source = AxiStreamSource(AxiStreamBus.from_prefix(dut, "s_axis_video"),
                                       clk, rst, **level)
@@ -349,6 +355,16 @@ ROW = 3               # its damaged row (before the output frame starts streamin
 
 def clean_frames(n, seed=SEED):
     return [frame_lines(f) for f in moving_frames(n, seed)]
+
+
+def scene_frames(n, scene="straight"):
+    """``n`` frames of a ready-made ground-vehicle scene
+    (:mod:`ridgeflow.golden.obstacle.scene`) at W x H, seen by the export's camera:
+    unlike the translating texture, its ground-plane flow gives the obstacle pipeline
+    an ego-motion estimate once the flow window is whole."""
+    from ridgeflow.golden.obstacle.scene import render_image, scene_params
+    params = scene_params(scene, width=W, height=H, frames=n)
+    return [frame_lines(np.asarray(render_image(params, t), np.uint8)) for t in range(n)]
 
 
 def damaged(kind, n):
@@ -582,10 +598,10 @@ class Driver:
 @cocotb.test(**TIMEOUT)
 async def driver_sequence(dut):
     """The C driver programs the sensor (init: id, maxima, stop, clear; frame size;
-    start), mask window + 1 clean frames under random pauses and back-pressure, then
-    the driver reads the status, the counters and the ego-motion and clears the sticky
-    flags: flow and masks bit-exact, the counters and the ego-motion as the golden
-    models say."""
+    start), mask window + 1 frames of the ``straight`` ground-vehicle scene under
+    random pauses and back-pressure, then the driver reads the status, the counters
+    and the ego-motion and clears the sticky flags: flow and masks bit-exact, the
+    counters and the ego-motion registers as the golden models say."""
     from ridgeflow.golden.fixedpoint import saturate
     bench = Bench(dut)
     await bench.reset()
@@ -603,7 +619,7 @@ async def driver_sequence(dut):
     await drv("start")
     assert drv.accesses[-1] == ("write", REG["control"], 1)
 
-    frames = clean_frames(MASK_WINDOW + 1)
+    frames = scene_frames(MASK_WINDOW + 1)
     flat = await bench.run(frames)
     exp, bad = expected(flat)
     assert not any(bad)
@@ -619,8 +635,9 @@ async def driver_sequence(dut):
     assert await drv.counters() == {"frames_in": n, "frames_flow": n, "frames_bad": 0,
                                     "frames_mask": n}
     last = sensor_expected_words_of_stream(flat, W, H, CFG, CAMERA)[0][-1]
-    want = (last["rho"] or 0, 0 if last["speed_k"] is None else int(saturate(last["speed_k"], 32)))
-    assert last["rho"] is not None, "no ego-motion estimate to compare"
+    assert last["rho"] is not None and last["speed_k"] is not None, \
+        "no ego-motion estimate to compare"
+    want = (last["rho"], int(saturate(last["speed_k"], 32)))
     assert await drv.ego_motion() == want
     # Clearing the sticky flags the driver read (none, or store_underrun at most here).
     await drv("clear_status", status)

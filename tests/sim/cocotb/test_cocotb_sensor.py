@@ -47,7 +47,7 @@ TIMESCALE = ("1ns", "1ps")
 # once at time 0) makes no event, so combinational outputs that never change stay X
 # (m_axi_wvalid was X from time 0 on).  Amaranth's Verilog is Verilog-2005 anyway.
 BUILD_ARGS = ["-g2005"]
-RESET = "rst"   # aresetn: see the report of issue 17 (cocotb hangs at frame 0 on it)
+RESET = "aresetn"
 
 CASES = ["clean_stream", "short_line", "long_line", "missing_sof", "early_end",
          "disabled_input_dropped", "store_status_clear", "driver_sequence"]
@@ -66,8 +66,7 @@ def _key():
     h.update(subprocess.run(["iverilog", "-V"], capture_output=True, text=True).stdout
              .splitlines()[0].encode())
     from ridgeflow.sim.harness.sensor_run import _export_sources
-    from ridgeflow.hdl.sensor.register_map import RDL_PATH
-    for p in [*_export_sources(), RDL_PATH]:
+    for p in _export_sources():                 # with hdl/sensor/registers.rdl
         h.update(p.relative_to(ROOT).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
