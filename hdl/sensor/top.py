@@ -20,21 +20,27 @@ size, ``None`` none).
 
 Clock and reset: ``clk`` and ``rst`` (active high, synchronous), or with
 ``reset="aresetn"`` ``aclk`` and ``aresetn`` (active low, synchronous: what
-AXI IP expects).  Every port carries Vivado's interface attributes
-(``X_INTERFACE_INFO``, and ``X_INTERFACE_PARAMETER`` on one port of each
-interface: the stream widths and flags, the AXI protocol and widths, the
-clock's associated interfaces and reset, the reset's polarity), so a block
-design infers the interfaces of :meth:`SensorTop.interfaces` (the same
-description ``ridgeflow package`` writes as IP-XACT bus interfaces).  The
-output streams have ``TKEEP`` (all ones: every byte of every transfer is
-data) for a VDMA's or an AXI4-Stream interconnect's input; the AXI4 master
-has the signals an interconnect expects (``AxLOCK``, ``AxCACHE``,
-``AxPROT``, ``AxQOS``; see :mod:`ridgeflow.hdl.memory.axi4`).
+AXI IP expects).  Every port of the exported Verilog carries Vivado's
+interface attributes (:meth:`SensorTop.port_attributes`: ``X_INTERFACE_INFO``,
+and ``X_INTERFACE_PARAMETER`` on one port of each interface: the stream widths
+and flags, the AXI protocol and widths, the clock's associated interfaces and
+reset, the reset's polarity), so a block design infers the interfaces of
+:meth:`SensorTop.interfaces` (the same description ``ridgeflow package`` writes
+as IP-XACT bus interfaces).  The exporter
+(:func:`ridgeflow.sim.toolchain.export_sensor.sensor_verilog`) writes them on
+the port declarations: as Amaranth signal attributes they would not survive,
+because Amaranth's backend gives every signal that carries the same value one
+merged set of attributes (``m_axi_awlock`` and ``m_axi_arlock`` are both
+constant 0; one of them would carry the other's ``X_INTERFACE_INFO``).  The
+output streams have ``TKEEP`` (all ones: every byte of every transfer is data)
+for a VDMA's or an AXI4-Stream interconnect's input; the AXI4 master has the
+signals an interconnect expects (``AxLOCK``, ``AxCACHE``, ``AxPROT``,
+``AxQOS``; see :mod:`ridgeflow.hdl.memory.axi4`).
 """
 
 from dataclasses import dataclass, field
 
-from amaranth.hdl import ClockDomain, Module, Mux, Shape
+from amaranth.hdl import ClockDomain, Module, Shape
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -143,15 +149,21 @@ class SensorTop(wiring.Component):
                     members[port] = d(shape)
                 self._buses.append((attr, flat))
         super().__init__(members)
-        for bus in self.interfaces():
-            for i, port in enumerate(bus.ports):
-                attrs = getattr(self, port).attrs
-                attrs["X_INTERFACE_INFO"] = bus.info(port)
-                if i == 0 and bus.parameters:
-                    attrs["X_INTERFACE_PARAMETER"] = bus.parameter()
 
     def port_list(self):
         return [getattr(self, n) for n in self.signature.members]
+
+    def port_attributes(self) -> dict[str, dict[str, str]]:
+        """Vivado's attributes of every port, ``{port: {name: value}}``:
+        ``X_INTERFACE_INFO`` (:meth:`BusInterface.info`) and, on the first port of
+        an interface with parameters, ``X_INTERFACE_PARAMETER``."""
+        out = {}
+        for bus in self.interfaces():
+            for i, port in enumerate(bus.ports):
+                out[port] = {"X_INTERFACE_INFO": bus.info(port)}
+                if i == 0 and bus.parameters:
+                    out[port]["X_INTERFACE_PARAMETER"] = bus.parameter()
+        return out
 
     def interfaces(self) -> list[BusInterface]:
         """The interfaces of the ports (every port belongs to one), in port order."""
@@ -222,9 +234,7 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tlast.eq(s.flow.payload.eol),
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
-            # TKEEP all ones whenever TVALID is (what AXI4-Stream asks); not a constant,
-            # which Yosys would merge with another constant port and its attributes.
-            self.m_axis_flow_tkeep.eq(Mux(s.flow.valid, -1, 0)),
+            self.m_axis_flow_tkeep.eq(-1),
         ]
         if s.obstacles is not None:
             d = s.mask.payload.data
@@ -234,7 +244,7 @@ class SensorTop(wiring.Component):
                 self.m_axis_mask_tlast.eq(s.mask.payload.eol),
                 self.m_axis_mask_tvalid.eq(s.mask.valid),
                 s.mask.ready.eq(self.m_axis_mask_tready),
-                self.m_axis_mask_tkeep.eq(s.mask.valid),
+                self.m_axis_mask_tkeep.eq(-1),
             ]
         for attr, flat in self._buses:
             bus = getattr(s, attr)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from amaranth.back import verilog
 
-__all__ = ["sensor_verilog", "export_sensor"]
+__all__ = ["sensor_verilog", "export_sensor", "with_port_attributes"]
 
 
 def sensor_verilog(name, config, max_width, max_height, store="external", data_width=256,
@@ -24,7 +25,8 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
     if top is None:
         top = SensorTop(config, max_width, max_height, store, data_width, camera, reset=reset)
     obstacles = top.sensor.obstacles
-    text = verilog.convert(top, name=name, ports=top.port_list(), emit_src=False)
+    text = with_port_attributes(verilog.convert(top, name=name, ports=top.port_list(),
+                                                emit_src=False), name, top.port_attributes())
     regs = "\n".join(
         f"//   {r.addr:#04x} {r.name:12s} {r.access:5s} "
         + " ".join(f"{f.name}[{f.lsb + f.width - 1}:{f.lsb}]" if f.width > 1
@@ -54,6 +56,30 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
               f"registers.rdl):\n{regs}\n"
               f"// Target family: {family}.\n// ridgeflow-meta: {json.dumps(meta)}\n")
     return header + text
+
+
+def with_port_attributes(text, module, attributes) -> str:
+    """``text`` with ``(* name = "value" *)`` lines before the port declarations of
+    ``module``; ``attributes``: ``{port: {name: value}}`` (every port named must be
+    declared there, or RuntimeError)."""
+    start = text.index(f"module {module}(")
+    end = text.index("endmodule", start)
+    done = set()
+
+    def add(m):
+        port = m.group(2)
+        if port not in attributes:
+            return m.group(0)
+        done.add(port)
+        return "".join(f'{m.group(1)}(* {k} = "{v}" *)\n'
+                       for k, v in attributes[port].items()) + m.group(0)
+
+    body = re.sub(r"^( *)(?:input|output)(?: \[\d+:0\])? (\w+);$", add, text[start:end],
+                  flags=re.M)
+    if set(attributes) - done:
+        raise RuntimeError(f"module {module} declares no port "
+                           f"{', '.join(sorted(set(attributes) - done))}")
+    return text[:start] + body + text[end:]
 
 
 def export_sensor(name, out_dir, config, max_width, max_height, store="external",

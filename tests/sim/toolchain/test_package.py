@@ -66,6 +66,10 @@ def test_the_component_parses_back_as_the_design(packaged):
                              rf'\w+ {logical}" \*\)\n(\s*\(\* X_INTERFACE_PARAMETER = "[^"]*" \*\)\n)?'
                              rf'\s*(input|output)( \[\d+:0\])? {phys};',
                              vtext), phys
+    # Only there: one X_INTERFACE_INFO per port, none on the submodules' ports.
+    assert vtext.count("X_INTERFACE_INFO") == len(comp["ports"])
+    assert vtext.count("X_INTERFACE_PARAMETER") == sum(bool(i["parameters"])
+                                                       for i in comp["interfaces"].values())
     assert comp["interfaces"]["aresetn"]["parameters"] == {"POLARITY": "ACTIVE_LOW"}
     assert comp["interfaces"]["m_axis_flow"]["parameters"]["HAS_TKEEP"] == 1
     # Registers and fields: as the SystemRDL source says.
