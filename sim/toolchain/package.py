@@ -72,7 +72,9 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
             camera="default", reset="aresetn", name="ridgeflow_sensor", vectors=None,
             progress=print) -> dict:
     """Write the IP directory (see the module docstring); return a summary:
-    ``{"files": [paths], "ports", "interfaces", "registers", "parameters"}``.
+    ``{"files": [paths], "ports", "interfaces", "registers", "parameters",
+    "memory_bytes"}`` (``memory_bytes``: the region the frame stores address on
+    ``m_axi``, from 0).
 
     ``vectors``: the golden stream of the test bench
     (:func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors` at
@@ -110,11 +112,12 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
             sw_files.append((f"sw/{f}", "cSource", f.endswith(".h")))
     files.append(write_register_html(out / "doc" / "registers", max_width, max_height))
 
+    # The memory region the frame stores address on m_axi (from 0).
+    mem = sensor_stores(top.sensor.config, max_width, max_height, data_width,
+                        obstacles=obstacles, elaborate=False).memory_bytes
     tb_files, vec_files = [], []
     if vectors is not None:
         regs = top.sensor.registers
-        mem = sensor_stores(top.sensor.config, max_width, max_height, data_width,
-                            obstacles=obstacles, elaborate=False).memory_bytes
         tb = out / "tb"
         vec_files = write_hex_vectors(vectors, tb)
         tb_path = tb / f"{TB_NAME}.v"
@@ -152,6 +155,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     progress(f"package: component.xml parsed back: {len(top.signature.members)} ports, "
              f"{len(top.interfaces())} interfaces, {len(top.sensor.registers)} registers "
              f"match the design")
+    progress(f"package: the frame stores address {mem:,} bytes on m_axi, from 0")
     return {"files": files, "ports": len(top.signature.members),
             "interfaces": len(top.interfaces()), "registers": len(top.sensor.registers),
-            "parameters": parameters}
+            "parameters": parameters, "memory_bytes": mem}
