@@ -13,7 +13,7 @@ ports, interfaces and registers against the design.  See
 :mod:`ridgeflow.sim.toolchain.package` and docs/ip.md.
 
 The bench simulates every pixel: keep it to small cores (``--width 32 --height 24``
-runs in about a minute in Icarus); ``--tb-frames 0`` writes no bench and no ``sim``
+takes a minute or two in Icarus); ``--tb-frames 0`` writes no bench and no ``sim``
 target (what a 640x480 core for a real system wants).
 """
 

@@ -8,7 +8,8 @@ with three targets, each run by Edalize behind ``fusesoc run --target T``:
 ``sim``    Icarus (``-g2005``) on :func:`testbench_verilog`'s bench with the golden
            stream of :mod:`ridgeflow.sim.harness.testbench_vectors`;
 ``synth``  Yosys ``synth_xilinx`` (Edalize's yosys tool, ``arch: xilinx``; needs a
-           ``yosys`` binary on PATH).
+           native ``yosys`` with Tcl on PATH: Edalize runs it through ``tcl``, which
+           YoWASP's Yosys lacks).
 
 The test bench programs the core over AXI4-Lite in the order the C driver does
 (``sw/ridgeflow_driver.c``: id, maxima, stop, clear the sticky flags, frame size,

@@ -15,7 +15,8 @@ the geometry in the environment:
 The testbench (cocotbext-axi): AxiStreamSource on s_axis_video (TUSER = start of
 frame, TLAST = end of line, random pauses), AxiStreamSink on m_axis_flow (random
 back-pressure; TKEEP must be all ones), AxiRam on m_axi_*, AxiLiteMaster on s_axi_ctrl_*;
-the reset (``aresetn`` active low, or ``rst``) is held from time 0.  ``driver_sequence``
+the reset (``aresetn`` active low, or ``rst``) is asserted from the first clock edge
+(an ordinary write, not an Immediate one: see ``Bench``).  ``driver_sequence``
 programs the sensor with the C driver itself (ctypes; its register reads and writes
 are AXI4-Lite transfers of the AxiLiteMaster, through cocotb's bridge/resume).  Expected outputs:
 ridgeflow.golden.sensor.frame_guard.guard_frames on the exact pixel stream driven (repaired frames,
