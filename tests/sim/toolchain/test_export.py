@@ -53,3 +53,17 @@ def test_fir_compiles_with_icarus(fir_verilog):
 @pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator is not installed")
 def test_fir_lints_clean(fir_verilog):
     assert lint(fir_verilog[1], "fir_y").strip() == ""
+
+
+def test_port_attributes_go_on_the_top_modules_port_declarations():
+    from ridgeflow.sim.toolchain.export_sensor import with_port_attributes
+    text = ("module sub(a, q);\n  input a;\n  output q;\nendmodule\n"
+            "module top(a, b, q);\n  input a;\n  wire a;\n  input [3:0] b;\n"
+            "  output q;\nendmodule\n")
+    out = with_port_attributes(text, "top", {"a": {"X": "1"}, "b": {"X": "2", "Y": "3 4"}})
+    assert out == ("module sub(a, q);\n  input a;\n  output q;\nendmodule\n"
+                   "module top(a, b, q);\n  (* X = \"1\" *)\n  input a;\n  wire a;\n"
+                   "  (* X = \"2\" *)\n  (* Y = \"3 4\" *)\n  input [3:0] b;\n"
+                   "  output q;\nendmodule\n")
+    with pytest.raises(RuntimeError, match="module top declares no port c, d"):
+        with_port_attributes(text, "top", {"d": {}, "c": {}, "a": {}})
