@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_compare",
     "ridgeflow.sim.cli.cmd_build",
     "ridgeflow.sim.cli.cmd_synth",
+    "ridgeflow.sim.cli.cmd_pnr",
     "ridgeflow.sim.cli.cmd_bench",
     "ridgeflow.sim.cli.cmd_sweep",
     "ridgeflow.sim.cli.cmd_bench_opencv",
