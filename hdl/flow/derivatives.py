@@ -13,7 +13,12 @@ Structure: PixelMap (gt, centre pixel) -> VerticalWindow(5) on {pixel, gt}
 -> PixelMap (gy) -> HorizontalWindow(5) on {pixel, gy, gt} -> PixelMap (gx).
 The derivative taps come from the configuration (any odd mask up to 15).
 
-Latency: ``r`` rows + about ``2 r + 12`` clocks (r = 2: 2 rows + 16 clocks,
+Each of the three PixelMaps is pipelined in three stages (the mask's sum, its
+rounding, its clamp: :func:`derivative_sum`, :func:`derivative_clamp`), so no
+path has more than one or two carry chains (issue 15: routed at 200 MHz on
+ECP5 needs it).
+
+Latency: ``r`` rows + about ``2 r + 18`` clocks (r = 2: 2 rows + 22 clocks,
 ``ridgeflow sim --stage der``); the vertical window
 flushes its last ``r`` rows after each frame, in the vertical blanking.
 Throughput: one pixel per clock.  Memory: ``len(taps) - 1`` line buffers of
@@ -46,8 +51,28 @@ def clamp(value, limit):
 def derivative(values, cfg):
     """The derivative mask on ``values`` (shifts and adds, no multiplier), rounded and
     clamped to +-derivative_limit.  Combinational."""
-    acc = const_dot(values, cfg.derivative_taps)
+    return derivative_clamp(derivative_sum(values, cfg), cfg)
+
+
+def derivative_sum(values, cfg):
+    """The derivative mask's exact sum (shifts and adds).  Combinational."""
+    return const_dot(values, cfg.derivative_taps)
+
+
+def derivative_clamp(acc, cfg):
+    """The mask's sum rounded by ``2**derivative_shift`` and clamped.  Combinational."""
     return clamp(round_shift(acc, cfg.derivative_shift), cfg.derivative_limit)
+
+
+def _staged(key, compute, cfg, keep):
+    """Three pipeline stages of a :class:`PixelMap` that computes one derivative
+    ``key`` from the values ``compute(data)`` and passes ``keep(data)`` along: the
+    mask's sum, its rounding, its clamp (one carry chain or two per stage)."""
+    return [lambda d, *pos: {**keep(d), "acc": derivative_sum(compute(d), cfg)},
+            lambda r: {**{k: v for k, v in r.items() if k != "acc"},
+                       "rnd": round_shift(r["acc"], cfg.derivative_shift)},
+            lambda r: {**{k: v for k, v in r.items() if k != "rnd"},
+                       key: clamp(r["rnd"], cfg.derivative_limit)}]
 
 
 class Derivatives(wiring.Component):
@@ -84,20 +109,19 @@ class Derivatives(wiring.Component):
         pg = data.StructLayout({"pix": unsigned(8), "gt": signed(8)})
         pgg = data.StructLayout({"pix": unsigned(8), "gy": signed(8), "gt": signed(8)})
 
-        def temporal(d):
-            return {"pix": d[c], "gt": derivative([d[k] for k in range(K)], cfg)}
-
-        m.submodules.gt = gt = PixelMap(stored_layout(unsigned(8), K - 1), pg, temporal)
+        m.submodules.gt = gt = PixelMap(
+            stored_layout(unsigned(8), K - 1), pg,
+            _staged("gt", lambda d: [d[k] for k in range(K)], cfg, lambda d: {"pix": d[c]}))
         m.submodules.vwin = vwin = VerticalWindow(pg, K, self.max_width, self.max_height)
         m.submodules.gy = gy = PixelMap(
             data.ArrayLayout(pg, K), pgg,
-            lambda w: {"pix": w[c].pix, "gt": w[c].gt,
-                       "gy": derivative([w[k].pix for k in range(K)], cfg)})
+            _staged("gy", lambda w: [w[k].pix for k in range(K)], cfg,
+                    lambda w: {"pix": w[c].pix, "gt": w[c].gt}))
         m.submodules.hwin = hwin = HorizontalWindow(pgg, K, self.max_width)
         m.submodules.gx = gx = PixelMap(
             data.ArrayLayout(pgg, K), derivative_layout(),
-            lambda w: {"gx": derivative([w[k].pix for k in range(K)], cfg),
-                       "gy": w[c].gy, "gt": w[c].gt})
+            _staged("gx", lambda w: [w[k].pix for k in range(K)], cfg,
+                    lambda w: {"gy": w[c].gy, "gt": w[c].gt}))
         wiring.connect(m, wiring.flipped(self.i), gt.i)
         wiring.connect(m, gt.o, vwin.i)
         wiring.connect(m, vwin.o, gy.i)
