@@ -29,7 +29,7 @@ velocity masks) is built from shifts and adds (:func:`~ridgeflow.hdl.arith.fixed
 no DSP block.
 """
 
-from amaranth.hdl import Module, signed
+from amaranth.hdl import Cat, Module, signed
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -97,14 +97,17 @@ class FlowPipeline(wiring.Component):
         a, b = cfg.temporal_support
         ttaps = cfg.temporal_taps[a:b + 1]
 
-        def temporal(d):
+        def temporal_sum(d):
             sets = [d] if cfg.derivative_sets == 1 else [d[k] for k in range(len(ttaps))]
-            return [saturate(const_dot([s[ch] for s in sets], ttaps), cfg.temporal_bits)
-                    for ch in CHANNELS]
+            return [const_dot([s[ch] for s in sets], ttaps) for ch in CHANNELS]
 
+        # Two stages each (sum, then saturation / rounding, then saturation): one or two
+        # carry chains per clock.
         blocks = []
         g_shape = data.ArrayLayout(signed(cfg.temporal_bits), 3)
-        blocks.append(("temporal", PixelMap(input_layout(cfg), g_shape, temporal)))
+        blocks.append(("temporal", PixelMap(
+            input_layout(cfg), g_shape,
+            [temporal_sum, lambda r: [saturate(v, cfg.temporal_bits) for v in r]])))
         sx = FIR1D(cfg.spatial_taps, g_shape, cfg.spatial_shift_x, cfg.spatial_bits_x, "x", W, H)
         sy = FIR1D(cfg.spatial_taps, sx.out_shape, cfg.spatial_shift_y, cfg.spatial_bits_y,
                    "y", W, H)
@@ -117,8 +120,8 @@ class FlowPipeline(wiring.Component):
         q_shape = data.ArrayLayout(signed(cfg.product_bits), 6)
         blocks.append(("product_round", PixelMap(
             p_shape, q_shape,
-            lambda p: [saturate(round_shift(p[k], cfg.product_shift), cfg.product_bits)
-                       for k in range(6)])))
+            [lambda p: [round_shift(p[k], cfg.product_shift) for k in range(6)],
+             lambda r: [saturate(v, cfg.product_bits) for v in r]])))
         tx = FIR1D(cfg.tensor_taps, q_shape, cfg.tensor_shift_x, cfg.tensor_bits_x, "x", W, H)
         ty = FIR1D(cfg.tensor_taps, tx.out_shape, cfg.tensor_shift_y, cfg.tensor_bits_y,
                    "y", W, H)
@@ -139,12 +142,16 @@ class FlowPipeline(wiring.Component):
         blocks += [("velocity_x", vx), ("velocity_y", vy)]
         B = cfg.border
 
-        def output(p, pos):
-            inside = ((pos.x >= B) & (pos.y >= B) & (pos.x + B < pos.width)
-                      & (pos.y + B < pos.height))
-            return {"u": p.u, "v": p.v, "valid": p.valid & inside}
-        blocks.append(("velocity_border", PixelMap(vy.out_shape, flow_layout(cfg), output,
-                                                   position=True, max_width=W, max_height=H)))
+        def border_tests(p, pos):
+            return {"u": p.u, "v": p.v, "valid": p.valid,
+                    "inside": Cat(pos.x >= B, pos.y >= B, pos.x + B < pos.width,
+                                  pos.y + B < pos.height)}
+
+        def output(r):
+            return {"u": r["u"], "v": r["v"], "valid": r["valid"] & r["inside"].all()}
+        blocks.append(("velocity_border", PixelMap(vy.out_shape, flow_layout(cfg),
+                                                   [border_tests, output], position=True,
+                                                   max_width=W, max_height=H)))
 
         m.d.comb += self.error.eq(connect_chain(m, self, blocks))
         return m
