@@ -59,7 +59,25 @@ def add_parser(sub):
                    help="seconds per tool run (default: none)")
     p.add_argument("--out", help="output folder (default build/pnr/<stage>_<config>_<WxH>)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--table", nargs="+", metavar="REPORT",
+                   help="print the timing table of earlier runs' report.json files "
+                        "(Markdown, or with --json one row object each) and stop")
     p.set_defaults(func=run_pnr)
+
+
+def _table(paths, as_json):
+    from ridgeflow.sim.toolchain.pnr import markdown_table, timing_row
+    rows = []
+    for path in paths:
+        try:
+            rep = json.loads(Path(path).read_text())
+            rows.append(timing_row(rep))
+        except OSError as exc:
+            raise InputError(f"cannot read {path}: {exc.strerror}") from None
+        except (ValueError, KeyError, TypeError):
+            raise InputError(f"{path} is not a report.json of ridgeflow pnr") from None
+    print(json.dumps(rows) if as_json else markdown_table(rows))
+    return 0
 
 
 def _res(u):
@@ -100,6 +118,8 @@ def run_pnr(args):
     from ridgeflow.golden.flow.config import get_config
     from ridgeflow.sim.toolchain.pnr import PnrError, find_nextpnr, get_ecp5, pnr_stage
     from ridgeflow.sim.toolchain.synth import SynthError, find_yosys
+    if args.table:
+        return _table(args.table, args.json)
     if args.width < 1 or args.height < 1:
         raise InputError("--width and --height must be positive")
     if args.target_mhz is not None and args.target_mhz <= 0:

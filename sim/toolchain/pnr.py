@@ -56,7 +56,8 @@ __all__ = ["EcpDevice", "ECP5_DEVICES", "DEFAULT_ECP5", "PnrError", "NextpnrTool
            "get_ecp5", "find_nextpnr", "pnr_install_hint", "yosys_script", "nextpnr_args",
            "parse_nextpnr_report", "critical_path", "signal_of_cell", "module_of_signal",
            "ecp5_utilisation", "place_and_route", "combine_pnr_reports", "pnr_stage",
-           "default_target_mhz"]
+           "default_target_mhz", "FRAME_CLOCKS", "frame_rates", "timing_row",
+           "markdown_table"]
 
 
 class PnrError(RuntimeError):
@@ -463,3 +464,61 @@ def pnr_stage(stage, cfg, width, height, out_dir, *, store=None, camera=None,
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(result, indent=1))
     return result
+
+
+# --------------------------------------------------------------------------
+# Tables
+
+#: Clocks per frame at one pixel per clock: active pixels only, and with the
+#: standard video timings' blanking (CEA-861: 800x525 for 640x480, 2200x1125 for
+#: 1920x1080: 1080p60 is 148.5 MHz).
+FRAME_CLOCKS = {"640x480": {"active": 640 * 480, "blanked": 800 * 525},
+                "1920x1080": {"active": 1920 * 1080, "blanked": 2200 * 1125}}
+
+
+def frame_rates(fmax_mhz) -> dict:
+    """Frames per second at ``fmax_mhz`` and one pixel per clock, per frame size:
+    ``{"640x480": {"active": fps, "blanked": fps}, "1920x1080": ...}``."""
+    return {size: {k: round(fmax_mhz * 1e6 / n, 1) for k, n in clocks.items()}
+            for size, clocks in FRAME_CLOCKS.items()}
+
+
+def timing_row(report) -> dict:
+    """One row of the timing table from a :func:`pnr_stage` report (what
+    ``docs/timing.md`` lists; ``ridgeflow pnr --table`` prints them)."""
+    u = report["utilisation"]
+    cp = report.get("critical_path") or {}
+    return {
+        "stage": report.get("stage"), "config": report.get("config"),
+        "frame": f"{report.get('width')}x{report.get('height')}",
+        "device": f"{report['device']}-{report['speed']} {report['package']}",
+        "fmax_mhz": report["fmax_mhz"], "target_mhz": report["target_mhz"],
+        "meets_target": report["meets_target"],
+        "lut4": u["lut4"]["used"], "lut4_percent": u["lut4"]["percent"],
+        "ff": u["ff"]["used"], "ff_percent": u["ff"]["percent"],
+        "dsp": u["dsp"]["used"], "dsp_percent": u["dsp"]["percent"],
+        "bram": u["bram"]["used"], "bram_percent": u["bram"]["percent"],
+        "critical_start": (cp.get("start") or {}).get("signal"),
+        "critical_end": (cp.get("end") or {}).get("signal"),
+        "critical_ns": cp.get("delay_ns"),
+        "frame_rates": frame_rates(report["fmax_mhz"]),
+        "seed": report.get("seed"),
+        "tools": f"{report['tools']['yosys']['version']}, {report['tools']['nextpnr']['version']}"
+        if report.get("tools") else None,
+    }
+
+
+def markdown_table(rows) -> str:
+    """The rows of :func:`timing_row` as a Markdown table."""
+    head = ("| stage | config | frame | device | fmax (MHz) | LUT4 | FF | MULT18X18D | DP16KD "
+            "| fps 640x480 | fps 1920x1080 |\n|---|---|---|---|---|---|---|---|---|---|---|")
+    lines = [head]
+    for r in rows:
+        fr = r["frame_rates"]
+        lines.append(
+            f"| {r['stage']} | {r['config']} | {r['frame']} | {r['device']} "
+            f"| {r['fmax_mhz']:.1f}{'' if r['meets_target'] else ' (target %g)' % r['target_mhz']} "
+            f"| {r['lut4']:,} ({r['lut4_percent']:.1f} %) | {r['ff']:,} ({r['ff_percent']:.1f} %) "
+            f"| {r['dsp']} ({r['dsp_percent']:.1f} %) | {r['bram']} ({r['bram_percent']:.1f} %) "
+            f"| {fr['640x480']['blanked']:.0f} | {fr['1920x1080']['blanked']:.1f} |")
+    return "\n".join(lines)

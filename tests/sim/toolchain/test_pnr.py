@@ -141,3 +141,24 @@ def test_pnr_der_small(tmp_path, capsys):
     assert rep["critical_path"]["start"]["signal"].startswith("core.")
     assert rep["critical_path"]["end"]["cell"]
     assert json.loads((out / "report.json").read_text())["fmax_mhz"] == rep["fmax_mhz"]
+
+
+def test_frame_rates_and_table(tmp_path, capsys):
+    fr = pnr.frame_rates(148.5)
+    assert fr["1920x1080"]["blanked"] == 60.0            # 1080p60's pixel clock
+    assert fr["640x480"]["active"] == pytest.approx(148.5e6 / 307200, abs=0.1)
+    rep = {**_fake("der_top", 116.5, 10), "stage": "der", "config": "paper", "width": 64,
+           "height": 48}
+    rep["tools"] = {"yosys": {"version": "Yosys 0.70"}, "nextpnr": {"version": "nextpnr-0.11.1"}}
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(rep))
+    assert main(["pnr", "--table", str(path)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].startswith("| stage | config | frame | device | fmax (MHz) |")
+    assert table[2].startswith("| der | paper | 64x48 | LFE5U-85F-8 CABGA381 | 116.5 (target 200) |")
+    assert main(["pnr", "--table", str(path), "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row["fmax_mhz"] == 116.5 and row["frame_rates"]["1920x1080"]["blanked"] == 47.1
+    path.write_text("{}")
+    assert main(["pnr", "--table", str(path)]) == 2
+    assert "is not a report.json of ridgeflow pnr" in capsys.readouterr().err
