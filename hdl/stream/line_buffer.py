@@ -1,11 +1,11 @@
 """One-row delay line on block RAM."""
 
-from amaranth.hdl import Module, Shape
+from amaranth.hdl import Cat, Module, Shape, Value
 from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["LineBuffer", "MAX_WIDTH_LIMIT"]
+__all__ = ["LineBuffer", "MAX_WIDTH_LIMIT", "slice_bits"]
 
 #: Largest ``max_width`` accepted by the blocks in :mod:`hdl`.
 MAX_WIDTH_LIMIT = 4096
@@ -58,7 +58,11 @@ class LineBuffer(wiring.Component):
     18 Kbit of ``max_width * width`` (RAMB16 on Virtex-II Pro/Virtex-4, RAMB18
     on 7 series: 1024 x 18, 2048 x 9, 512 x 36), e.g. one per 8- or 9-bit
     line of up to 2048 pixels, two for 16-bit pixels at 1024 < width <= 2048.
-    Small buffers may be mapped to distributed RAM by the synthesiser.
+    Small buffers may be mapped to distributed RAM by the synthesiser.  Words
+    wider than one block RAM holds at ``max_width`` (:func:`slice_bits`: 18 bits
+    up to 1024 words, 9 up to 2048) are stored in slices of that width, one
+    memory each: the same number of block RAMs, none cascaded in depth, so no
+    read multiplexer slows the path out of the RAM (issue 15).
 
     Parameters
     ----------
@@ -122,15 +126,40 @@ class LineBuffer(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.mem = mem = Memory(shape=self._shape, depth=self._max_width, init=[])
-        rd = mem.read_port(transparent_for=())
-        wr = mem.write_port()
-        m.d.comb += [
-            rd.en.eq(self.en),
-            rd.addr.eq(self.addr),
-            wr.en.eq(self.en & self.w_en),
-            wr.addr.eq(self.w_addr if self._separate_w_addr else self.addr),
-            wr.data.eq(self.w_data),
-            self.r_data.eq(rd.data),
-        ]
+        bits = Shape.cast(self._shape).width
+        step = slice_bits(self._max_width)
+        w_data = Value.cast(self.w_data)
+        # One memory ("mem") if the word fits one block RAM's width at this depth, else
+        # slices of that width ("mem0", "mem1", ...).
+        bounds = [(0, bits)] if bits <= step else \
+            [(lo, min(lo + step, bits)) for lo in range(0, bits, step)]
+        parts = []
+        for k, (lo, hi) in enumerate(bounds):
+            mem = Memory(shape=hi - lo, depth=self._max_width, init=[])
+            m.submodules["mem" if len(bounds) == 1 else f"mem{k}"] = mem
+            rd = mem.read_port(transparent_for=())
+            wr = mem.write_port()
+            m.d.comb += [
+                rd.en.eq(self.en),
+                rd.addr.eq(self.addr),
+                wr.en.eq(self.en & self.w_en),
+                wr.addr.eq(self.w_addr if self._separate_w_addr else self.addr),
+                wr.data.eq(w_data[lo:hi]),
+            ]
+            parts.append(rd.data)
+        m.d.comb += Value.cast(self.r_data).eq(Cat(*parts))
         return m
+
+
+def slice_bits(depth) -> int:
+    """The widest word of one 18 Kbit block RAM ``depth`` words deep (its aspect
+    ratios: 512 x 36, 1024 x 18, 2048 x 9, 4096 x 4; the same on Virtex-II Pro /
+    Virtex-4 RAMB16, 7-series RAMB18 and ECP5 DP16KD).  :class:`LineBuffer` stores
+    wider words in slices of this width, one memory each, so that each slice is
+    one block RAM wide-and-deep enough for the whole row: no block RAMs cascaded in
+    depth and no read multiplexer behind them (on ECP5 the block RAM's
+    unregistered output, 4.3 ns, then goes straight into a register)."""
+    for limit, width in ((512, 36), (1024, 18), (2048, 9), (4096, 4)):
+        if depth <= limit:
+            return width
+    return 1
