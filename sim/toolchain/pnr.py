@@ -178,13 +178,14 @@ def nextpnr_args(device, top_name, target_mhz, seed=1, report="pnr_report.json",
 
 _CELL_SUFFIX = re.compile(
     r"(?:_(?:TRELLIS_FF|DP16KD|MULT18X18D|TRELLIS_DPR16X4|LUT4|CCU2C|PFUMX|L6MUX21)"
-    r"_[A-Z0-9]+(?:_\d+)?)+.*$|\$CCU2_COMB\d$|\.\d+\.\d+$")
+    r"_[A-Z0-9]+(?:_\d+)?)+.*$|\$CCU2_COMB\d$|\.\d+\.\d+(?:_DO[AB]\d+)?(?:\[\d+\])?$")
 
 
 def signal_of_cell(cell) -> str:
     """The signal a mapped cell stands for: Yosys names a cell after the net it
     drives plus the primitive and port, ``a.b.x_TRELLIS_FF_Q_3`` -> ``a.b.x``,
-    ``a.mem.0.0`` (a block RAM of memory ``a.mem``) -> ``a.mem``."""
+    ``a.mem.0.0`` (a block RAM of memory ``a.mem``) and its output net
+    ``a.mem.0.0_DOB3[2]`` -> ``a.mem``."""
     return _CELL_SUFFIX.sub("", cell) or cell
 
 
@@ -219,7 +220,7 @@ def critical_path(path) -> dict:
             modules.append(mod)
     start_signal = signal_of_cell(start_cell)
     if nets:                       # the net the start cell drives names it best
-        start_signal = re.sub(r"\[\d+\]$", "", nets[0])
+        start_signal = signal_of_cell(re.sub(r"\[\d+\]$", "", nets[0]))
     return {
         "start": {"cell": start_cell, "port": first["from"]["port"], "signal": start_signal,
                   "module": module_of_signal(start_signal)},

@@ -31,6 +31,8 @@ def test_signal_of_cell():
     assert signal_of_cell("a.skid.i__payload.data_TRELLIS_FF_Q_14_DI_LUT4_Z_B_CCU2C_S1_COUT"
                           "$CCU2_COMB0") == "a.skid.i__payload.data"
     assert signal_of_cell("a.line.mem.0.0") == "a.line.mem"
+    assert signal_of_cell("a.lines.mem.0.3_DOB8[2]") == "a.lines.mem"
+    assert module_of_signal(signal_of_cell("a.lines.mem.0.3_DOB8")) == "a.lines"
     assert signal_of_cell("plain") == "plain"
 
 
