@@ -11,7 +11,7 @@ Row feedback loop: the raw flow of pixel (y, x) leaves the loop
 ``loop_latency`` clock-enabled steps after (y, x) read thetaN, and pixel
 (y+1, x) reads it ``width`` pixels later, so the loop works under any input
 gaps and back-pressure as long as ``width >= min_width`` (= loop latency plus
-the FIFO's write-to-read latency; 24 for the ``paper`` configuration).
+the FIFO's write-to-read latency; 25 for the ``paper`` configuration).
 Narrower frames raise :attr:`error` (sticky until the next start of frame is
 accepted after a reset).
 
@@ -43,9 +43,9 @@ FIFO_LATENCY = 3
 
 
 def loop_latency(cfg) -> int:
-    """Steps from reading thetaN to writing the raw flow back: 8 stages before
+    """Steps from reading thetaN to writing the raw flow back: 9 stages before
     the divider, and the divider (``FlowDivider.latency``)."""
-    return 8 + cfg.quotient_bits + 2
+    return 9 + cfg.quotient_bits + 2
 
 
 def min_width(cfg) -> int:
@@ -271,10 +271,15 @@ class RidgeFlow(wiring.Component):
         q2 = reg(T_2[1] * vv, "t2vv")
         q4 = reg(T_2[3] * uv, "t4uv")
         s1 = reg((T_2[2] << (2 * fn)) + ((p5 + p6) << (fn + 1)), "rss_lin")
-        # L4: RSS
-        st4 = carry(st3, 4)
-        T_4 = group_list(T_3, "t_l4", live=(0, 1, 4, 5))
-        rss = reg(s1 + q1 + q2 + (q4 << 1), "rss", signed(self._bits["rss"]))
+        # L4: RSS, two additions a clock (a four-operand sum is a carry-save tree
+        # and a carry chain in one clock: the slowest path of the loop on ECP5)
+        st4a = carry(st3, "4a")
+        T_4a = group_list(T_3, "t_l4a", live=(0, 1, 4, 5))
+        rss_a = reg(s1 + q1, "rss_a")
+        rss_b = reg(q2 + (q4 << 1), "rss_b")
+        st4 = carry(st4a, 4)
+        T_4 = group_list(T_4a, "t_l4", live=(0, 1, 4, 5))
+        rss = reg(rss_a + rss_b, "rss", signed(self._bits["rss"]))
         # L5: K
         st5 = carry(st4, 5, drop=("gate",))
         T_5 = group_list(T_4, "t_l5", live=(0, 1, 4, 5))

@@ -54,7 +54,7 @@ def rtl_ridge(frames, cfg, stall, seed=0):
 def test_ridge_matches_golden(cfg_name, stall):
     cfg = CONFIGS[cfg_name]
     rng = np.random.default_rng(4)
-    frames = [random_tensor(rng, 5, 26, cfg), random_tensor(rng, 4, 24, cfg)]
+    frames = [random_tensor(rng, 5, 26, cfg), random_tensor(rng, 4, 25, cfg)]
     got, _ = rtl_ridge(frames, cfg, stall, seed=3)
     assert got == ref_ridge(frames, cfg)
 
@@ -72,8 +72,8 @@ def test_ridge_exercises_gate_k_saturation_and_clamps():
 def test_min_width_is_checked():
     cfg = CONFIGS["paper"]
     dut = RidgeFlow(cfg, 64, 8)
-    assert dut.min_width == 24
-    with pytest.raises(ValueError, match="max_width must be at least 24"):
+    assert dut.min_width == 25
+    with pytest.raises(ValueError, match="max_width must be at least 25"):
         RidgeFlow(cfg, 16, 8)
 
 
