@@ -57,7 +57,7 @@ __all__ = ["EcpDevice", "ECP5_DEVICES", "DEFAULT_ECP5", "PnrError", "NextpnrTool
            "parse_nextpnr_report", "critical_path", "signal_of_cell", "module_of_signal",
            "ecp5_utilisation", "place_and_route", "combine_pnr_reports", "pnr_stage",
            "default_target_mhz", "FRAME_CLOCKS", "frame_rates", "timing_row",
-           "markdown_table"]
+           "markdown_table", "does_not_fit"]
 
 
 class PnrError(RuntimeError):
@@ -304,6 +304,19 @@ def _run_logged(cmd, cwd, timeout, log, what):
     return proc.returncode, tail, time.perf_counter() - t0
 
 
+_NO_BELS = re.compile(r"no BELs remaining to implement cell type '(\w+)'")
+
+
+def does_not_fit(log_text):
+    """``"DP16KD 264 / 208"`` when nextpnr's log says a cell type ran out of sites, else None."""
+    m = _NO_BELS.search(log_text)
+    if not m:
+        return None
+    site = m.group(1)
+    use = re.findall(rf"^Info:\s+{site}:\s+(\d+)/\s*(\d+)", log_text, re.M)
+    return f"{site} {use[-1][0]} / {use[-1][1]} used" if use else f"no {site} left"
+
+
 def _lattice_cells(stat):
     flat = stat.get(None) or next((v for k, v in stat.items() if k is not None), {})
     return {t: n for t, n in sorted(flat.items()) if not t.startswith("$scopeinfo")}
@@ -355,6 +368,12 @@ def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mh
     ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     report_path = out_dir / "pnr_report.json"
     if rc != 0 or not report_path.exists():
+        log_text = (out_dir / "pnr.log").read_text(errors="replace") \
+            if (out_dir / "pnr.log").exists() else "\n".join(tail)
+        misfit = does_not_fit(log_text)
+        if misfit:
+            raise PnrError(f"the design does not fit the {dev.name}: {misfit} "
+                           f"(log {out_dir / 'pnr.log'})")
         raise PnrError(f"nextpnr failed ({rc}), log {out_dir / 'pnr.log'}:\n" + "\n".join(tail))
     parsed = parse_nextpnr_report(report_path.read_text(), dev)
     worst = parsed["critical_paths"]

@@ -164,3 +164,11 @@ def test_frame_rates_and_table(tmp_path, capsys):
     path.write_text("{}")
     assert main(["pnr", "--table", str(path)]) == 2
     assert "is not a report.json of ridgeflow pnr" in capsys.readouterr().err
+
+
+def test_does_not_fit():
+    log = ("Info: Device utilisation:\nInfo: \t              DP16KD:     264/    208   126%\n"
+           "ERROR: Unable to place cell 'core.pipeline.vote.mem.0.140', no BELs remaining to "
+           "implement cell type 'DP16KD'\n")
+    assert pnr.does_not_fit(log) == "DP16KD 264 / 208 used"
+    assert pnr.does_not_fit("Info: Program finished normally.") is None
