@@ -17,9 +17,11 @@ flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives
    (PixelMap: interior of the frame, ``config.border`` pixels, and the raw
    flow's own flag).
 
-Latency: 6 rows plus 84 clocks for ``paper``, 13 rows plus 93 clocks for
-``improved`` (first input to first output of ``ridgeflow sim --stage ofc``,
-measured at 64- and 128-pixel rows).  Throughput: one pixel per clock; each
+Latency: 6 rows plus 88 clocks for ``paper`` (first input to first output of
+``ridgeflow sim --stage ofc``, measured at 64-pixel rows), 13 rows plus 97
+clocks for ``improved`` (93 measured at 128-pixel rows before the four pipeline
+stages of issue 15 were added: temporal, product rounding and border test one
+each, the ridge loop's RSS one).  Throughput: one pixel per clock; each
 vertical pass flushes its last rows in the vertical blanking after the frame
 (8 rows in all: keep at least 10 lines of blanking).  Minimum frame width:
 :attr:`min_width` (the ridge loop).  Multipliers: six tensor products
