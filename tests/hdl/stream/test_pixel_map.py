@@ -6,7 +6,6 @@ import pytest
 from amaranth.hdl import signed, unsigned
 from amaranth.lib import data
 
-from ridgeflow.hdl.stream.pixel import pixel_layout
 from ridgeflow.hdl.stream.pixel_map import PixelMap
 from ridgeflow.sim.harness.pysim_stream import record_transfers, run_stream
 
