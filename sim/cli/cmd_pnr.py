@@ -44,6 +44,9 @@ def add_parser(sub):
                    help="clock to place and route for (default 150 for sensor / obstacles, "
                         "200 for the flow stages)")
     p.add_argument("--seed", type=int, default=1, help="nextpnr's seed (default 1)")
+    p.add_argument("--router", default="router1", choices=("router1", "router2"),
+                   help="nextpnr's router: router1 (its default, docs/timing.md's figures) "
+                        "or router2 (nextpnr's newer router, often much faster on large designs)")
     p.add_argument("--camera", metavar="FILE",
                    help="camera.json of the obstacle pipeline (default: the ready-made "
                         "scenes' camera at --width x --height)")
@@ -145,6 +148,7 @@ def run_pnr(args):
                            camera=args.camera, obstacles=not args.no_obstacles,
                            data_width=args.data_width, device=dev, target_mhz=args.target_mhz,
                            seed=args.seed, yosys=ytool, nextpnr=ntool, timeout=args.timeout,
+                           router=args.router,
                            log=lambda text: print(text, file=sys.stderr, flush=True))
     except PnrError as exc:
         raise InputError(str(exc)) from None

@@ -239,8 +239,10 @@ def build_board(board, out_dir, config="paper", width=64, height=48, obstacles=T
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if spec.flow == "open":
+        # router2: nextpnr's default router1 spent over 45 minutes on the ULX3S build of
+        # the sensor at 64x48 on this machine without converging.
         overrides = {"script_after_read": "rename -hide w:*[[]*",
-                     "nextpnr_opts": f"--seed {seed}"}
+                     "nextpnr_opts": f"--seed {seed} --router router2"}
     else:
         overrides = {}
     plan = platform.build(top, name=name, do_build=False, **overrides)

@@ -53,7 +53,7 @@ from ridgeflow.sim.toolchain.synth import (SynthError, YosysTool, export_design,
                                            parse_stat_json)
 
 __all__ = ["EcpDevice", "ECP5_DEVICES", "DEFAULT_ECP5", "PnrError", "NextpnrTool",
-           "get_ecp5", "find_nextpnr", "pnr_install_hint", "yosys_script", "nextpnr_args",
+           "get_ecp5", "ROUTERS", "find_nextpnr", "pnr_install_hint", "yosys_script", "nextpnr_args",
            "parse_nextpnr_report", "critical_path", "signal_of_cell", "module_of_signal",
            "ecp5_utilisation", "place_and_route", "combine_pnr_reports", "pnr_stage",
            "default_target_mhz", "FRAME_CLOCKS", "frame_rates", "timing_row",
@@ -164,13 +164,21 @@ def yosys_script(verilog_name, top_name) -> str:
     ])
 
 
+ROUTERS = ("router1", "router2")
+
+
 def nextpnr_args(device, top_name, target_mhz, seed=1, report="pnr_report.json",
-                 log="pnr.log") -> list[str]:
-    """nextpnr-ecp5's arguments (out of context, timing reported, not enforced)."""
+                 log="pnr.log", router="router1") -> list[str]:
+    """nextpnr-ecp5's arguments (out of context, timing reported, not enforced).
+    ``router``: ``router1`` (nextpnr's default, what docs/timing.md's figures used)
+    or ``router2`` (nextpnr's newer router, often much faster on large designs)."""
     dev = device if isinstance(device, EcpDevice) else get_ecp5(device)
+    if router not in ROUTERS:
+        raise ValueError(f"unknown router {router!r} (known: {', '.join(ROUTERS)})")
     return [dev.option, "--speed", str(dev.speed), "--package", dev.package,
             "--json", f"{top_name}.json", "--out-of-context", "--freq", f"{target_mhz:g}",
-            "--timing-allow-fail", "--seed", str(seed), "--report", report, "-l", log]
+            "--timing-allow-fail", "--seed", str(seed), "--router", router,
+            "--report", report, "-l", log]
 
 
 # --------------------------------------------------------------------------
@@ -327,7 +335,7 @@ def _lattice_cells(stat):
 
 def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mhz=200.0,
                     seed=1, yosys="auto", nextpnr="auto", timeout=None, info=None,
-                    log=None) -> dict:
+                    log=None, router="router1") -> dict:
     """Export, synthesise for ECP5, place and route out of context; return the report.
 
     Writes into ``out_dir``: ``<top>.v``, ``synth_ecp5.ys``, ``synth.log``,
@@ -363,7 +371,7 @@ def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mh
         log(f"pnr: Yosys done in {t_synth:.0f} s ({cells.get('LUT4', 0):,} LUT4, "
             f"{cells.get('TRELLIS_FF', 0):,} FF, {cells.get('CCU2C', 0):,} CCU2C); "
             f"nextpnr ({ntool.kind} {ntool.version}) for {dev.name} at {target_mhz:g} MHz ...")
-    args = nextpnr_args(dev, top_name, target_mhz, seed)
+    args = nextpnr_args(dev, top_name, target_mhz, seed, router=router)
     rc, tail, t_pnr = _run_logged([*ntool.argv, *args], out_dir, timeout, log, "nextpnr")
     ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     report_path = out_dir / "pnr_report.json"
@@ -388,7 +396,7 @@ def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mh
         "utilisation": parsed["utilisation"],
         "critical_path": crit, "critical_paths": worst,
         "cells": cells,
-        "seed": seed, "out_of_context": True,
+        "seed": seed, "router": router, "out_of_context": True,
         "tools": {"yosys": {"kind": ytool.kind, "version": ytool.version,
                             "version_line": ytool.version_line},
                   "nextpnr": asdict(ntool)},
@@ -444,7 +452,7 @@ def combine_pnr_reports(reports, label) -> dict:
 
 def pnr_stage(stage, cfg, width, height, out_dir, *, store=None, camera=None,
               obstacles=True, data_width=128, device=None, target_mhz=None, seed=1,
-              yosys="auto", nextpnr="auto", timeout=None, log=None) -> dict:
+              yosys="auto", nextpnr="auto", timeout=None, log=None, router="router1") -> dict:
     """Build ``stage`` (:mod:`ridgeflow.sim.toolchain.designs`), place and route every
     part of it; the report (:func:`place_and_route`, or :func:`combine_pnr_reports`
     of the parts with ``part_reports``) gets ``stage``, ``config``, ``width``,
@@ -469,7 +477,7 @@ def pnr_stage(stage, cfg, width, height, out_dir, *, store=None, camera=None,
             info.update(data_width=data_width, obstacles=obstacles)
         rep = place_and_route(top, f"{part}_top", pdir, device=dev, target_mhz=target,
                               seed=seed, yosys=ytool, nextpnr=ntool, timeout=timeout,
-                              info=info, log=log)
+                              info=info, log=log, router=router)
         rep["label"] = f"{part} ({pstore} store)" if pstore else part
         reports.append(rep)
     if len(reports) > 1:
