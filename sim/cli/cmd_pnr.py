@@ -56,8 +56,10 @@ def add_parser(sub):
                    help="sensor: AXI4 data width of the frame stores (default 128)")
     p.add_argument("--store", choices=("onchip", "external"),
                    help="frame stores of der / ofc (default external; flow: onchip)")
-    p.add_argument("--yosys", default="auto", choices=("auto", "yowasp", "native"))
-    p.add_argument("--nextpnr", default="auto", choices=("auto", "yowasp", "native"))
+    p.add_argument("--yosys", default="auto", choices=("auto", "yowasp", "native"),
+                   help="Yosys: yowasp (PyPI), native (yosys on PATH) or auto (yowasp first; default)")
+    p.add_argument("--nextpnr", default="auto", choices=("auto", "yowasp", "native"),
+                   help="nextpnr-ecp5: yowasp, native or auto (yowasp first; default)")
     p.add_argument("--timeout", type=float, default=None,
                    help="seconds per tool run (default: none)")
     p.add_argument("--out", help="output folder (default build/pnr/<stage>_<config>_<WxH>)")

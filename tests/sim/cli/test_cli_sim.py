@@ -6,6 +6,10 @@ import numpy as np
 import pytest
 
 from ridgeflow.sim.cli.main import main
+from ridgeflow.golden.flow.config import get_config
+from ridgeflow.hdl.flow.ridge import min_width
+
+PAPER_MIN_WIDTH = min_width(get_config("paper"))
 
 
 def sim_json(capsys, *argv):
@@ -57,7 +61,7 @@ def test_error_paths(capsys):
     assert "--frames must be A:B" in err("yosemite", "--stage", "der", "--frames", "4-11")
     assert "crop 400x48 is larger" in err("yosemite", "--stage", "der", "--crop", "400x48")
     assert "needs at least 5 frames" in err("yosemite", "--stage", "der", "--frames", "0:3")
-    assert "narrower than the flow pipeline's minimum width 24" in err(
+    assert f"narrower than the flow pipeline's minimum width {PAPER_MIN_WIDTH}" in err(
         "yosemite", "--stage", "flow", "--crop", "16x16")
     assert "--stall must be in [0, 1)" in err("yosemite", "--stage", "der", "--stall", "1")
 
