@@ -113,7 +113,9 @@ def test_the_cycle_finder_finds_a_circle():
 
 @pytest.mark.parametrize("layer, forbidden", [
     ("ridgeflow.golden", ("ridgeflow.hdl", "ridgeflow.sim")),
-    ("ridgeflow.hdl", ("ridgeflow.sim",)),
+    # the hardware takes its camera as a parameter: the scene generator is not its business
+    ("ridgeflow.hdl", ("ridgeflow.sim", "ridgeflow.golden.obstacle.scene",
+                       "ridgeflow.golden.obstacle.families")),
     ("ridgeflow.sim.harness", ("ridgeflow.sim.cli",)),
     ("ridgeflow.sim.toolchain", ("ridgeflow.sim.cli", "ridgeflow.sim.harness")),
 ])

@@ -107,7 +107,7 @@ import cv2
 import numpy as np
 
 __all__ = [
-    "Box", "SceneParams", "SCENES", "scene_params", "scene_names",
+    "Box", "SceneParams", "SCENES", "scene_params", "scene_names", "default_camera",
     "LABEL_SKY", "LABEL_FLOOR", "LABEL_WALL", "LABEL_BOX0", "SKY_GREY",
     "camera_poses", "camera_rotation", "project", "pixel_geometry",
     "PixelGeometry", "motion_field", "ground_plane_flow", "render_image",
@@ -1158,3 +1158,11 @@ def scene_params(name: str, *, width: int = 320, height: int = 240, **overrides)
     if name not in SCENES:
         raise ValueError(f"unknown scene {name!r}; choose from {', '.join(SCENES)}")
     return dataclasses.replace(SCENES[name], width=width, height=height, **overrides)
+
+
+def default_camera(width: int, height: int):
+    """The camera of the ready-made scenes (``straight``) at a frame size, as the
+    obstacle model's :class:`~ridgeflow.golden.obstacle.model.Camera`: what the
+    toolchain drivers give the hardware when no ``camera.json`` is named."""
+    from ridgeflow.golden.obstacle.model import Camera
+    return Camera.from_dict(camera_info(scene_params("straight", width=width, height=height)))

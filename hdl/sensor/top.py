@@ -15,8 +15,9 @@ is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
 pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
 ``m_axis_mask_tdata`` is 8 bits: bit 0 obstacle (0 where not valid), bit 1
 valid, the rest 0; the mask ports exist when the sensor has the obstacle
-pipeline (``camera``: ``"default"`` is :func:`default_camera` for the frame
-size, ``None`` none).
+pipeline (``camera``: the obstacle model's
+:class:`~ridgeflow.golden.obstacle.model.Camera`, given by the caller; ``None``, the
+default, builds the sensor without it).
 
 Clock and reset: ``clk`` and ``rst`` (active high, synchronous), or with
 ``reset="aresetn"`` ``aclk`` and ``aresetn`` (active low, synchronous: what
@@ -44,10 +45,10 @@ from amaranth.hdl import ClockDomain, Module, Shape
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+from ridgeflow.golden.obstacle.model import Camera
 from ridgeflow.hdl.sensor.core import Sensor
 
-__all__ = ["SensorTop", "BusInterface", "FLOW_TDATA_BITS", "MASK_TDATA_BITS", "RESETS",
-           "default_camera"]
+__all__ = ["SensorTop", "BusInterface", "FLOW_TDATA_BITS", "MASK_TDATA_BITS", "RESETS"]
 
 FLOW_TDATA_BITS = 40
 MASK_TDATA_BITS = 8
@@ -93,15 +94,6 @@ class BusInterface:
                          + [f"{k} {v}" for k, v in self.parameters.items()])
 
 
-def default_camera(width, height):
-    """The camera of the ready-made ground-vehicle scenes (:mod:`ridgeflow.golden.obstacle.scene`,
-    ``straight``) at this frame size: what exports and synthesis use unless
-    given a ``camera.json``."""
-    from ridgeflow.golden.obstacle.model import Camera
-    from ridgeflow.golden.obstacle.scene import camera_info, scene_params
-    return Camera.from_dict(camera_info(scene_params("straight", width=width, height=height)))
-
-
 def _flat_members(signature, prefix):
     """(port name, member name, In/Out, shape) of a flat interface, as the sensor sees it."""
     return [(f"{prefix}{name}", name, member.flow, member.shape)
@@ -116,13 +108,15 @@ class SensorTop(wiring.Component):
     """
 
     def __init__(self, config="paper", max_width=640, max_height=480, store="external",
-                 data_width=256, camera="default", obstacle_params=None, reset="rst"):
+                 data_width=256, camera=None, obstacle_params=None, reset="rst"):
         if reset not in RESETS:
             raise ValueError(f"reset must be 'rst' or 'aresetn', not {reset!r}")
         self.reset = reset
         self.clock_port, self.reset_port = RESETS[reset]
-        if isinstance(camera, str) and camera == "default":
-            camera = default_camera(max_width, max_height)
+        if camera is not None and not isinstance(camera, Camera):
+            raise TypeError(f"camera must be an obstacle-model Camera or None, not "
+                            f"{camera!r} (ridgeflow.sim.toolchain.designs.sensor_camera "
+                            f"resolves 'default' and camera.json files)")
         self.sensor = Sensor(config, max_width, max_height, store, data_width, camera,
                              obstacle_params)
         s = self.sensor

@@ -10,7 +10,7 @@ Stages: ``der``, ``ofc``, ``flow`` (ridgeflow.hdl.flow.stage_tops), ``sensor`` (
 both pipelines, the obstacle pipeline unless ``--no-obstacles``, the AXI4
 frame stores, the registers), ``obstacles`` (the obstacle pipeline alone,
 :class:`ridgeflow.hdl.obstacle.top.ObstacleTop`; its camera from ``--camera FILE``, by
-default :func:`ridgeflow.hdl.sensor.top.default_camera`), and ``der+ofc``: der and ofc with the frame stores outside
+default :func:`ridgeflow.golden.obstacle.scene.default_camera`), and ``der+ofc``: der and ofc with the frame stores outside
 (``--store external``), synthesised separately and added, which is what a
 640x480 system needs (the frames live in external memory).  The default is
 ``sensor``.

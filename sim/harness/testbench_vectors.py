@@ -2,7 +2,7 @@
 
 :func:`testbench_vectors` renders a few frames of a ready-made ground-vehicle scene
 (:mod:`ridgeflow.golden.obstacle.scene`, ``straight``: a box on a textured floor,
-the camera of :func:`ridgeflow.hdl.sensor.top.default_camera`) at the core's frame
+the camera of :func:`ridgeflow.golden.obstacle.scene.default_camera`) at the core's frame
 size, and the outputs the golden models expect for them
 (:func:`ridgeflow.sim.harness.expected.sensor_expected_words_of_stream`): flow words
 and mask words per pixel of every output frame.  ``ridgeflow package`` writes them as

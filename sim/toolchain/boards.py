@@ -129,7 +129,7 @@ class BoardTop(Elaboratable):
 
     def __init__(self, config="paper", width=64, height=48, obstacles=True, reset="rst"):
         from ridgeflow.hdl.sensor.core import Sensor
-        from ridgeflow.hdl.sensor.top import default_camera
+        from ridgeflow.golden.obstacle.scene import default_camera
         camera = default_camera(width, height) if obstacles else None
         self.sensor = Sensor(config, width, height, store="onchip", camera=camera)
         self.pattern = TestPattern(width, height)

@@ -74,6 +74,7 @@ class _ClockedCore(Elaboratable):
 def write_build_plan(device, out_dir, config="paper", max_width=640, max_height=480,
                      data_width=256, clock_hz=100e6, name="ridgeflow_sensor") -> list[Path]:
     """Write the build plan's files under ``out_dir``; return them."""
+    from ridgeflow.golden.obstacle.scene import default_camera
     from ridgeflow.hdl.sensor.top import SensorTop
     if device not in DEVICES:
         raise ValueError(f"unknown device {device!r} (known: {', '.join(DEVICES)})")
@@ -89,7 +90,8 @@ def write_build_plan(device, out_dir, config="paper", max_width=640, max_height=
         overrides = {"synth_design_opts": "-mode out_of_context",
                      "add_constraints": f"create_clock -name clk -period {period:g} "
                                         f"[get_ports clk]"}
-    top = _ClockedCore(SensorTop(config, max_width, max_height, "external", data_width))
+    camera = default_camera(max_width, max_height)
+    top = _ClockedCore(SensorTop(config, max_width, max_height, "external", data_width, camera))
     plan = platform.build(top, name=name, do_build=False, **overrides)
     out_dir = Path(out_dir)
     plan.extract(out_dir)

@@ -10,8 +10,10 @@
 - ``der+ofc``: ``der`` and ``ofc`` built separately with their stores outside, what a
   640x480 system needs (its frames live in external memory); their reports are added.
 
-The obstacle pipeline is calibrated for one camera: :func:`load_camera` reads a
-``camera.json`` or gives :func:`ridgeflow.hdl.sensor.top.default_camera`.
+The obstacle pipeline is calibrated for one camera, which the hardware takes as a
+parameter: :func:`load_camera` reads a ``camera.json`` or gives the ready-made scenes'
+camera (:func:`ridgeflow.golden.obstacle.scene.default_camera`), :func:`sensor_camera`
+also passes a :class:`~ridgeflow.golden.obstacle.model.Camera` or ``None`` through.
 Bad parameters raise :class:`ridgeflow.sim.errors.InputError` with the message a user sees.
 """
 
@@ -19,7 +21,7 @@ from __future__ import annotations
 
 from ridgeflow.sim.errors import InputError
 
-__all__ = ["STAGES", "design_parts", "load_camera", "build_design"]
+__all__ = ["STAGES", "design_parts", "load_camera", "sensor_camera", "build_design"]
 
 #: Everything a driver can build, by the name the command line uses.
 STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
@@ -50,13 +52,24 @@ def load_camera(path, width, height):
     """The obstacle pipeline's camera: ``path`` (a camera.json) or, when None, the
     default camera at ``width`` x ``height``."""
     from ridgeflow.golden.obstacle.model import Camera
-    from ridgeflow.hdl.sensor.top import default_camera
+    from ridgeflow.golden.obstacle.scene import default_camera
     if path is None:
         return default_camera(width, height)
     try:
         return Camera.from_json(path)
     except (OSError, ValueError) as exc:
         raise InputError(f"bad camera parameters {path}: {exc}") from None
+
+
+def sensor_camera(camera, width, height):
+    """The camera to give the sensor's hardware: ``"default"`` -> the ready-made scenes'
+    camera at ``width`` x ``height``; a path -> its camera.json (:func:`load_camera`);
+    a :class:`~ridgeflow.golden.obstacle.model.Camera` or ``None`` (no obstacle
+    pipeline) as they are."""
+    from ridgeflow.golden.obstacle.model import Camera
+    if camera is None or isinstance(camera, Camera):
+        return camera
+    return load_camera(None if camera == "default" else camera, width, height)
 
 
 def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,

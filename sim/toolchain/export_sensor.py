@@ -22,9 +22,11 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
     """
     from ridgeflow.hdl.sensor.core import REGISTERS
     from ridgeflow.hdl.sensor.top import SensorTop
+    from ridgeflow.sim.toolchain.designs import sensor_camera
     from ridgeflow.sim.toolchain.export import lint_pragmas
     if top is None:
-        top = SensorTop(config, max_width, max_height, store, data_width, camera, reset=reset)
+        top = SensorTop(config, max_width, max_height, store, data_width,
+                        sensor_camera(camera, max_width, max_height), reset=reset)
     obstacles = top.sensor.obstacles
     text = with_port_attributes(verilog.convert(top, name=name, ports=top.port_list(),
                                                 emit_src=False), name, top.port_attributes())

@@ -83,6 +83,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     from amaranth.back import verilog as _verilog  # noqa: F401  (fail early without it)
     from ridgeflow.hdl.sensor.core import sensor_stores
     from ridgeflow.hdl.sensor.top import FLOW_TDATA_BITS, MASK_TDATA_BITS, SensorTop
+    from ridgeflow.sim.toolchain.designs import sensor_camera
     from ridgeflow.sim.toolchain.export_sensor import sensor_verilog
     from ridgeflow.sim.toolchain.fusesoc_core import (TB_NAME, core_file, testbench_verilog,
                                                       write_hex_vectors)
@@ -92,6 +93,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = []
+    camera = sensor_camera(camera, max_width, max_height)
     top = SensorTop(config, max_width, max_height, "external", data_width, camera, reset=reset)
     obstacles = top.sensor.obstacles is not None
     cfg_name = top.sensor.config.name

@@ -43,7 +43,7 @@ from cocotbext.axi import (AxiBus, AxiLiteBus, AxiLiteMaster, AxiRam, AxiResp,
 from ridgeflow.golden.flow.config import get_config
 from ridgeflow.golden.sensor.frame_guard import guard_frames
 from ridgeflow.hdl.sensor.core import SENSOR_ID, STATUS_BITS
-from ridgeflow.hdl.sensor.top import default_camera
+from ridgeflow.golden.obstacle.scene import default_camera
 from ridgeflow.sim.harness.expected import sensor_expected_words_of_stream
 
 CFG = get_config(os.environ.get("RIDGEFLOW_CONFIG", "paper"))

@@ -36,7 +36,7 @@ TOP = "ridgeflow_sensor"
 
 CONFIG = "paper"
 # The export's maxima = the driven frame size: the obstacle pipeline is calibrated for
-# one frame size (ridgeflow.hdl.sensor.top.default_camera at that size).
+# one frame size (ridgeflow.golden.obstacle.scene.default_camera at that size).
 WIDTH, HEIGHT = 32, 24          # driven frame size (frame_size register)
 MAX_WIDTH, MAX_HEIGHT = 32, 24  # the export's maxima
 DATA_WIDTH = 128               # 0.75 read beats per pixel: the bus keeps up at full rate

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from ridgeflow.golden.obstacle.scene import default_camera
+
 pytest.importorskip("peakrdl_ipxact", reason="the ip extra (pip install -e \".[ip]\")")
 pytest.importorskip("ipyxact", reason="the ip extra (pip install -e \".[ip]\")")
 
@@ -52,7 +54,7 @@ def test_the_component_parses_back_as_the_design(packaged):
     vtext = (packaged / "ridgeflow_sensor.v").read_text()
     assert comp["ports"] == verilog_ports(vtext, "ridgeflow_sensor")
     assert comp["ports"]["aresetn"] == ("in", 1) and "rst" not in comp["ports"]
-    top = SensorTop("paper", W, H, "external", DW, reset="aresetn")
+    top = SensorTop("paper", W, H, "external", DW, default_camera(W, H), reset="aresetn")
     top._MustUse__silence = True
     want = {b.name: {"kind": b.kind, "mode": b.mode, "ports": b.ports,
                      "parameters": b.parameters} for b in top.interfaces()}
@@ -94,7 +96,7 @@ def test_a_changed_component_is_caught(packaged, tmp_path):
     """The check fails when the file says something else than the design."""
     from ridgeflow.hdl.sensor.top import SensorTop
     from ridgeflow.sim.toolchain.package import check_component
-    top = SensorTop("paper", W, H, "external", DW, reset="aresetn")
+    top = SensorTop("paper", W, H, "external", DW, default_camera(W, H), reset="aresetn")
     top._MustUse__silence = True
     from ridgeflow.hdl.sensor.register_map import sensor_registers
     regs = sensor_registers(W, H)
