@@ -87,9 +87,19 @@ Surfaces and texture
   Optionally (``backdrop_m``) a textured vertical wall at world ``Z =
   backdrop_m``; the wall is at a finite distance, so it is *not* floor (its
   flow does not follow the ground-plane model) and it is not an obstacle in
-  the mask either; :func:`pixel_geometry` labels it separately.
+  the mask either; :func:`pixel_geometry` labels it separately.  Or
+  (``background="far"``) a textured background at infinity (10 octaves on
+  the azimuth and the tangent of the elevation, as seen on a cylinder of
+  30 m that travels with the camera): its flow is still rotation only.
+* Other floors (``floor_texture``): fine, coarse, low contrast, and two
+  directional ones, grass (streaks along the direction of travel) and
+  tarmac (grain, faint streaks across, stains); see :class:`SceneParams`.
+* Camera: optional Gaussian noise (``noise_std`` grey levels) and a
+  per-frame gain flicker (``gain_flicker``), both seeded per frame.
 
-Ready-made scenes are in :data:`SCENES` (see :func:`scene_params`).
+Ready-made scenes are in :data:`SCENES` (see :func:`scene_params`);
+scenes drawn from parameter ranges with a seed are in
+:mod:`ridgeflow.golden.obstacle.families`.
 """
 
 from __future__ import annotations
@@ -109,6 +119,7 @@ import numpy as np
 __all__ = [
     "Box", "SceneParams", "SCENES", "scene_params", "scene_names",
     "LABEL_SKY", "LABEL_FLOOR", "LABEL_WALL", "LABEL_BOX0", "SKY_GREY",
+    "FLOOR_TEXTURES", "BACKGROUNDS",
     "camera_poses", "camera_rotation", "project", "pixel_geometry",
     "PixelGeometry", "motion_field", "ground_plane_flow", "render_image",
     "render_frame", "iter_scene", "render_scene", "camera_info", "write_scene",
@@ -123,6 +134,11 @@ LABEL_BOX0 = 3
 
 #: Grey level of the sky and mean grey of the floor and wall.
 SKY_GREY = 128.0
+
+#: Floor textures of :class:`SceneParams` (``floor_texture``).
+FLOOR_TEXTURES = ("pink", "fine", "coarse", "low_contrast", "grass", "tarmac")
+#: Backgrounds above the horizon (``background``).
+BACKGROUNDS = ("sky", "far")
 
 # Texture constants.
 _TILE = 256                  # texels per side of one band-pass noise tile
@@ -266,6 +282,22 @@ class SceneParams:
     noise_std : float
         Standard deviation of additive Gaussian sensor noise, grey levels
         (``>= 0``; default 0).
+    floor_texture : str
+        The floor's texture (:data:`FLOOR_TEXTURES`): ``"pink"`` (default,
+        12 octaves 8 mm to 16 m), ``"fine"`` (4 mm to 0.26 m: nearly uniform
+        far away), ``"coarse"`` (6 cm to 7.7 m: weak gradients up close),
+        ``"low_contrast"`` (pink at 30 % contrast), ``"grass"`` (fine
+        streaks along the direction of travel over weak patches: little
+        vertical gradient, the aperture problem for ``v``), ``"tarmac"``
+        (fine grain, faint streaks across, low-frequency stains).
+    background : str
+        Above the horizon, unless a ``backdrop_m`` wall hides it: ``"sky"``
+        (uniform grey 128) or ``"far"`` (a texture at infinity, 10 octaves,
+        on the viewing direction: its flow is rotation only, like the sky's).
+    gain_flicker : float
+        Standard deviation of a per-frame multiplicative gain ``1 + g``
+        (``g`` Gaussian, seeded per frame; ``>= 0``, default 0): global
+        brightness flicker, which breaks brightness constancy.
     """
 
     width: int = 320
@@ -284,6 +316,9 @@ class SceneParams:
     supersample: int = 4
     backdrop_m: float | None = None
     noise_std: float = 0.0
+    floor_texture: str = "pink"
+    background: str = "sky"
+    gain_flicker: float = 0.0
 
     def __post_init__(self):
         s = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen)
@@ -325,6 +360,17 @@ class SceneParams:
                 or self.noise_std < 0:
             raise ValueError(f"noise_std must be a finite number >= 0, not {self.noise_std!r}")
         s("noise_std", float(self.noise_std))
+        if self.floor_texture not in FLOOR_TEXTURES:
+            raise ValueError(f"floor_texture must be one of {', '.join(FLOOR_TEXTURES)}, "
+                             f"not {self.floor_texture!r}")
+        if self.background not in BACKGROUNDS:
+            raise ValueError(f"background must be one of {', '.join(BACKGROUNDS)}, "
+                             f"not {self.background!r}")
+        if not _is_number(self.gain_flicker) or not math.isfinite(self.gain_flicker) \
+                or not 0 <= self.gain_flicker < 0.5:
+            raise ValueError(f"gain_flicker must be a number in [0, 0.5), "
+                             f"not {self.gain_flicker!r}")
+        s("gain_flicker", float(self.gain_flicker))
         # The camera must stay outside every box (5 cm margin).
         pos, _ = camera_poses(self)
         for i, b in enumerate(self.boxes):
@@ -830,6 +876,21 @@ class _Texture:
         return out * f32(self.norm)
 
 
+#: Floor texture layers other than the default: ``((shortest wavelength m,
+#: octaves) or "pink", contrast, stretch along X, stretch along Z)``; a
+#: stretch ``k`` makes the layer vary ``k`` times slower along that axis.
+_FLOOR_LAYERS = {
+    "fine": (((0.004, 7), 40.0, 1.0, 1.0),),
+    "coarse": (((0.06, 8), 40.0, 1.0, 1.0),),
+    "low_contrast": (("pink", 12.0, 1.0, 1.0),),
+    "grass": (((0.006, 9), 34.0, 1.0, 5.0), ((0.1, 6), 12.0, 1.0, 1.0)),
+    "tarmac": (((0.003, 5), 22.0, 1.0, 1.0), ((0.02, 4), 10.0, 3.0, 1.0),
+               ((0.08, 7), 14.0, 1.0, 1.0)),
+}
+_FAR_OCTAVES = (0.05, 10)    # the background at infinity, on a cylinder of radius:
+_FAR_RADIUS_M = 30.0
+
+
 class _Textures:
     def __init__(self, params: SceneParams):
         rng = np.random.default_rng([params.seed, 0x5CE4E])
@@ -841,13 +902,22 @@ class _Textures:
             tex = _Texture(rng, self.tiles, *_BOX_OCTAVES)
             mean = float(rng.choice([rng.uniform(60, 105), rng.uniform(155, 195)]))
             self.boxes.append((tex, mean))
+        # Textures added later draw from their own stream: the ones above stay as they were.
+        extra = np.random.default_rng([params.seed, 0xF1002])
+        self.floor_layers = [(self.floor, _FLOOR_CONTRAST, 1.0, 1.0)]
+        if params.floor_texture != "pink":
+            self.floor_layers = [
+                (self.floor if octaves == "pink" else _Texture(extra, self.tiles, *octaves),
+                 contrast, sa, sb)
+                for octaves, contrast, sa, sb in _FLOOR_LAYERS[params.floor_texture]]
+        self.far = _Texture(extra, self.tiles, *_FAR_OCTAVES)
 
 
 _TEXTURE_CACHE: dict = {}
 
 
 def _textures(params: SceneParams) -> _Textures:
-    key = (params.seed, len(params.boxes))
+    key = (params.seed, len(params.boxes), params.floor_texture)
     tex = _TEXTURE_CACHE.get(key)
     if tex is None:
         if len(_TEXTURE_CACHE) > 8:
@@ -859,6 +929,21 @@ def _textures(params: SceneParams) -> _Textures:
 # --------------------------------------------------------------------------
 # Rendering
 # --------------------------------------------------------------------------
+
+def _far_coords(d: np.ndarray, sel: np.ndarray):
+    """Surface coordinates of the background at infinity for the world rays ``d``
+    (the sub-sample grid ``(R, C, 3)``): azimuth and the tangent of the elevation
+    on a cylinder of radius :data:`_FAR_RADIUS_M` that travels with the camera
+    (so only rotation moves it), and the footprint of each sub-sample (the
+    differences to the grid's neighbours); only where ``sel``."""
+    r = np.float32(_FAR_RADIUS_M)
+    horiz = np.hypot(d[..., 0], d[..., 2])
+    a = r * np.arctan2(d[..., 0], d[..., 2])
+    b = r * d[..., 1] / np.maximum(horiz, np.float32(1e-6))
+    ja, jb = np.gradient(a, axis=1), np.gradient(b, axis=1)
+    ka, kb = np.gradient(a, axis=0), np.gradient(b, axis=0)
+    return tuple(x[sel].astype(np.float32) for x in (a, b, ja, jb, ka, kb))
+
 
 def render_image(params: SceneParams, t: int) -> np.ndarray:
     """Render frame ``t`` as an 8-bit grey image.
@@ -906,8 +991,15 @@ def render_image(params: SceneParams, t: int) -> np.ndarray:
 
     sel = hits.label == LABEL_FLOOR
     if sel.any():
-        _, _, *coords = surface(sel, 0, 2)
-        grey[sel] = SKY_GREY + _FLOOR_CONTRAST * tex.floor.sample(*coords)
+        _, _, a, b, ja, jb, ka, kb = surface(sel, 0, 2)
+        value = np.zeros(a.shape, np.float32)
+        for layer, contrast, sa, sb in tex.floor_layers:
+            ia, ib = dt(1 / sa), dt(1 / sb)
+            value += contrast * layer.sample(a * ia, b * ib, ja * ia, jb * ib, ka * ia, kb * ib)
+        grey[sel] = SKY_GREY + value
+    sel = hits.label == LABEL_SKY
+    if params.background == "far" and sel.any():
+        grey[sel] = SKY_GREY + _FLOOR_CONTRAST * tex.far.sample(*_far_coords(d, sel))
     sel = hits.label == LABEL_WALL
     if sel.any():
         _, _, *coords = surface(sel, 0, 1)
@@ -925,6 +1017,9 @@ def render_image(params: SceneParams, t: int) -> np.ndarray:
         grey[sel] = shade * (mean + _BOX_CONTRAST * btex.sample(*coords))
     h, w = params.height, params.width
     img = grey.reshape(h, s, w, s).mean(axis=(1, 3))
+    if params.gain_flicker > 0:
+        gain = 1 + params.gain_flicker * np.random.default_rng([params.seed, 0x6A1, t]).normal()
+        img = img * gain
     if params.noise_std > 0:
         rng = np.random.default_rng([params.seed, 0x401CE, t])
         img = img + rng.normal(0, params.noise_std, img.shape)
@@ -1021,8 +1116,13 @@ def camera_info(params: SceneParams) -> dict:
         "seed": params.seed,
         "supersample": params.supersample,
         "noise_std": params.noise_std,
-        "above_horizon": ("uniform grey sky (128) at infinity" if params.backdrop_m is None
-                          else f"textured wall at world Z = {params.backdrop_m} m (not floor)"),
+        "gain_flicker": params.gain_flicker,
+        "floor_texture": params.floor_texture,
+        "background": params.background,
+        "above_horizon": (f"textured wall at world Z = {params.backdrop_m} m (not floor)"
+                          if params.backdrop_m is not None else
+                          "uniform grey sky (128) at infinity" if params.background == "sky"
+                          else "textured background at infinity (rotation-only flow)"),
         "conventions": {
             "world": "X right, Y up, Z forward at frame 0; floor Y = 0; metres",
             "camera": "x right, y down; pitch positive = looking down; pixel centres at "

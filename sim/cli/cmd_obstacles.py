@@ -17,9 +17,16 @@ __all__ = ["add_parser"]
 
 def add_parser(sub):
     p = add_command(sub, "obstacles", __doc__, "detect obstacles from the flow; write or score masks", obstacles_module.__doc__)
-    p.add_argument("dir", metavar="DIR", help="scene directory, or a directory of scene directories")
-    p.add_argument("--camera", default=None,
-                   help="camera parameters (default: each scene's camera.json)")
+    p.add_argument("dir", metavar="DIR",
+                   help="scene directory, a directory of scene directories, a frame "
+                        "directory or a video (these two with --camera)")
+    p.add_argument("--camera", default=None, metavar="FILE",
+                   help="camera file: JSON with focal_px, cx, cy, height_m, pitch_deg "
+                        "(default: each scene's camera.json)")
+    p.add_argument("--resize", default=None, metavar="WxH",
+                   help="scale the frames (and the camera) to WxH first")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N",
+                   help="only the first N frames of each sequence")
     p.add_argument("--out", default=None, help="output directory for masks and overlays")
     p.add_argument("--json", action="store_true",
                    help="score against the ground-truth masks and print one JSON object")
@@ -35,9 +42,10 @@ def add_parser(sub):
 
 def run_obstacles(args):
     r = obstacles(args.dir, args.camera, args.out, args.json, args.gt_masks, args.model,
-                  args.config, args.backend, args.flow, args.quiet)
+                  args.config, args.backend, args.flow, args.quiet, args.resize,
+                  args.max_frames)
     if args.json:
         print(json.dumps(r))
     else:
-        print(f"wrote {r['frames']} obstacle masks and overlays for "
-              f"{len(r['scenes'])} scene(s) to {args.out}")
+        print(f"wrote {r['frames']} obstacle masks and overlays, an animated overlay and the "
+              f"ego-motion for {len(r['scenes'])} sequence(s) to {args.out}")

@@ -12,6 +12,13 @@ override its values (``--box`` replaces its boxes; write ``--box=-0.5,2,...``
 when the first number is negative).  Custom options without
 ``--name`` build a custom scene from the defaults (0.45 m, 12 deg, 0.012
 m/frame, no yaw, no boxes) in ``--out``.
+
+``--family NAME`` draws a scene from a family of parameter ranges
+(:mod:`ridgeflow.golden.obstacle.families`: reference, geometry, texture,
+noise, clutter, empty) with ``--seed`` into ``--out``; ``--seed-set
+tuning|held-out`` writes every seed of a set, ``--family all`` every
+family, each into ``--out/<family>-<seed>``.  Without ``--frames`` and
+``--supersample`` the family's (12 frames, supersample 2) are used.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, draw_scene, scene_name
 from ridgeflow.golden.obstacle.scene import SCENES, SceneParams, Box, write_scene
 
 from ridgeflow.sim.errors import InputError
@@ -36,10 +44,15 @@ def add_parser(sub):
                    help=f"one ready-made scene ({', '.join(SCENES)}); default: all")
     p.add_argument("--width", type=int, default=320, help="image width (default 320)")
     p.add_argument("--height", type=int, default=240, help="image height (default 240)")
-    p.add_argument("--frames", type=int, default=None, help="frames per scene (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="texture seed (default 0)")
-    p.add_argument("--supersample", type=int, default=4,
-                   help="sub-samples per pixel along each axis (default 4)")
+    p.add_argument("--frames", type=int, default=None, help="frames per scene (default 20; a family's 12)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="texture seed, or the family's scene seed (default 0)")
+    p.add_argument("--supersample", type=int, default=None,
+                   help="sub-samples per pixel along each axis (default 4; a family's 2)")
+    p.add_argument("--family", default=None,
+                   help=f"draw from a scene family ({', '.join(FAMILIES)}, or all)")
+    p.add_argument("--seed-set", default=None, choices=tuple(SEED_SETS),
+                   help="with --family: every seed of a fixed set, one directory each")
     g = p.add_argument_group("custom scene")
     g.add_argument("--height-m", type=float, default=None, help="camera height, metres")
     g.add_argument("--pitch-deg", type=float, default=None,
@@ -71,10 +84,43 @@ def parse_box(text: str) -> Box:
         raise InputError(f"--box {text}: {exc}") from None
 
 
+def family_jobs(args) -> list[tuple[str, Path, SceneParams]]:
+    """The jobs of ``--family`` (and ``--seed-set``)."""
+    if args.name is not None:
+        raise InputError("give --name or --family, not both")
+    custom = [o for o in ("height_m", "pitch_deg", "speed", "yaw", "box")
+              if getattr(args, o) is not None]
+    if custom:
+        raise InputError(f"--family draws its own scene parameters; drop "
+                         f"--{custom[0].replace('_', '-')}")
+    if args.family != "all" and args.family not in FAMILIES:
+        raise InputError(f"unknown scene family {args.family!r}; choose from "
+                         f"{', '.join(FAMILIES)}, all")
+    families = list(FAMILIES) if args.family == "all" else [args.family]
+    seeds = SEED_SETS[args.seed_set] if args.seed_set is not None else (args.seed,)
+    out = Path(args.out)
+    many = len(families) * len(seeds) > 1
+    jobs = []
+    try:
+        for fam in families:
+            for seed in seeds:
+                p = draw_scene(fam, seed, width=args.width, height=args.height,
+                               frames=args.frames, supersample=args.supersample)
+                name = scene_name(fam, seed)
+                jobs.append((name, out / name if many else out, p))
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    return jobs
+
+
 def scene_jobs(args) -> list[tuple[str, Path, SceneParams]]:
     """The ``(name, directory, params)`` to write for parsed arguments."""
+    if args.family is not None:
+        return family_jobs(args)
+    if args.seed_set is not None:
+        raise InputError("--seed-set needs --family")
     common = {"width": args.width, "height": args.height, "seed": args.seed,
-              "supersample": args.supersample}
+              "supersample": 4 if args.supersample is None else args.supersample}
     if args.frames is not None:
         common["frames"] = args.frames
     custom = {}
@@ -110,4 +156,6 @@ def run_scene(args):
             raise InputError(f"cannot write scene {name} to {directory}: {exc}") from None
         total += params.frames
     what = f"{len(jobs)} scenes" if len(jobs) > 1 else f"scene {jobs[0][0]}"
+    if args.family is not None:
+        what += f" of {'every family' if args.family == 'all' else 'family ' + args.family}"
     print(f"wrote {what} ({total} frames, {args.width}x{args.height}) to {args.out}")

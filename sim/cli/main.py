@@ -33,6 +33,7 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_bench_opencv",
     "ridgeflow.sim.cli.cmd_scene",
     "ridgeflow.sim.cli.cmd_obstacles",
+    "ridgeflow.sim.cli.cmd_obstacle_bench",
 ]
 
 

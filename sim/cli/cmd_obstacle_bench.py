@@ -1,0 +1,64 @@
+"""``ridgeflow obstacle-bench``: the obstacle detector on the scene families' seed sets, as JSON.
+
+The command parses and prints; the work is :mod:`ridgeflow.sim.obstacle_bench`.
+"""
+
+from __future__ import annotations
+
+import json
+
+from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS
+from ridgeflow.sim import obstacle_bench as bench_module
+from ridgeflow.sim.bench import machine
+from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.obstacle_bench import obstacle_benchmark
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub):
+    p = add_command(sub, "obstacle-bench", __doc__,
+                    "obstacle detection on the scene families' seed sets (JSON)",
+                    bench_module.__doc__)
+    p.add_argument("--seed-set", default="held-out", choices=tuple(SEED_SETS),
+                   help="which seeds (default held-out)")
+    p.add_argument("--seeds", default=None, metavar="N,N,...",
+                   help="only these seeds of the set")
+    p.add_argument("--family", action="append", default=None, choices=tuple(FAMILIES),
+                   help="only these families (repeatable; default all)")
+    p.add_argument("--config", action="append", default=None,
+                   help="flow core configuration (repeatable; default paper and improved)")
+    p.add_argument("--flow", choices=("estimated", "gt"), default="estimated",
+                   help="the flow core's fixed-point flow (default) or the exact flow")
+    p.add_argument("--obstacle-model", choices=("fixed", "float"), default="fixed",
+                   help="integer (default) or float obstacle model")
+    p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
+                   help="override an ObstacleParams field (repeatable)")
+    p.add_argument("--cache", default="build/obstacle-bench",
+                   help="rendered scenes and flow fields (default build/obstacle-bench)")
+    p.add_argument("--brief", action="store_true", help="leave out the per-scene scores")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_obstacle_bench)
+
+
+def run_obstacle_bench(args):
+    from ridgeflow.sim.errors import InputError
+    seeds = None
+    if args.seeds is not None:
+        try:
+            seeds = [int(s) for s in args.seeds.split(",")]
+        except ValueError:
+            raise InputError(f"--seeds expects integers separated by commas, not "
+                             f"{args.seeds!r}") from None
+        allowed = SEED_SETS[args.seed_set]
+        bad = [s for s in seeds if s not in allowed]
+        if bad:
+            raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
+                             f"({allowed[0]}..{allowed[-1]})")
+    r = obstacle_benchmark(args.seed_set, args.family, args.config or ("paper", "improved"),
+                           args.flow, args.cache, args.param or (), args.obstacle_model,
+                           seeds, args.quiet)
+    if args.brief:
+        for c in r["configs"].values():
+            c.pop("per_scene")
+    print(json.dumps({"machine": machine(), **r}))

@@ -1,0 +1,244 @@
+"""The obstacle detector on the scene families' fixed seed sets, scored (``ridgeflow obstacle-bench``).
+
+For every family (:mod:`ridgeflow.golden.obstacle.families`) and every seed
+of a set (``--seed-set``: ``held-out``, the default, or ``tuning``), the
+scene is rendered once into a cache (``--cache``, default
+``build/obstacle-bench``: ``scenes/<family>-<seed>/`` as ``ridgeflow scene``
+writes it, re-rendered only when its parameters change), the flow core's
+fixed-point flow of each configuration (``--config``, repeatable; default
+``paper`` and ``improved``) is computed once (cached as
+``flow/<config>/<scene>.npz`` with a digest of the frames), and the
+integer obstacle model (``--obstacle-model fixed``, the hardware's
+contract; or ``float``) detects the obstacles with the default parameters or
+those of ``--param NAME=VALUE`` (repeatable; any field of
+:class:`~ridgeflow.golden.obstacle.model.ObstacleParams`).  ``--flow gt``
+uses each scene's exact flow instead (quantised to s4.8, every frame).
+
+The scores are those of ``ridgeflow obstacles --json``
+(:mod:`ridgeflow.golden.obstacle.metrics`: ``precision``,
+``object_recall``, ``floor_fp_rate``, ``recall``, ``iou``,
+``yaw_error_rad_per_frame``, ``instances``), printed as one JSON object:
+per configuration ``overall`` (every scene), ``no_obstacle`` (the scenes
+without obstacles: their floor false positives), ``per_family`` and
+``per_scene``, and whether the issue's targets hold (``targets``:
+precision >= 0.90, object recall >= 0.90, floor false positives <= 0.3 %
+overall and on the scenes without obstacles).  It is a benchmark, not a
+timed test: the first run renders 48 scenes (about 15 s each on one core).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ridgeflow.golden.flow.model import FlowModel, interior_mask
+from ridgeflow.golden.io.flo import read_flo, unknown_mask
+from ridgeflow.golden.io.images import list_frames, load_grey
+from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, draw_scene, scene_name
+from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_from_camera
+from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
+                                             quantise_flow)
+from ridgeflow.golden.obstacle.scene import camera_info, write_scene
+
+from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.flow_source import config_or_error
+from ridgeflow.sim.obstacles import score_frame
+
+__all__ = ["TARGETS", "parse_params", "ensure_scene", "flow_cache", "detect_and_score",
+           "obstacle_benchmark"]
+
+#: The targets of issue 14 (held-out seeds).
+TARGETS = {"precision": 0.90, "object_recall": 0.90, "floor_fp_rate": 0.003,
+           "no_obstacle_floor_fp_rate": 0.003}
+_SCORE_KEYS = KEYS + ("instances", "instances_found", "frames_scored")
+
+
+def parse_params(items) -> ObstacleParams:
+    """:class:`ObstacleParams` with ``NAME=VALUE`` overrides (typed like the field)."""
+    fields = {f.name: f for f in dataclasses.fields(ObstacleParams)}
+    base = ObstacleParams()
+    changes = {}
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        if not sep or name not in fields:
+            raise InputError(f"--param expects NAME=VALUE with NAME one of "
+                             f"{', '.join(fields)}, not {item!r}")
+        kind = type(getattr(base, name))
+        try:
+            changes[name] = kind(text) if kind is not bool else text.lower() in ("1", "true")
+        except ValueError:
+            raise InputError(f"--param {name}: {text!r} is not a {kind.__name__}") from None
+    try:
+        return dataclasses.replace(base, **changes)
+    except ValueError as exc:
+        raise InputError(f"--param: {exc}") from None
+
+
+def ensure_scene(directory: Path, params) -> Path:
+    """Render the scene into ``directory`` unless it holds it already (same camera.json)."""
+    info = json.loads(json.dumps(camera_info(params)))
+    cam = directory / "camera.json"
+    if cam.is_file() and len(list_frames(directory)) == params.frames:
+        try:
+            if json.loads(cam.read_text()) == info:
+                return directory
+        except (OSError, ValueError):
+            pass
+    try:
+        write_scene(directory, params)
+    except OSError as exc:
+        raise InputError(f"cannot write scene to {directory}: {exc}") from None
+    return directory
+
+
+def _digest(frames) -> str:
+    h = hashlib.sha1()
+    for f in frames:
+        h.update(np.ascontiguousarray(f).tobytes())
+    return h.hexdigest()
+
+
+def flow_cache(scene: Path, frames, config: str, cache: Path):
+    """``[(centre index, v s4.8 int16 (H, W), valid (H, W))]``: the fixed-point flow
+    core's ``v``, from ``cache/flow/<config>/<scene>.npz`` when its frames match."""
+    cfg = config_or_error(config)
+    path = cache / "flow" / cfg.name / f"{scene.name}.npz"
+    digest = _digest(frames)
+    if path.is_file():
+        try:
+            with np.load(path) as z:
+                if str(z["digest"]) == digest:
+                    return [(int(c), v, ok) for c, v, ok in zip(z["centres"], z["v"], z["valid"])]
+        except (OSError, ValueError, KeyError):
+            pass
+    out = []
+    for centre, st in FlowModel(cfg, "fixed").run(frames):
+        out.append((int(centre), st.flow[..., 1].astype(np.int16), st.valid.copy()))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, digest=digest, centres=np.array([c for c, _, _ in out]),
+                        v=np.array([v for _, v, _ in out]),
+                        valid=np.array([ok for _, _, ok in out]))
+    return out
+
+
+def _gt_fields(scene: Path, names, shape, border):
+    valid0 = interior_mask(shape, border)
+    out = []
+    for i, name in enumerate(names):
+        flow = read_flo(scene / "flow" / (Path(name).stem + ".flo"))
+        bad = unknown_mask(flow)
+        out.append((i, quantise_flow(np.where(bad, 0, flow[..., 1])), valid0 & ~bad))
+    return out
+
+
+def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
+                     kind="fixed") -> ObstacleScore:
+    """Run the obstacle model over ``fields`` (``(index, v s4.8, valid)``) of one
+    scene directory and score every frame against its ground truth."""
+    cam = json.loads((scene / "camera.json").read_text())
+    camera = Camera.from_dict(cam)
+    h, w = frames[0].shape
+    det = obstacle_model(kind, camera, w, h, params)
+    sp = scene_params_from_camera(cam)
+    score = ObstacleScore()
+    for idx, v, valid in fields:
+        fr = det.step(v.astype(np.int64) if kind == "fixed" else v.astype(np.float64) / 256,
+                      valid)
+        name = names[idx]
+        score_frame(score, fr, valid, scene / "masks", scene, Path(name).stem, name, idx,
+                    cam, camera, sp, (h, w))
+    return score
+
+
+def _summary(score: ObstacleScore) -> dict:
+    r = score.result()
+    return {k: r[k] for k in _SCORE_KEYS}
+
+
+def _targets(overall: dict, empty: dict | None) -> dict:
+    met = {
+        "precision": overall["precision"] >= TARGETS["precision"],
+        "object_recall": overall["object_recall"] >= TARGETS["object_recall"],
+        "floor_fp_rate": overall["floor_fp_rate"] <= TARGETS["floor_fp_rate"],
+    }
+    if empty is not None:
+        met["no_obstacle_floor_fp_rate"] = \
+            empty["floor_fp_rate"] <= TARGETS["no_obstacle_floor_fp_rate"]
+    met["all"] = all(met.values())
+    return met
+
+
+def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "improved"),
+                       flow="estimated", cache="build/obstacle-bench", params=(),
+                       obstacle_model_kind="fixed", seeds=None, quiet=False) -> dict:
+    """Run the benchmark (see the module docstring); returns the JSON object."""
+    if seed_set not in SEED_SETS:
+        raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
+    families = list(families) if families else list(FAMILIES)
+    for f in families:
+        if f not in FAMILIES:
+            raise InputError(f"unknown scene family {f!r}; choose from {', '.join(FAMILIES)}")
+    seeds = tuple(seeds) if seeds else SEED_SETS[seed_set]
+    if obstacle_model_kind not in ("fixed", "float"):
+        raise InputError(f"unknown obstacle model {obstacle_model_kind!r} (known: fixed, float)")
+    if flow not in ("estimated", "gt"):
+        raise InputError(f"unknown flow source {flow!r} (known: estimated, gt)")
+    configs = ["gt"] if flow == "gt" else [config_or_error(c).name for c in configs]
+    p = parse_params(params) if not isinstance(params, ObstacleParams) else params
+    cache = Path(cache)
+    jobs = [(f, s) for f in families for s in seeds]
+    t0 = time.perf_counter()
+    per = {c: {} for c in configs}
+    bar = tqdm(jobs, desc="obstacle-bench", unit="scene", file=sys.stderr, disable=quiet,
+               leave=False)
+    try:
+        for fam, seed in bar:
+            name = scene_name(fam, seed)
+            bar.set_postfix_str(name)
+            sp = draw_scene(fam, seed)
+            scene = ensure_scene(cache / "scenes" / name, sp)
+            paths = list_frames(scene)
+            frames = [load_grey(x) for x in paths]
+            names = [x.name for x in paths]
+            for c in configs:
+                if c == "gt":
+                    border = config_or_error("paper").border
+                    fields = _gt_fields(scene, names, frames[0].shape, border)
+                else:
+                    fields = flow_cache(scene, frames, c, cache)
+                score = detect_and_score(scene, fields, names, frames, p, obstacle_model_kind)
+                per[c][name] = (fam, len(sp.boxes) == 0, score)
+    finally:
+        bar.close()
+    result = {
+        "seed_set": seed_set, "seeds": list(seeds), "families": families, "flow": flow,
+        "obstacle_model": obstacle_model_kind,
+        "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
+    }
+    for c in configs:
+        overall, empty = ObstacleScore(), ObstacleScore()
+        fams = {f: ObstacleScore() for f in families}
+        any_empty = False
+        for name, (fam, no_obstacle, score) in per[c].items():
+            overall.merge(score)
+            fams[fam].merge(score)
+            if no_obstacle:
+                empty.merge(score)
+                any_empty = True
+        o = _summary(overall)
+        e = _summary(empty) if any_empty else None
+        result["configs"][c] = {
+            "overall": o, "no_obstacle": e,
+            "per_family": {f: _summary(s) for f, s in fams.items()},
+            "per_scene": {n: _summary(s) for n, (_, _, s) in per[c].items()},
+            "targets_met": _targets(o, e),
+        }
+    result["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    return result
