@@ -396,3 +396,86 @@ def test_cli_errors(tmp_path, scene_cli, capsys, argv, message):
     assert scene_cli(["scene", "--out", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("ridgeflow: error: " + message) and "\n" not in err
+
+
+# --------------------------------------------------------------------------
+# Floor textures, background, flicker; scene families on the command line
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("texture", S.FLOOR_TEXTURES)
+def test_floor_textures_render_textured_floors(texture):
+    p = small("no_obstacle", frames=1, floor_texture=texture)
+    img = S.render_image(p, 0).astype(float)
+    floor = S.pixel_geometry(p, 0).labels == S.LABEL_FLOOR
+    assert 3 < img[floor].std() < 60 and abs(img[floor].mean() - 128) < 25
+    if texture != "pink":
+        assert not np.array_equal(img, S.render_image(small("no_obstacle", frames=1), 0))
+
+
+def test_directional_grass_varies_across_more_than_along():
+    p = S.SceneParams(width=160, height=120, frames=1, supersample=2, pitch_deg=60,
+                      height_m=1.0, floor_texture="grass")
+    img = S.render_image(p, 0).astype(float)[60:, 40:120]     # near the image centre
+    gx = np.abs(np.diff(img, axis=1)).mean()
+    gy = np.abs(np.diff(img, axis=0)).mean()
+    assert gx > 1.5 * gy                    # streaks along the direction of travel
+
+
+def test_far_background_is_textured_and_moves_only_with_rotation():
+    p = small("turn_left", frames=3, background="far")
+    img = S.render_image(p, 1).astype(float)
+    sky = S.pixel_geometry(p, 1).labels == S.LABEL_SKY
+    assert sky.sum() > 100 and img[sky].std() > 5
+    assert S.render_image(small("turn_left", frames=3), 1)[sky].std() < 1
+    flow, _ = S.motion_field(p, 1)
+    flow_sky, _ = S.motion_field(small("turn_left", frames=3), 1)
+    np.testing.assert_array_equal(flow, flow_sky)        # points at infinity either way
+
+
+def test_gain_flicker_scales_each_frame():
+    a = small("no_obstacle", frames=3)
+    b = small("no_obstacle", frames=3, gain_flicker=0.05)
+    ratios = [S.render_image(b, t).mean() / S.render_image(a, t).mean() for t in range(3)]
+    assert all(abs(r - 1) < 0.2 for r in ratios) and np.ptp(ratios) > 0.005
+    assert S.render_image(b, 1).tolist() == S.render_image(b, 1).tolist()   # deterministic
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"floor_texture": "moss"}, "floor_texture must be one of pink, fine, coarse, "
+                                "low_contrast, grass, tarmac, not 'moss'"),
+    ({"background": "clouds"}, "background must be one of sky, far, not 'clouds'"),
+    ({"gain_flicker": -0.1}, "gain_flicker must be a number in [0, 0.5), not -0.1"),
+])
+def test_new_parameter_errors(kw, message):
+    with pytest.raises(ValueError) as exc:
+        S.SceneParams(**kw)
+    assert str(exc.value) == message
+
+
+def test_cli_family_scenes(tmp_path, scene_cli, capsys):
+    from ridgeflow.golden.obstacle.families import draw_scene
+    args = ["--width", str(W), "--height", str(H), "--frames", "2", "--supersample", "1",
+            "--quiet"]
+    assert scene_cli(["scene", "--out", str(tmp_path / "one"), "--family", "noise",
+                      "--seed", "5", *args]) == 0
+    info = check_scene_dir(tmp_path / "one", draw_scene("noise", 5, width=W, height=H,
+                                                          frames=2, supersample=1))
+    assert info["seed"] == 5
+    assert "family noise" in capsys.readouterr().out
+    assert scene_cli(["scene", "--out", str(tmp_path / "set"), "--family", "empty",
+                      "--seed-set", "tuning", *args]) == 0
+    assert sorted(d.name for d in (tmp_path / "set").iterdir()) == \
+        [f"empty-{s:04d}" for s in range(8)]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--family", "nope"], "unknown scene family 'nope'; choose from reference, "),
+    (["--family", "noise", "--name", "straight"], "give --name or --family, not both"),
+    (["--family", "noise", "--pitch-deg", "10"], "--family draws its own scene parameters; "
+                                                 "drop --pitch-deg"),
+    (["--seed-set", "tuning"], "--seed-set needs --family"),
+])
+def test_cli_family_errors(tmp_path, scene_cli, capsys, argv, message):
+    assert scene_cli(["scene", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ridgeflow: error: " + message) and "\n" not in err
