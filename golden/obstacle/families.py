@@ -79,7 +79,7 @@ class SceneFamily:
     textures: tuple[str, ...] = ("pink",)
     backgrounds: tuple[str, ...] = ("sky", "far")
     wall_probability: float = 0.0
-    wall_distance: Range = (8.0, 20.0)
+    wall_distance: Range = (150.0, 400.0)
     noise_probability: float = 0.0
     noise_std: Range = (0.0, 0.0)
     flicker_probability: float = 0.0
@@ -137,7 +137,7 @@ FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
         flicker_probability=1.0, gain_flicker=(0.005, 0.02)),
     SceneFamily(
         "clutter", "2-4 obstacles, tall ones reaching above the horizon (up to 2.5 h), "
-        "kerbs in 70 %, a textured background or a wall at 8-20 m",
+        "kerbs in 70 %, a textured background at infinity, in 40 % a far wall (150-400 m for a 0.4 m camera) in front of it",
         height_m=(0.3, 0.6), pitch_deg=(8.0, 22.0), hfov_deg=(50.0, 70.0),
         v_bottom_px=(1.5, 5.0), yaw_max=0.008, obstacles=(2, 4),
         obstacle_width=(0.5, 2.2), obstacle_height=(0.4, 2.5), distance=(3.0, 9.0),

@@ -256,9 +256,14 @@ class Camera:
 
 @dataclass(frozen=True)
 class ObstacleParams:
-    """The detector's design constants (see the module docstring for why)."""
+    """The detector's design constants (see the module docstring for why).
 
-    sigma_px: float = 15 / 256      # noise floor of the normaliser, px/frame (0.0586)
+    The defaults are the design; :meth:`old_design` gives the detector before
+    issue 14 (a fixed normaliser floor, rows without floor de-rotated with the
+    previous frame's yaw), which these parameters also express.
+    """
+
+    sigma_px: float = 2 / 256       # floor of the normaliser (quantisation), px/frame
     threshold: float = 0.5          # on the normalised residual (fixed by the spec)
     s_min_px: float = 4.0           # rows with s <= s_min have no floor
     gate_below: float = 0.5         # inlier gate, x Dp, below the prediction
@@ -271,6 +276,14 @@ class ObstacleParams:
     spatial_min: int = 21           # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
+    noise_scale: float = 4.0        # D = max(off, 0) + sigma + noise_scale * N_j
+    sky_noise_scale: float = 4.0    # rows without floor: 2 r' > sigma + this * N_j
+    gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
+    parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
+    consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
+    noise_decay: float = 0.75       # running noise over the rows (0: each row's own)
+    noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
+    sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
 
     def __post_init__(self):
         if self.spatial_size < 1 or self.spatial_size % 2 != 1:
@@ -281,6 +294,21 @@ class ObstacleParams:
             raise ValueError("no_floor_rows must be 'motion' or 'never'")
         if not 1 <= self.temporal_min <= self.temporal_frames:
             raise ValueError("need 1 <= temporal_min <= temporal_frames")
+        for name in ("noise_scale", "sky_noise_scale", "gate_noise", "parallax_min",
+                     "consistency", "noise_seed_px", "sigma_px"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < 64:
+                raise ValueError(f"{name} must be a number in [0, 64), not {v!r}")
+        if self.noise_decay not in (0, 0.5, 0.75, 0.875):
+            raise ValueError(f"noise_decay must be 0, 1/2, 3/4 or 7/8, not {self.noise_decay!r}")
+
+    @classmethod
+    def old_design(cls, **changes) -> "ObstacleParams":
+        """The detector before issue 14: ``sigma = 15/256`` px/frame, no measured noise,
+        rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
+        base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
+                    parallax_min=0.0, consistency=0.0, sky_fit=False)
+        return cls(**{**base, **changes})
 
 
 @dataclass
@@ -405,6 +433,7 @@ class FloatObstacleModel:
 
     def reset(self):
         self.rho_prev: float | None = None
+        self.k_prev: float | None = None
         self.smooth = _Smoother(self.p)
 
     def step(self, v, valid) -> ObstacleFrame:
@@ -415,24 +444,35 @@ class FloatObstacleModel:
         n_min = p.min_inliers * W
         rows = {k: np.zeros(H) for k in ("prior", "prior_slope", "n_valid", "n_inliers",
                                          "confidence", "slope_fit", "rho", "slope",
-                                         "offset", "norm")}
+                                         "offset", "norm", "noise")}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W))
         sig = p.sigma_px
+        seed = p.noise_seed_px
         seed_den = n_min / W * (f / 2) ** 2
         if self.rho_prev is None:
             num = den = 0.0
         else:
             num, den = self.rho_prev * seed_den, seed_den
-        rho_hist = [0.0, 0.0]          # rho_{j-2}, rho_{j-1}
+        rho0 = num / den if den > 0 else 0.0
+        rho_hist = [rho0, rho0]        # rho_{j-2}, rho_{j-1}
         off_hist = [None, None]        # off_{j-2}, off_{j-1} (None: no floor)
+        noise_hist = [seed, seed]      # N_{j-2}, N_{j-1}
+        na = nb = 0.0                  # running noise sums
+        k_model = self.k_prev
+        last_floor = None
         yn = yd = kn = kd = 0.0
         for j in range(H):
             vj, ok = v[j], valid[j]
-            rho_j2 = rho_hist[0]
-            if not self.floor[j]:
+            fl = bool(self.floor[j])
+            if last_floor is not None and fl != last_floor:      # the horizon
+                na = nb = 0.0
+                noise_hist = [seed, seed]
+            last_floor = fl
+            if not fl and not p.sky_fit:
                 rho_use = self.rho_prev
                 if rho_use is not None:
                     r = vj - rho_use * s[j] * x
@@ -443,53 +483,73 @@ class FloatObstacleModel:
                 rho_hist = [rho_hist[1], num / den if den > 0 else 0.0]
                 off_hist = [off_hist[1], None]
                 continue
-            # 1. prior from row j-2
+            # 1. prior from row j-2 (none above the horizon)
             o2 = off_hist[0]
-            P = o2 * (s[j] / s[j - 2]) ** 2 if o2 is not None else 0.0
-            Bp = rho_j2 * s[j]
+            P = o2 * (s[j] / s[j - 2]) ** 2 if fl and o2 is not None else 0.0
+            Bp = rho_hist[0] * s[j]
             Dp = max(P, 0.0) + sig
-            e = vj - P - Bp * x
-            inl = ok & (e >= -p.gate_below * Dp) & (e <= p.gate_above * Dp)
+            sg = 1.0 if fl else -1.0                 # obstacles: up (floor), rising (sky)
+            e = sg * (vj - P - Bp * x)
+            lo = max(p.gate_below * Dp, p.gate_noise * noise_hist[0])
+            inl = ok & (e >= -lo) & (e <= p.gate_above * Dp)
             rows["prior"][j], rows["prior_slope"][j] = P, Bp
             # 2. accumulate
             n, nv = int(inl.sum()), int(ok.sum())
             rows["n_valid"][j], rows["n_inliers"][j] = nv, n
             trusted = n >= n_min
+            num, den = p.slope_decay * num, p.slope_decay * den
+            na, nb = p.noise_decay * na, p.noise_decay * nb
             if trusted:
                 xs, vs = x[inl], vj[inl]
                 sx, sxx, sv, sxv = xs.sum(), (xs * xs).sum(), vs.sum(), (xs * vs).sum()
                 b = (n * sxv - sx * sv) / (n * sxx - sx * sx)
                 c = n / W
-                num = p.slope_decay * num + c * b * s[j]
-                den = p.slope_decay * den + c * s[j] ** 2
+                num += c * b * s[j]
+                den += c * s[j] ** 2
                 rows["slope_fit"][j], rows["confidence"][j] = b, c
-            else:
-                num, den = p.slope_decay * num, p.slope_decay * den
+                clean = inl & (e < 0)                # the side obstacles cannot be on
+                na += -e[clean].sum()
+                nb += int(clean.sum())
+            noise = na / nb if trusted and nb > 0 else noise_hist[1]
+            noise_hist = [noise_hist[1], noise]
             rho_j = num / den if den > 0 else 0.0
             beta = rho_j * s[j]
-            if trusted:
+            if not fl:
+                off = 0.0
+            elif trusted:
                 off = (sv - beta * sx) / n
             elif nv >= n_min:
                 off = (vj[ok].sum() - beta * x[ok].sum()) / nv
                 rows["reacquired"][j] = True
             else:
                 off = P
-            if trusted and off <= p.trust_max_offset_px:
+            if fl and trusted and off <= p.trust_max_offset_px:
                 yn += c * b * s[j]
                 yd += c * s[j] ** 2
                 kn += c * off * s[j] ** 2
                 kd += c * s[j] ** 4
-            D = max(off, 0.0) + sig
-            r = vj - off - beta * x
+            r = sg * (vj - off - beta * x)
             res[j] = r
-            cand[j] = ok & (r > p.threshold * D)
-            rows["trusted"][j] = trusted
+            if fl:
+                D = max(off, 0.0) + sig + p.noise_scale * noise
+                enabled = (p.parallax_min == 0 or off > p.parallax_min * noise) and \
+                    (p.consistency == 0 or k_model is None
+                     or off >= p.consistency * k_model * s[j] ** 2)
+                if enabled:
+                    cand[j] = ok & (r > p.threshold * D)
+            else:
+                D = sig + p.sky_noise_scale * noise
+                enabled = p.no_floor_rows == "motion"
+                if enabled:
+                    cand[j] = ok & (r > p.threshold * D)
+            rows["trusted"][j], rows["enabled"][j], rows["noise"][j] = trusted, enabled, noise
             rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = rho_j, beta, off, D
             rho_hist = [rho_hist[1], rho_j]
-            off_hist = [off_hist[1], off]
-        row_ok = self.floor | (self.rho_prev is not None)
+            off_hist = [off_hist[1], off if fl else None]
+        row_ok = np.ones(H, bool) if p.sky_fit else self.floor | (self.rho_prev is not None)
         if yd > 0:
             self.rho_prev = yn / yd
+        self.k_prev = kn / kd if kd > 0 else None
         yaw = None if self.rho_prev is None else -self.rho_prev * f
         speed = kn / kd * f * self.camera.height_m if kd > 0 else None
         mask, maj = self.smooth(cand, valid, row_ok)
@@ -568,6 +628,7 @@ class IntegerObstacleModel:
     V_BITS = 12
     Q_F = 16
     K_F = 24
+    N_F = 2           # extra fraction bits of the noise N (2^-10 px/frame)
 
     def __init__(self, camera: Camera, width: int, height: int,
                  params: ObstacleParams | None = None):
@@ -594,6 +655,13 @@ class IntegerObstacleModel:
             raise ValueError("the integer model's slope decay must be 1/2, 3/4 or 7/8")
         self.OFF_MAX = int(math.floor(p.trust_max_offset_px * 256 + 0.5))
         self.SEED_DEN = self.N_MIN * int(math.floor(8 * camera.focal_px + 0.5)) ** 2
+        q4 = lambda x: int(math.floor(4 * x + 0.5))  # noqa: E731 (quarter steps)
+        self.GATE_N = q4(p.gate_noise)
+        self.NOISE_K, self.SKY_K, self.PARALLAX_K = q4(p.noise_scale), q4(p.sky_noise_scale), \
+            q4(p.parallax_min)
+        self.CONS = int(math.floor(16 * p.consistency + 0.5))
+        self.NOISE_SEED = int(math.floor(p.noise_seed_px * (1 << (8 + self.N_F)) + 0.5))
+        self.NOISE_SHIFT = {0.0: 0, 0.5: 1, 0.75: 2, 0.875: 3}[p.noise_decay]
         self.reset()
 
     def reset(self):
@@ -627,15 +695,17 @@ class IntegerObstacleModel:
     def step(self, v, valid) -> ObstacleFrame:
         """Process one frame: ``v`` (H, W) integer s4.8, ``valid`` (H, W) bool."""
         H, W, X, S = self.H, self.W, self.X, self.S
+        p = self.p
         v, valid = _check_input(v, valid, (H, W), True)
         V = saturate(v.astype(np.int64), self.V_BITS)
         SIG, NM = self.SIG, self.N_MIN
-        ds = self.DECAY_SHIFT
+        ds, ns = self.DECAY_SHIFT, self.NOISE_SHIFT
         names = ("prior", "prior_slope", "n_valid", "n_inliers", "slope_fit", "rho",
-                 "slope", "offset", "norm")
+                 "slope", "offset", "norm", "noise")
         rows = {k: np.zeros(H, np.int64) for k in names}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W), np.int64)
         if self.R_prev is None:
@@ -646,35 +716,54 @@ class IntegerObstacleModel:
         R_cur = round_div(num << 12, den) if den > 0 else 0
         rho_hist = [R_cur, R_cur]        # R_{j-2}, R_{j-1}
         off_hist = [None, None]          # off_{j-2}, off_{j-1}
+        seed = self.NOISE_SEED
+        noise_hist = [seed, seed]        # N_{j-2}, N_{j-1}
+        na = nb = 0                      # running noise sums
+        K_model = self.K
+        last_floor = None
         yn = yd = kn = kd = 0
         for j in range(H):
             Vj, ok = V[j], valid[j]
             Sj = int(S[j])
-            if not self.floor[j]:
+            fl = bool(self.floor[j])
+            if last_floor is not None and fl != last_floor:      # the horizon
+                na = nb = 0
+                noise_hist = [seed, seed]
+            last_floor = fl
+            if not fl and not p.sky_fit:
                 if self.R_prev is not None:
                     beta = int(saturate(round_shift(self.R_prev * Sj, 12), self.B_BITS))
                     r = Vj - round_shift(beta * X, 13)
                     res[j] = r
-                    if self.p.no_floor_rows == "motion":
+                    if p.no_floor_rows == "motion":
                         cand[j] = ok & (np.abs(2 * r) > SIG)
                     rows["slope"][j] = beta
                 rho_hist = [rho_hist[1], R_cur]
                 off_hist = [off_hist[1], None]
                 continue
-            # prior from row j-2
+            # prior from row j-2 (none above the horizon)
             o2 = off_hist[0]
-            P = int(round_shift(o2 * int(self.Q[j]), self.Q_F)) if o2 is not None else 0
+            P = int(round_shift(o2 * int(self.Q[j]), self.Q_F)) if fl and o2 is not None else 0
             Bp = int(saturate(round_shift(rho_hist[0] * Sj, 12), self.B_BITS))
             Dp = max(P, 0) + SIG
             e = Vj - P - round_shift(Bp * X, 13)
-            inl = ok & (16 * e >= -self.GATE_LO * Dp) & (16 * e <= self.GATE_HI * Dp)
+            lo = max(self.GATE_LO * Dp, self.GATE_N * noise_hist[0])
+            hi = self.GATE_HI * Dp
+            if fl:
+                inl = ok & (16 * e >= -lo) & (16 * e <= hi)
+                clean = inl & (e < 0)
+            else:                            # mirrored: obstacles rise above the horizon
+                inl = ok & (16 * e >= -hi) & (16 * e <= lo)
+                clean = inl & (e > 0)
             rows["prior"][j], rows["prior_slope"][j] = P, Bp
             # accumulators (Python ints: exact)
-            n, na = int(inl.sum()), int(ok.sum())
-            rows["n_valid"][j], rows["n_inliers"][j] = na, n
+            n, na_v = int(inl.sum()), int(ok.sum())
+            rows["n_valid"][j], rows["n_inliers"][j] = na_v, n
             trusted = n >= NM
             num -= num >> ds
             den -= den >> ds
+            na = na - (na >> ns) if ns else 0
+            nb = nb - (nb >> ns) if ns else 0
             if trusted:
                 Xi, Vi = X[inl], Vj[inl]
                 SX, SXX = int(Xi.sum()), int((Xi * Xi).sum())
@@ -684,32 +773,47 @@ class IntegerObstacleModel:
                 num += n * B * Sj
                 den += n * Sj * Sj
                 rows["slope_fit"][j] = B
+                na += int(np.abs(e[clean]).sum())
+                nb += int(clean.sum())
+            noise = round_div(na << self.N_F, nb) if trusted and nb > 0 else noise_hist[1]
+            noise_hist = [noise_hist[1], noise]
             R_cur = int(saturate(round_div(num << 12, den), self.RHO_BITS)) if den > 0 else 0
             beta = int(saturate(round_shift(R_cur * Sj, 12), self.B_BITS))
-            if trusted:
+            if not fl:
+                off = 0
+            elif trusted:
                 off = round_div((SV << 13) - beta * SX, n << 13)
-            elif na >= NM:
+            elif na_v >= NM:
                 SXa, SVa = int(X[ok].sum()), int(Vj[ok].sum())
-                off = round_div((SVa << 13) - beta * SXa, na << 13)
+                off = round_div((SVa << 13) - beta * SXa, na_v << 13)
                 rows["reacquired"][j] = True
             else:
                 off = P
             off = int(saturate(off, self.OFF_BITS))
-            if trusted and off <= self.OFF_MAX:
+            if fl and trusted and off <= self.OFF_MAX:
                 yn += n * B * Sj
                 yd += n * Sj * Sj
                 sp2 = int(self.Sq[j]) ** 2
                 kn += n * off * sp2
                 kd += n * sp2 * sp2
-            D = max(off, 0) + SIG
             r = Vj - off - round_shift(beta * X, 13)
+            if fl:
+                D = max(off, 0) + SIG + int(round_shift(self.NOISE_K * noise, 4))
+                enabled = (self.PARALLAX_K == 0 or 16 * off > self.PARALLAX_K * noise) and \
+                    (self.CONS == 0 or K_model is None
+                     or 16 * off >= self.CONS * self.model_offset(K_model, j))
+            else:
+                r = -r
+                D = SIG + int(round_shift(self.SKY_K * noise, 4))
+                enabled = p.no_floor_rows == "motion"
             res[j] = r
-            cand[j] = ok & (2 * r > D)
-            rows["trusted"][j] = trusted
+            if enabled:
+                cand[j] = ok & (2 * r > D)
+            rows["trusted"][j], rows["enabled"][j], rows["noise"][j] = trusted, enabled, noise
             rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = R_cur, beta, off, D
             rho_hist = [rho_hist[1], R_cur]
-            off_hist = [off_hist[1], off]
-        row_ok = self.floor | (self.R_prev is not None)
+            off_hist = [off_hist[1], off if fl else None]
+        row_ok = np.ones(H, bool) if p.sky_fit else self.floor | (self.R_prev is not None)
         if yd > 0:
             self.R_prev = int(saturate(round_div(yn << 12, yd), self.RHO_BITS))
         self.K = round_div(kn << 20, kd) if kd > 0 else None
@@ -717,6 +821,11 @@ class IntegerObstacleModel:
         return ObstacleFrame(mask, cand, maj, res, self.yaw_of(self.R_prev),
                              self.speed_of(self.K), rows,
                              raw={"rho": self.R_prev, "speed_k": self.K})
+
+    def model_offset(self, K: int, j: int) -> int:
+        """The ground model's offset of row ``j`` for a frame estimate ``K``:
+        ``round_shift(K Sq_j^2, 20)`` (s4.8, as ``off``)."""
+        return int(round_shift(K * int(self.Sq[j]) ** 2, 20))
 
     # -- reporting (outside the datapath) ------------------------------------
     def yaw_of(self, R: int | None) -> float | None:
