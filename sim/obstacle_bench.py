@@ -23,7 +23,8 @@ without obstacles: their floor false positives), ``per_family`` and
 ``per_scene``, and whether the issue's targets hold (``targets``:
 precision >= 0.90, object recall >= 0.90, floor false positives <= 0.3 %
 overall and on the scenes without obstacles).  It is a benchmark, not a
-timed test: the first run renders 48 scenes (about 15 s each on one core).
+timed test: the first run renders the 64 scenes of a set (about 20 s each on one
+core of this machine), later runs only detect (about a minute per configuration).
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ from tqdm import tqdm
 from ridgeflow.golden.flow.model import FlowModel, interior_mask
 from ridgeflow.golden.io.flo import read_flo, unknown_mask
 from ridgeflow.golden.io.images import list_frames, load_grey
-from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, draw_scene, scene_name
+from ridgeflow.golden.obstacle.families import (FAMILIES, SEED_SETS, draw_scene, scene_name,
+                                                seed_set as family_seeds)
 from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_from_camera
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
                                              quantise_flow)
@@ -185,7 +187,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     for f in families:
         if f not in FAMILIES:
             raise InputError(f"unknown scene family {f!r}; choose from {', '.join(FAMILIES)}")
-    seeds = tuple(seeds) if seeds else SEED_SETS[seed_set]
+    chosen = tuple(seeds) if seeds else None
     if obstacle_model_kind not in ("fixed", "float"):
         raise InputError(f"unknown obstacle model {obstacle_model_kind!r} (known: fixed, float)")
     if flow not in ("estimated", "gt"):
@@ -193,7 +195,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     configs = ["gt"] if flow == "gt" else [config_or_error(c).name for c in configs]
     p = parse_params(params) if not isinstance(params, ObstacleParams) else params
     cache = Path(cache)
-    jobs = [(f, s) for f in families for s in seeds]
+    jobs = [(f, s) for f in families for s in family_seeds(seed_set, f)
+            if chosen is None or s in chosen]
     t0 = time.perf_counter()
     per = {c: {} for c in configs}
     bar = tqdm(jobs, desc="obstacle-bench", unit="scene", file=sys.stderr, disable=quiet,
@@ -218,7 +221,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     finally:
         bar.close()
     result = {
-        "seed_set": seed_set, "seeds": list(seeds), "families": families, "flow": flow,
+        "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
+        "families": families, "flow": flow,
         "obstacle_model": obstacle_model_kind,
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
     }

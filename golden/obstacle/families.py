@@ -9,11 +9,12 @@ machine).  :data:`FAMILIES` are the families the obstacle detector is
 designed and measured on, and :data:`SEED_SETS` the two fixed seed sets:
 
 ``tuning``
-    seeds 0..7 of every family: every design choice of the detector is
-    measured on these scenes only;
+    seeds 0, 1, ... (``seeds`` of the family: 24 for ``reference``, the
+    family closest to the independent scenes of issue 14, 8 for the others):
+    every design choice of the detector is measured on these scenes only;
 ``held-out``
-    seeds 1000..1007: the figures that are reported, never looked at while
-    designing.
+    seeds 1000, 1001, ... (as many): the figures that are reported, never
+    looked at while designing.
 
 Ranges (uniform unless a line says otherwise; ``h`` = camera height):
 
@@ -85,6 +86,7 @@ class SceneFamily:
     flicker_probability: float = 0.0
     gain_flicker: Range = (0.0, 0.0)
     flicker_with_noise: bool = False
+    seeds: int = 8
     frames: int = 12
     supersample: int = 2
     extra: dict = field(default_factory=dict)
@@ -110,7 +112,8 @@ FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
         height_m=(0.35, 0.45), pitch_deg=(16.0, 20.0), hfov_deg=(54.6, 57.8),
         v_bottom_px=None, speed_m=(0.008, 0.015), yaw_max=0.006, obstacles=(1, 3),
         kerb_probability=0.5, noise_probability=0.4, noise_std=(1.5, 2.0),
-        flicker_probability=1.0, gain_flicker=(0.01, 0.01), flicker_with_noise=True),
+        flicker_probability=1.0, gain_flicker=(0.01, 0.01), flicker_with_noise=True,
+        seeds=24),
     SceneFamily(
         "geometry", "wide camera ranges: height 0.2-1.0 m, pitch 5-25 deg, field of "
         "view 45-75 deg, bottom-row flow 1-5 px/frame, yaw up to +-0.01 with drift, "
@@ -155,22 +158,23 @@ FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
         flicker_probability=0.5, gain_flicker=(0.005, 0.02)),
 )}
 
-#: The two fixed seed sets (the same seeds for every family).
-SEED_SETS: dict[str, tuple[int, ...]] = {
-    "tuning": tuple(range(0, 8)),
-    "held-out": tuple(range(1000, 1008)),
-}
+#: The two fixed seed sets: their first seeds (a family takes ``seeds`` from there).
+SEED_SETS: dict[str, int] = {"tuning": 0, "held-out": 1000}
 
 
 def family_names() -> list[str]:
     return list(FAMILIES)
 
 
-def seed_set(name: str) -> tuple[int, ...]:
-    """The seeds of a set (``"tuning"`` or ``"held-out"``)."""
+def seed_set(name: str, family: str | None = None) -> tuple[int, ...]:
+    """The seeds of a set (``"tuning"`` or ``"held-out"``) for a family (default:
+    as many as the family with the most)."""
     if name not in SEED_SETS:
         raise ValueError(f"unknown seed set {name!r}; choose from {', '.join(SEED_SETS)}")
-    return SEED_SETS[name]
+    if family is not None and family not in FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; choose from {', '.join(FAMILIES)}")
+    n = FAMILIES[family].seeds if family is not None else max(f.seeds for f in FAMILIES.values())
+    return tuple(range(SEED_SETS[name], SEED_SETS[name] + n))
 
 
 def scene_name(family: str, seed: int) -> str:

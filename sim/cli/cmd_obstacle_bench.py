@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 
-from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS
+from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
 from ridgeflow.sim.cli.options import add_command
@@ -50,7 +50,7 @@ def run_obstacle_bench(args):
         except ValueError:
             raise InputError(f"--seeds expects integers separated by commas, not "
                              f"{args.seeds!r}") from None
-        allowed = SEED_SETS[args.seed_set]
+        allowed = seed_set(args.seed_set)
         bad = [s for s in seeds if s not in allowed]
         if bad:
             raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "

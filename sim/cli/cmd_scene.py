@@ -28,7 +28,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, draw_scene, scene_name
+from ridgeflow.golden.obstacle.families import (FAMILIES, SEED_SETS, draw_scene, scene_name,
+                                                seed_set)
 from ridgeflow.golden.obstacle.scene import SCENES, SceneParams, Box, write_scene
 
 from ridgeflow.sim.errors import InputError
@@ -97,13 +98,14 @@ def family_jobs(args) -> list[tuple[str, Path, SceneParams]]:
         raise InputError(f"unknown scene family {args.family!r}; choose from "
                          f"{', '.join(FAMILIES)}, all")
     families = list(FAMILIES) if args.family == "all" else [args.family]
-    seeds = SEED_SETS[args.seed_set] if args.seed_set is not None else (args.seed,)
     out = Path(args.out)
-    many = len(families) * len(seeds) > 1
+    seeds = {f: seed_set(args.seed_set, f) if args.seed_set is not None else (args.seed,)
+             for f in families}
+    many = sum(len(v) for v in seeds.values()) > 1
     jobs = []
     try:
         for fam in families:
-            for seed in seeds:
+            for seed in seeds[fam]:
                 p = draw_scene(fam, seed, width=args.width, height=args.height,
                                frames=args.frames, supersample=args.supersample)
                 name = scene_name(fam, seed)

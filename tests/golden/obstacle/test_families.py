@@ -11,8 +11,10 @@ from ridgeflow.golden.obstacle.scene import (FLOOR_TEXTURES, LABEL_BOX0, ScenePa
 
 
 def test_seed_sets_are_fixed_and_disjoint():
-    tuning, held = F.seed_set("tuning"), F.seed_set("held-out")
+    tuning, held = F.seed_set("tuning", "noise"), F.seed_set("held-out", "noise")
     assert tuning == tuple(range(8)) and held == tuple(range(1000, 1008))
+    assert F.seed_set("held-out", "reference") == tuple(range(1000, 1024))
+    assert F.seed_set("tuning") == tuple(range(24))
     assert not set(tuning) & set(held)
     with pytest.raises(ValueError, match="^unknown seed set 'x'; choose from tuning, held-out$"):
         F.seed_set("x")
@@ -28,7 +30,7 @@ def test_draws_are_deterministic_and_differ_by_seed():
 @pytest.mark.parametrize("name", list(F.FAMILIES))
 def test_every_family_draws_valid_scenes_in_its_ranges(name):
     fam = F.FAMILIES[name]
-    for seed in F.seed_set("tuning") + F.seed_set("held-out"):
+    for seed in F.seed_set("tuning", name) + F.seed_set("held-out", name):
         p = F.draw_scene(name, seed)
         assert isinstance(p, SceneParams) and p.frames == fam.frames
         assert fam.height_m[0] <= p.height_m <= fam.height_m[1]
@@ -54,7 +56,7 @@ def test_every_family_draws_valid_scenes_in_its_ranges(name):
 
 def test_families_span_the_issue_ranges():
     """Across the tuning seeds of all families: the ranges of issue 14 and beyond."""
-    draws = [F.draw_scene(n, s) for n in F.FAMILIES for s in F.seed_set("tuning")]
+    draws = [F.draw_scene(n, s) for n in F.FAMILIES for s in F.seed_set("tuning", n)]
     h = [p.height_m for p in draws]
     pitch = [p.pitch_deg for p in draws]
     assert min(h) < 0.3 and max(h) > 0.8 and min(pitch) < 9 and max(pitch) > 22
@@ -70,7 +72,7 @@ def test_families_span_the_issue_ranges():
 
 
 def test_obstacles_are_in_view():
-    for seed in F.seed_set("tuning"):
+    for seed in F.seed_set("tuning", "reference"):
         p = F.draw_scene("reference", seed, width=80, height=60, frames=2)
         labels = pixel_geometry(p, 0).labels
         seen = {int(lab) - LABEL_BOX0 for lab in np.unique(labels) if lab >= LABEL_BOX0}
