@@ -629,6 +629,8 @@ class IntegerObstacleModel:
     Q_F = 16
     K_F = 24
     N_F = 2           # extra fraction bits of the noise N (2^-10 px/frame)
+    N_BITS = 14       # N is saturated to u14 (16 px/frame)
+    NOISE_MAX = (1 << N_BITS) - 1
 
     def __init__(self, camera: Camera, width: int, height: int,
                  params: ObstacleParams | None = None):
@@ -775,7 +777,10 @@ class IntegerObstacleModel:
                 rows["slope_fit"][j] = B
                 na += int(np.abs(e[clean]).sum())
                 nb += int(clean.sum())
-            noise = round_div(na << self.N_F, nb) if trusted and nb > 0 else noise_hist[1]
+            if trusted and nb > 0:
+                noise = min(round_div(na << self.N_F, nb), self.NOISE_MAX)
+            else:
+                noise = noise_hist[1]
             noise_hist = [noise_hist[1], noise]
             R_cur = int(saturate(round_div(num << 12, den), self.RHO_BITS)) if den > 0 else 0
             beta = int(saturate(round_shift(R_cur * Sj, 12), self.B_BITS))

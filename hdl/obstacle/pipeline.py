@@ -76,6 +76,10 @@ def obstacle_constants(model: IntegerObstacleModel) -> dict:
         "SEED_DEN": model.SEED_DEN, "SIG": model.SIG, "N_MIN": model.N_MIN,
         "DECAY_SHIFT": model.DECAY_SHIFT, "OFF_MAX": model.OFF_MAX,
         "GATE_LO": model.GATE_LO, "GATE_HI": model.GATE_HI, "Q_F": model.Q_F,
+        "GATE_N": model.GATE_N, "NOISE_K": model.NOISE_K, "SKY_K": model.SKY_K,
+        "PARALLAX_K": model.PARALLAX_K, "CONS": model.CONS, "NOISE_SEED": model.NOISE_SEED,
+        "NOISE_SHIFT": model.NOISE_SHIFT, "N_F": model.N_F, "SKY_FIT": int(model.p.sky_fit),
+        "MOTION": int(model.p.no_floor_rows == "motion"),
     }
 
 
@@ -91,16 +95,24 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
     bmax = 1 << 19
     vmax = 1 << 11
     pmax = int_round_shift(4096 * qmax, 16) + 1
+    nmax = model.NOISE_MAX
     w = {
         "X": _sbits(xmax + 2), "XX": _ubits((xmax + 2) ** 2), "n": _ubits(W),
         "SX": mw["SX"], "SXX": _ubits(W * xmax * xmax), "SV": mw["SV"], "SXV": mw["SXV"],
-        "P": _sbits(pmax), "B": 20, "OFF": 13, "D": 15,
+        "P": _sbits(pmax), "B": 20, "OFF": 13, "N": model.N_BITS,
         "S": _sbits(smax), "Q": _ubits(qmax),
     }
-    w["gate"] = _sbits(max(model.GATE_LO, model.GATE_HI) * (pmax + model.SIG)) + 1
+    w["D"] = _sbits(4096 + model.SIG + ((max(model.NOISE_K, model.SKY_K) * nmax + 8) >> 4))
+    w["gate"] = _sbits(max(max(model.GATE_LO, model.GATE_HI) * (pmax + model.SIG),
+                           model.GATE_N * nmax)) + 1
     w["rot"] = _sbits(bmax * (xmax + 2) + 2 * bmax * W) + 1
     rot13 = (bmax * xmax >> 13) + 1
     w["e"] = _sbits(vmax + pmax + rot13) + 1
+    # the noise sums: |e| < 2^(e-1) per pixel; the running sums reach 1 / (1 - decay) rows
+    w["ne"] = _ubits(W << (w["e"] - 1))
+    runs = 1 << model.NOISE_SHIFT
+    w["noise_a"] = _ubits(runs * (W << (w["e"] - 1)))
+    w["noise_b"] = _ubits(runs * W)
     w["r"] = _sbits(vmax + 4096 + rot13) + 1
     # The speed estimate's quotient: |K| <= max |off| / min Sq^2 * 2^20.
     floor_sq = [int(q) for q, f in zip(model.Sq, model.floor) if f]
@@ -109,16 +121,18 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
     sbits, nb = w["S"], w["n"] + 1
     w["mul_a"] = max(nb, w["SX"], sbits, w["Q"] + 1, _sbits(model.C2), 24, 20, 2 * sbits)
     w["mul_b"] = max(w["SXV"], w["SV"], w["SXX"] + 1, w["SX"], sbits, 20, nb + 20,
-                     2 * sbits, 24, 13, nb + 13, 4 * sbits, _ubits(model.SEED_DEN) + 1)
+                     2 * sbits, 24, 13, nb + 13, 4 * sbits, _ubits(model.SEED_DEN) + 1, w["K"])
     # The row fit's products and differences: |n SXV|, |SX SV| <= W^2 xmax vmax,
     # n SXX, SX^2 <= W^2 xmax^2.
     w["t"] = _sbits(2 * W * W * xmax * max(vmax, xmax)) + 1
     w["yaw_row"] = _sbits(max(W * bmax * smax, W * smax * smax)) + 1
     for key in ("num", "den", "yaw_num", "yaw_den", "speed_num", "speed_den"):
         w[key] = mw[key] + 2
+    w["model"] = w["K"] + 2 * w["S"] - 20 + 1
     w["div_n"] = max(w["t"] + 13, w["num"] + 12, w["yaw_num"] + 12, w["speed_num"] + 20,
-                     max(w["SV"] + 13, 20 + w["SX"]) + 1) + 1
-    w["div_d"] = max(w["t"], w["den"], w["n"] + 13, w["yaw_den"], w["speed_den"])
+                     max(w["SV"] + 13, 20 + w["SX"]) + 1, w["noise_a"] + model.N_F + 1) + 1
+    w["div_d"] = max(w["t"], w["den"], w["n"] + 13, w["yaw_den"], w["speed_den"],
+                     w["noise_b"])
     w["div_q"] = max(24, w["K"] - 1)
     return w
 
@@ -199,7 +213,7 @@ class ObstaclePipeline(wiring.Component):
         W, H = self.width, self.height
         m.submodules.gate = gate = RowGate(w, c["X0"])
         m.submodules.solver = solver = RowSolver(w, c)
-        m.submodules.threshold = thr = ResidualThreshold(w, c["SIG"])
+        m.submodules.threshold = thr = ResidualThreshold(w, c["SIG"], sky_fit=c["SKY_FIT"])
         wiring.connect(m, wiring.flipped(self.i), gate.i)
 
         pix_layout = stored_pixel_layout(12)

@@ -28,10 +28,11 @@ def _times(x, c):
 
 
 def row_results_layout(w):
-    """The results of one row (to the threshold stage): ``mode``, offset ``off``,
-    normaliser ``d``, ``rot0 = beta * X_0`` and ``step = 2 beta``."""
+    """The results of one row (to the threshold stage): ``mode``, ``en`` (the row may
+    have candidates), offset ``off``, normaliser ``d``, ``rot0 = beta * X_0`` and
+    ``step = 2 beta``."""
     return data.StructLayout({
-        "mode": unsigned(2), "off": signed(w["OFF"]), "d": signed(w["D"]),
+        "mode": unsigned(2), "en": 1, "off": signed(w["OFF"]), "d": signed(w["D"]),
         "rot0": signed(w["rot"]), "step": signed(w["B"] + 1),
     })
 
@@ -42,13 +43,17 @@ class RowSolver(wiring.Component):
     Per frame: a start step (the slope seed from the previous frame's ``rho``
     and the gates of rows 0 and 1), one step per row in order (floor rows:
     slope ``B``, running ``num``/``den``, ``rho``, ``beta``, offset, the yaw
-    and speed sums; rows without floor: ``beta`` from the previous frame's
-    ``rho``), and an end step (``rho`` and ``K`` of the frame).
+    and speed sums; rows without floor, with ``sky_fit``: the same slope fit
+    and no offset, else ``beta`` from the previous frame's ``rho``; every
+    fitted row: the running noise sums and ``N_j``, the normaliser ``d`` and
+    the enable ``en`` from the noise and the last frame's ground model
+    ``round_shift(K Sq_j^2, 20)``), and an end step (``rho`` and ``K`` of the
+    frame).
 
-    Latency: a floor row's results and next gate are ready about 90 clocks
-    after its sums (three divisions of 20, 24 and 13 quotient bits, about 17
-    products and the hand-overs); a frame's estimates about 60 clocks after
-    its last row.  Throughput: one row at a time; the input side waits for the
+    Latency: a floor row's results and next gate are ready about 130 clocks
+    after its sums (four divisions of 20, 24, 13 and 15 quotient bits, about
+    20 products and the hand-overs); a frame's estimates about 60 clocks
+    after its last row.  Throughput: one row at a time; the input side waits for the
     gates, so rows narrower than the solver's step time run below one pixel per
     clock (the output stays exact).
 
@@ -105,8 +110,9 @@ class RowSolver(wiring.Component):
         mul_b = Signal(signed(w["mul_b"]))
         prod = Signal(signed(w["mul_a"] + w["mul_b"]))
         m.d.sync += prod.eq(mul_a * mul_b)
+        N_DIV = w["N"] + 1                         # the noise's quotient (saturated to u14)
         m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
-                                               (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1))
+                                               (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1, N_DIV))
 
         def mul(a, b):
             return [mul_a.eq(a), mul_b.eq(b)]
@@ -139,19 +145,31 @@ class RowSolver(wiring.Component):
         rs = data.Signal(row_results_layout(w))
         m.d.comb += [self.params.payload.eq(gp), self.results.payload.eq(rs)]
         m.d.sync += self.estimate.eq(0)
+        # the noise: running sums, this row's N, the last row's, the row class
+        nsa = Signal(unsigned(w["noise_a"]))
+        nsb = Signal(unsigned(w["noise_b"]))
+        N_cur = Signal(unsigned(w["N"]), init=c["NOISE_SEED"])   # N_j (N_{j-1} before row j)
+        last_floor = Signal()
+        started = Signal()                         # a row of this frame was processed
+        k_known = Signal()                         # the last frame's K, for the consistency
+        model = Signal(signed(w["model"]))
 
         n_s = Cat(sums.n, Const(0, 1)).as_signed()    # n as a signed operand
         use_all = ~trusted & (sums.na >= c["N_MIN"])
         cn = Mux(trusted, sums.n, sums.na)
         csx = Mux(trusted, sums.sx, sums.sxa)
         csv = Mux(trusted, sums.sv, sums.sva)
-        ds = c["DECAY_SHIFT"]
+        ds, ns = c["DECAY_SHIFT"], c["NOISE_SHIFT"]
         sig = c["SIG"]
+        sky_fit = c["SKY_FIT"]
+        crossed = started & (floor_j != last_floor)   # the horizon lies between j-1 and j
+        floor_j2 = S2 > c["S_MIN"]
 
         with m.FSM(init="FRAME_START"):
             # -- frame start: the slope seed, then the gates of rows 0 and 1
             with m.State("FRAME_START"):
-                m.d.sync += [jj.eq(-2), off_p.eq(0)]
+                m.d.sync += [jj.eq(-2), off_p.eq(0), started.eq(0), N_cur.eq(c["NOISE_SEED"]),
+                             k_known.eq(self.speed_known)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
                     m.next = "SEED"
@@ -171,7 +189,7 @@ class RowSolver(wiring.Component):
                 with m.Else():
                     m.next = "IDLE"
 
-            # -- the gate of row j + 2 from off_p and R_cur
+            # -- the gate of row j + 2 from off_p, R_cur and the noise N_j
             with m.State("GATE"):
                 m.d.comb += mul(Q2, off_p)
                 m.next = "GATE_P"
@@ -185,8 +203,16 @@ class RowSolver(wiring.Component):
             with m.State("GATE_ROT"):
                 m.d.comb += mul(c["X0"], gp.bp)
                 dp = Mux(gp.p > 0, gp.p, 0) + sig
-                m.d.sync += [gp.lo.eq(-_times(dp, c["GATE_LO"])),
-                             gp.hi.eq(_times(dp, c["GATE_HI"]))]
+                # N_{j-2} for the gate of row j+2 only on the same side of the horizon
+                ng = Mux((jj >= 0) & (floor_j == floor_j2), N_cur, c["NOISE_SEED"])
+                below = _times(dp, c["GATE_LO"])
+                wide = _times(ng, c["GATE_N"])
+                lo_abs = Mux(wide > below, wide, below)
+                hi_abs = _times(dp, c["GATE_HI"])
+                with m.If(floor_j2):
+                    m.d.sync += [gp.lo.eq(-lo_abs), gp.hi.eq(hi_abs), gp.sky.eq(0)]
+                with m.Else():
+                    m.d.sync += [gp.lo.eq(-hi_abs), gp.hi.eq(lo_abs), gp.sky.eq(1)]
                 m.next = "GATE_ROT2"
             with m.State("GATE_ROT2"):
                 m.d.sync += gp.rot0.eq(prod)
@@ -205,23 +231,24 @@ class RowSolver(wiring.Component):
                 m.d.comb += self.sums.ready.eq(1)
                 with m.If(self.sums.valid):
                     m.d.sync += sums.eq(self.sums.payload)
-                    with m.If(floor_j):
+                    with m.If(floor_j | sky_fit):
                         m.next = "F0"
                     with m.Else():
                         m.d.sync += off_p.eq(0)
                         m.next = "NF0"
 
-            # rows without floor: beta from the previous frame's rho
+            # rows without floor, not fitted: beta from the previous frame's rho
             with m.State("NF0"):
                 m.d.comb += mul(S, R_prev)
                 m.d.sync += [rs.mode.eq(Mux(self.rho_known, MODE_NO_FLOOR, MODE_NONE)),
-                             rs.off.eq(0), rs.d.eq(sig)]
+                             rs.en.eq(1), rs.off.eq(0), rs.d.eq(sig),
+                             last_floor.eq(0), started.eq(1)]
                 m.next = "NF1"
             with m.State("NF1"):
                 m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
                 m.next = "ROT"
 
-            # floor rows
+            # fitted rows (every floor row; rows without floor too with sky_fit)
             with m.State("F0"):
                 m.d.sync += [num.eq(num - (num >> ds)), den.eq(den - (den >> ds)),
                              trusted.eq(sums.n >= c["N_MIN"])]
@@ -285,7 +312,12 @@ class RowSolver(wiring.Component):
                 m.next = "BETA2"
             with m.State("BETA2"):
                 m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
-                m.next = "OFF"
+                with m.If(floor_j):
+                    m.next = "OFF"
+                with m.Else():
+                    m.d.sync += [off.eq(0), off_p.eq(0), rs.mode.eq(MODE_NO_FLOOR),
+                                 rs.off.eq(0)]
+                    m.next = "NOISE"
             with m.State("OFF"):
                 m.d.comb += mul(beta, csx)
                 m.next = "OFF2"
@@ -301,14 +333,13 @@ class RowSolver(wiring.Component):
                     m.d.sync += off.eq(saturate(div.q, OFF_BITS))
                     m.next = "YAW"
             with m.State("YAW"):
-                m.d.sync += [rs.mode.eq(MODE_FLOOR), rs.off.eq(off),
-                             rs.d.eq(Mux(off > 0, off, 0) + sig), off_p.eq(off)]
+                m.d.sync += [rs.mode.eq(MODE_FLOOR), rs.off.eq(off), off_p.eq(off)]
                 m.d.comb += mul(Sq, Sq)
                 with m.If(trusted & (off <= c["OFF_MAX"])):
                     m.d.sync += [yn.eq(yn + nBS), yd.eq(yd + nSS)]
                     m.next = "K1"
                 with m.Else():
-                    m.next = "ROT"
+                    m.next = "NOISE"
             with m.State("K1"):
                 m.d.sync += Sq2.eq(prod)
                 m.d.comb += mul(n_s, off)
@@ -325,6 +356,49 @@ class RowSolver(wiring.Component):
                 m.next = "K5"
             with m.State("K5"):
                 m.d.sync += kd.eq(kd + prod)
+                m.next = "NOISE"
+
+            # the noise of the row: running sums (restarted at the horizon), N_j
+            with m.State("NOISE"):
+                base_a = Const(0) if ns == 0 else nsa - (nsa >> ns)
+                base_b = Const(0) if ns == 0 else nsb - (nsb >> ns)
+                new_a = Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)
+                new_b = Mux(crossed, 0, base_b) + Mux(trusted, sums.nn, 0)
+                carry = Mux(crossed, c["NOISE_SEED"], N_cur)
+                m.d.sync += [nsa.eq(new_a), nsb.eq(new_b), last_floor.eq(floor_j),
+                             started.eq(1)]
+                with m.If(trusted & (new_b != 0)):
+                    m.d.comb += divide(new_a << c["N_F"], new_b, N_DIV)
+                    m.next = "WAIT_N"
+                with m.Else():
+                    m.d.sync += N_cur.eq(carry)
+                    m.next = "CONS1"
+            with m.State("WAIT_N"):
+                with m.If(div.done):
+                    m.d.sync += N_cur.eq(saturate(div.q, N_DIV))
+                    m.next = "CONS1"
+            # the row's normaliser and whether it may have candidates
+            with m.State("CONS1"):
+                m.d.comb += mul(Sq, Sq)
+                m.next = "CONS2"
+            with m.State("CONS2"):
+                m.d.comb += mul(prod, K)
+                m.next = "CONS3"
+            with m.State("CONS3"):
+                m.d.sync += model.eq(round_shift(prod, 20))
+                m.next = "ENABLE"
+            with m.State("ENABLE"):
+                off16 = off << 4
+                noise_part = round_shift(_times(N_cur, c["NOISE_K"]), 4)
+                sky_part = round_shift(_times(N_cur, c["SKY_K"]), 4)
+                parallax = 1 if c["PARALLAX_K"] == 0 else off16 > _times(N_cur, c["PARALLAX_K"])
+                consistent = 1 if c["CONS"] == 0 else \
+                    ~k_known | (off16 >= _times(model, c["CONS"]))
+                with m.If(floor_j):
+                    m.d.sync += [rs.d.eq(Mux(off > 0, off, 0) + sig + noise_part),
+                                 rs.en.eq(parallax & consistent)]
+                with m.Else():
+                    m.d.sync += [rs.d.eq(sig + sky_part), rs.en.eq(c["MOTION"])]
                 m.next = "ROT"
 
             # results of the row, then the gate of row j + 2

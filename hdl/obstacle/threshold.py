@@ -22,9 +22,11 @@ class ResidualThreshold(wiring.Component):
     """Candidates of a row once its results are known.
 
     Per pixel of a floor row: ``r = V - off - round_shift(beta X, 13)``,
-    candidate ``valid and 2 r > D``; of a row without floor (``beta`` from the
-    previous frame's ``rho``): ``r = V - round_shift(beta X, 13)``, candidate
-    ``valid and |2 r| > SIG``; none while no ``rho`` is known (``row_ok`` 0).
+    candidate ``en and valid and 2 r > D``; of a row without floor
+    (``r = V - round_shift(beta X, 13)``): with ``sky_fit`` (its own fit),
+    candidate ``en and valid and -2 r > D`` (obstacles rise above the
+    horizon); without (``beta`` from the previous frame's ``rho``), candidate
+    ``valid and |2 r| > SIG``, none while no ``rho`` is known (``row_ok`` 0).
     ``beta X`` is stepped by ``2 beta`` from the row's ``rot0``.
 
     Pipeline: clock enable ``ce = ~o.valid | o.ready``, one register stage
@@ -39,8 +41,8 @@ class ResidualThreshold(wiring.Component):
     o : Out(pixel_signature(candidate_layout()))
     """
 
-    def __init__(self, widths, sig, v_bits=12):
-        self.w, self.sig, self.v_bits = widths, sig, v_bits
+    def __init__(self, widths, sig, v_bits=12, sky_fit=True):
+        self.w, self.sig, self.v_bits, self.sky_fit = widths, sig, v_bits, bool(sky_fit)
         super().__init__({
             "pix": In(stream.Signature(stored_pixel_layout(v_bits))),
             "results": In(stream.Signature(row_results_layout(widths))),
@@ -76,20 +78,24 @@ class ResidualThreshold(wiring.Component):
         s1_r = Signal(signed(w["r"]))
         s1_d = Signal(signed(w["D"]))
         s1_mode = Signal(2)
+        s1_en = Signal()
         with m.If(ce):
             m.d.sync += s1.eq(take)
             with m.If(take):
                 m.d.sync += [
                     s1_ok.eq(px.ok), s1_sof.eq(px.sof), s1_eol.eq(px.eol),
                     s1_r.eq(px.v - cur.off - round_shift(cur_rot, 13)),
-                    s1_d.eq(cur.d), s1_mode.eq(cur.mode),
+                    s1_d.eq(cur.d), s1_mode.eq(cur.mode), s1_en.eq(cur.en),
                 ]
         # Stage 2: the threshold.
         r2 = s1_r << 1
         floor_cand = r2 > s1_d
-        sky_cand = Mux(r2 < 0, -r2, r2) > self.sig
-        cand = s1_ok & Mux(s1_mode == MODE_FLOOR, floor_cand,
-                           Mux(s1_mode == MODE_NO_FLOOR, sky_cand, 0))
+        if self.sky_fit:
+            sky_cand = -r2 > s1_d
+        else:
+            sky_cand = Mux(r2 < 0, -r2, r2) > self.sig
+        cand = s1_ok & s1_en & Mux(s1_mode == MODE_FLOOR, floor_cand,
+                                   Mux(s1_mode == MODE_NO_FLOOR, sky_cand, 0))
         with m.If(ce):
             m.d.sync += [
                 self.o.valid.eq(s1),
