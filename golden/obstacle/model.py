@@ -276,8 +276,8 @@ class ObstacleParams:
     spatial_min: int = 21           # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
-    noise_scale: float = 4.0        # D = max(off, 0) + sigma + noise_scale * N_j
-    sky_noise_scale: float = 4.0    # rows without floor: 2 r' > sigma + this * N_j
+    noise_scale: float = 3.0        # D = max(off, 0) + sigma + noise_scale * N_j
+    sky_noise_scale: float = 3.0    # rows without floor: 2 r' > sigma + this * N_j
     gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
@@ -508,9 +508,9 @@ class FloatObstacleModel:
                 den += c * s[j] ** 2
                 rows["slope_fit"][j], rows["confidence"][j] = b, c
                 clean = inl & (e < 0)                # the side obstacles cannot be on
-                na += -e[clean].sum()
-                nb += int(clean.sum())
-            noise = na / nb if trusted and nb > 0 else noise_hist[1]
+                na += -2 * e[clean].sum()            # twice the mean of max(-e, 0): the MAD
+                nb += n
+            noise = na / nb if trusted else noise_hist[1]
             noise_hist = [noise_hist[1], noise]
             rho_j = num / den if den > 0 else 0.0
             beta = rho_j * s[j]
@@ -776,9 +776,9 @@ class IntegerObstacleModel:
                 den += n * Sj * Sj
                 rows["slope_fit"][j] = B
                 na += int(np.abs(e[clean]).sum())
-                nb += int(clean.sum())
-            if trusted and nb > 0:
-                noise = min(round_div(na << self.N_F, nb), self.NOISE_MAX)
+                nb += n
+            if trusted:
+                noise = min(round_div(na << (self.N_F + 1), nb), self.NOISE_MAX)
             else:
                 noise = noise_hist[1]
             noise_hist = [noise_hist[1], noise]

@@ -38,13 +38,12 @@ def gate_params_layout(w):
 def row_sums_layout(w):
     """The sums of one row (to the row solver): inliers ``n, sx, sxx, sv, sxv``, all
     valid pixels ``na, sxa, sva``, the prior ``p`` the gate used, and the noise
-    sums: ``|e|`` over the inliers on the noise side (``ne``) and their number
-    (``nn``)."""
+    sum: ``|e|`` over the inliers on the noise side (``ne``)."""
     return data.StructLayout({
         "n": unsigned(w["n"]), "sx": signed(w["SX"]), "sxx": unsigned(w["SXX"]),
         "sv": signed(w["SV"]), "sxv": signed(w["SXV"]),
         "na": unsigned(w["n"]), "sxa": signed(w["SX"]), "sva": signed(w["SV"]),
-        "p": signed(w["P"]), "ne": unsigned(w["ne"]), "nn": unsigned(w["n"]),
+        "p": signed(w["P"]), "ne": unsigned(w["ne"]),
     })
 
 
@@ -55,9 +54,9 @@ class RowGate(wiring.Component):
     ``X = 2 i - C2`` in half pixels): ``e = V - P - round_shift(Bp X, 13)``;
     an inlier is a valid pixel with ``lo <= 16 e <= hi``.  The row's sums
     over the inliers (``n, SX, SXX, SV, SXV``), over all valid pixels
-    (``na, SXa, SVa``) and the noise sums (``|e|`` and the count of the
-    inliers with ``e < 0``, or ``e > 0`` in a ``sky`` row) go to ``sums`` at
-    the end of the row.  ``Bp X`` and
+    (``na, SXa, SVa``) and the noise sum (``|e|`` of the inliers with
+    ``e < 0``, or ``e > 0`` in a ``sky`` row) go to ``sums`` at the end of
+    the row.  ``Bp X`` and
     ``X^2`` are stepped (``+2 Bp``, ``+4X+4``) from the row's ``rot0`` and
     ``X_0^2``: the only per-pixel multiply is ``X V`` (12 x 12 bits).
 
@@ -169,7 +168,7 @@ class RowGate(wiring.Component):
                     ("n", 1, s2_in), ("sx", s2_X, s2_in), ("sxx", s2_XX, s2_in),
                     ("sv", s2_v, s2_in), ("sxv", s2_xv, s2_in),
                     ("na", 1, s2_ok), ("sxa", s2_X, s2_ok), ("sva", s2_v, s2_ok),
-                    ("ne", s2_ae, s2_clean), ("nn", 1, s2_clean)):
+                    ("ne", s2_ae, s2_clean)):
                 field = getattr(acc, name)
                 add = Mux(cond, term, 0)
                 m.d.sync += field.eq(Mux(first, add, field + add))

@@ -130,7 +130,7 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
         w[key] = mw[key] + 2
     w["model"] = w["K"] + 2 * w["S"] - 20 + 1
     w["div_n"] = max(w["t"] + 13, w["num"] + 12, w["yaw_num"] + 12, w["speed_num"] + 20,
-                     max(w["SV"] + 13, 20 + w["SX"]) + 1, w["noise_a"] + model.N_F + 1) + 1
+                     max(w["SV"] + 13, 20 + w["SX"]) + 1, w["noise_a"] + model.N_F + 2) + 1
     w["div_d"] = max(w["t"], w["den"], w["n"] + 13, w["yaw_den"], w["speed_den"],
                      w["noise_b"])
     w["div_q"] = max(24, w["K"] - 1)

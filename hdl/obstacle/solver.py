@@ -363,12 +363,12 @@ class RowSolver(wiring.Component):
                 base_a = Const(0) if ns == 0 else nsa - (nsa >> ns)
                 base_b = Const(0) if ns == 0 else nsb - (nsb >> ns)
                 new_a = Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)
-                new_b = Mux(crossed, 0, base_b) + Mux(trusted, sums.nn, 0)
+                new_b = Mux(crossed, 0, base_b) + Mux(trusted, sums.n, 0)
                 carry = Mux(crossed, c["NOISE_SEED"], N_cur)
                 m.d.sync += [nsa.eq(new_a), nsb.eq(new_b), last_floor.eq(floor_j),
                              started.eq(1)]
-                with m.If(trusted & (new_b != 0)):
-                    m.d.comb += divide(new_a << c["N_F"], new_b, N_DIV)
+                with m.If(trusted):                  # new_b >= N_MIN > 0
+                    m.d.comb += divide(new_a << (c["N_F"] + 1), new_b, N_DIV)
                     m.next = "WAIT_N"
                 with m.Else():
                     m.d.sync += N_cur.eq(carry)

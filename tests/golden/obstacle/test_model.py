@@ -62,8 +62,9 @@ def test_integer_agrees_with_float_on_exact_flow(name):
     fm = FloatObstacleModel(cam, p.width, p.height, SMALL_PARAMS)
     im = IntegerObstacleModel(cam, p.width, p.height, SMALL_PARAMS)
     for v, valid, _ in fields:
-        a = fm.step(v, valid)
-        b = im.step(quantise_flow(v), valid)
+        q = quantise_flow(v)            # the same quantised flow for both (the noise is measured)
+        a = fm.step(q / 256, valid)
+        b = im.step(q, valid)
         assert (a.candidates == b.candidates).mean() >= 0.99
         assert (a.mask == b.mask).mean() >= 0.99
         assert abs(a.yaw_rad_per_frame - b.yaw_rad_per_frame) <= 5e-5
