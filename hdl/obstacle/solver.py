@@ -169,7 +169,7 @@ class RowSolver(wiring.Component):
             # -- frame start: the slope seed, then the gates of rows 0 and 1
             with m.State("FRAME_START"):
                 m.d.sync += [jj.eq(-2), off_p.eq(0), started.eq(0), N_cur.eq(c["NOISE_SEED"]),
-                             k_known.eq(self.speed_known)]
+                             nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
                     m.next = "SEED"

@@ -29,7 +29,9 @@ SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_min=5)
 def stress_fields(camera, w, h, frames, seed=1):
     """Flow fields that take every branch of the model: ground plane with
     rotation, an obstacle, noise, invalid pixels and an invalid band (untrusted
-    and re-acquired rows), out-of-range values (saturation), sky motion."""
+    and re-acquired rows), out-of-range values (saturation), sky motion (down,
+    and an obstacle rising above the horizon), floor rows slower than the last
+    frame's ground model (disabled by the consistency test)."""
     rng = np.random.default_rng(seed)
     out = []
     for t in range(frames):
@@ -37,6 +39,9 @@ def stress_fields(camera, w, h, frames, seed=1):
         v = g + rot + rng.normal(0, 0.03, (h, w))
         v[h // 2:h // 2 + 5, w // 3:w // 3 + 4] += 0.6          # an obstacle
         v[2:5, 4:8] += 0.5 * (t % 2)                          # moving sky
+        v[1:6, 12:22] -= 0.4                                  # rising above the horizon
+        if t == 2:
+            v[h - 4:] *= 0.5                                  # slower than the ground model
         valid = rng.random((h, w)) > 0.05
         valid[:, :2] = valid[:, -2:] = False
         if t == 1:
@@ -53,27 +58,42 @@ def stress_fields(camera, w, h, frames, seed=1):
 
 def _rows_taken(camera, w, h, fields, params):
     model = IntegerObstacleModel(camera, w, h, params)
-    flags = {"trusted": False, "untrusted": False, "reacquired": False, "no_floor": False}
+    flags = dict.fromkeys(("trusted", "untrusted", "reacquired", "no_floor", "sky_candidates",
+                           "noise_carried", "no_parallax", "inconsistent", "enabled"), False)
     for V, ok in fields:
+        K = model.K
         r = model.step(V, ok)
-        fl = model.floor
-        flags["trusted"] |= bool(r.rows["trusted"][fl].any())
-        flags["untrusted"] |= bool((~r.rows["trusted"][fl]).any())
-        flags["reacquired"] |= bool(r.rows["reacquired"].any())
+        fl, R = model.floor, r.rows
+        flags["trusted"] |= bool(R["trusted"][fl].any())
+        flags["untrusted"] |= bool((~R["trusted"][fl]).any())
+        flags["reacquired"] |= bool(R["reacquired"].any())
         flags["no_floor"] |= bool((~fl).any())
+        flags["sky_candidates"] |= bool(r.candidates[~fl].any())
+        flags["noise_carried"] |= bool(any(not R["trusted"][j] and R["noise"][j] == R["noise"][j - 1]
+                                           and fl[j] == fl[j - 1] for j in range(1, h)))
+        for j in np.nonzero(fl)[0]:
+            parallax = 16 * R["offset"][j] > model.PARALLAX_K * R["noise"][j]
+            flags["no_parallax"] |= not parallax
+            if K is not None and parallax:
+                flags["inconsistent"] |= 16 * R["offset"][j] < model.CONS * model.model_offset(K, j)
+        flags["enabled"] |= bool(R["enabled"][fl].any())
     return flags
 
 
 def test_stress_fields_take_every_branch():
     f = stress_fields(TINY_CAMERA, 32, 24, 3)
-    assert _rows_taken(TINY_CAMERA, 32, 24, f, SMALL_PARAMS) == {
-        "trusted": True, "untrusted": True, "reacquired": True, "no_floor": True}
+    assert all(_rows_taken(TINY_CAMERA, 32, 24, f, SMALL_PARAMS).values()), \
+        _rows_taken(TINY_CAMERA, 32, 24, f, SMALL_PARAMS)
 
 
-@pytest.mark.parametrize("stall", [0.0, 0.3])
-def test_pysim_matches_integer_model(stall):
+OLD_SMALL_PARAMS = ObstacleParams.old_design(spatial_size=3, spatial_min=5)
+
+
+@pytest.mark.parametrize("stall,params", [(0.0, SMALL_PARAMS), (0.3, SMALL_PARAMS),
+                                          (0.3, OLD_SMALL_PARAMS)])
+def test_pysim_matches_integer_model(stall, params):
     fields = stress_fields(TINY_CAMERA, 32, 24, 3)
-    r, got = run_obstacles_hdl(fields, TINY_CAMERA, SMALL_PARAMS, "pysim", stall=stall, seed=5)
+    r, got = run_obstacles_hdl(fields, TINY_CAMERA, params, "pysim", stall=stall, seed=5)
     assert r["mismatches"] == 0, r["first_mismatches"]
     assert any(g["mask"].any() for g in got)            # something was detected
     assert got[-1]["rho"] is not None and got[-1]["speed_k"] is not None
