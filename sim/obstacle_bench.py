@@ -4,14 +4,17 @@ For every family (:mod:`ridgeflow.golden.obstacle.families`) and every seed
 of a set (``--seed-set``: ``held-out``, the default, or ``tuning``), the
 scene is rendered once into a cache (``--cache``, default
 ``build/obstacle-bench``: ``scenes/<family>-<seed>/`` as ``ridgeflow scene``
-writes it, re-rendered only when its parameters change), the flow core's
+writes it, re-rendered only when its parameters change; ``--size``,
+``--frames`` and ``--supersample`` draw smaller scenes, into their own
+sub-directory), the flow core's
 fixed-point flow of each configuration (``--config``, repeatable; default
 ``paper`` and ``improved``) is computed once (cached as
 ``flow/<config>/<scene>.npz`` with a digest of the frames), and the
 integer obstacle model (``--obstacle-model fixed``, the hardware's
 contract; or ``float``) detects the obstacles with the default parameters or
 those of ``--param NAME=VALUE`` (repeatable; any field of
-:class:`~ridgeflow.golden.obstacle.model.ObstacleParams`).  ``--flow gt``
+:class:`~ridgeflow.golden.obstacle.model.ObstacleParams`), starting from the
+detector before issue 14 with ``--old-design``.  ``--flow gt``
 uses each scene's exact flow instead (quantised to s4.8, every frame).
 
 The scores are those of ``ridgeflow obstacles --json``
@@ -62,10 +65,11 @@ TARGETS = {"precision": 0.90, "object_recall": 0.90, "floor_fp_rate": 0.003,
 _SCORE_KEYS = KEYS + ("instances", "instances_found", "frames_scored")
 
 
-def parse_params(items) -> ObstacleParams:
-    """:class:`ObstacleParams` with ``NAME=VALUE`` overrides (typed like the field)."""
+def parse_params(items, old_design=False) -> ObstacleParams:
+    """:class:`ObstacleParams` (or :meth:`ObstacleParams.old_design`) with
+    ``NAME=VALUE`` overrides (typed like the field)."""
     fields = {f.name: f for f in dataclasses.fields(ObstacleParams)}
-    base = ObstacleParams()
+    base = ObstacleParams.old_design() if old_design else ObstacleParams()
     changes = {}
     for item in items or ():
         name, sep, text = item.partition("=")
@@ -111,7 +115,8 @@ def flow_cache(scene: Path, frames, config: str, cache: Path):
     """``[(centre index, v s4.8 int16 (H, W), valid (H, W))]``: the fixed-point flow
     core's ``v``, from ``cache/flow/<config>/<scene>.npz`` when its frames match."""
     cfg = config_or_error(config)
-    path = cache / "flow" / cfg.name / f"{scene.name}.npz"
+    sub = "" if scene.parent.name == "scenes" else scene.parent.name + "-"
+    path = cache / "flow" / cfg.name / f"{sub}{scene.name}.npz"
     digest = _digest(frames)
     if path.is_file():
         try:
@@ -179,7 +184,9 @@ def _targets(overall: dict, empty: dict | None) -> dict:
 
 def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "improved"),
                        flow="estimated", cache="build/obstacle-bench", params=(),
-                       obstacle_model_kind="fixed", seeds=None, quiet=False) -> dict:
+                       obstacle_model_kind="fixed", seeds=None, quiet=False,
+                       old_design=False, size=(320, 240), frames=None,
+                       supersample=None) -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
@@ -193,8 +200,10 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     if flow not in ("estimated", "gt"):
         raise InputError(f"unknown flow source {flow!r} (known: estimated, gt)")
     configs = ["gt"] if flow == "gt" else [config_or_error(c).name for c in configs]
-    p = parse_params(params) if not isinstance(params, ObstacleParams) else params
+    p = parse_params(params, old_design) if not isinstance(params, ObstacleParams) else params
     cache = Path(cache)
+    if not frames and frames is not None:
+        raise InputError("--frames must be at least 1")
     jobs = [(f, s) for f in families for s in family_seeds(seed_set, f)
             if chosen is None or s in chosen]
     t0 = time.perf_counter()
@@ -205,23 +214,26 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         for fam, seed in bar:
             name = scene_name(fam, seed)
             bar.set_postfix_str(name)
-            sp = draw_scene(fam, seed)
-            scene = ensure_scene(cache / "scenes" / name, sp)
+            sp = draw_scene(fam, seed, width=size[0], height=size[1], frames=frames,
+                            supersample=supersample)
+            sub = "scenes" if tuple(size) == (320, 240) and frames is None \
+                and supersample is None else f"scenes-{size[0]}x{size[1]}-{frames}-{supersample}"
+            scene = ensure_scene(cache / sub / name, sp)
             paths = list_frames(scene)
-            frames = [load_grey(x) for x in paths]
+            images = [load_grey(x) for x in paths]
             names = [x.name for x in paths]
             for c in configs:
                 if c == "gt":
                     border = config_or_error("paper").border
-                    fields = _gt_fields(scene, names, frames[0].shape, border)
+                    fields = _gt_fields(scene, names, images[0].shape, border)
                 else:
-                    fields = flow_cache(scene, frames, c, cache)
-                score = detect_and_score(scene, fields, names, frames, p, obstacle_model_kind)
+                    fields = flow_cache(scene, images, c, cache)
+                score = detect_and_score(scene, fields, names, images, p, obstacle_model_kind)
                 per[c][name] = (fam, len(sp.boxes) == 0, score)
     finally:
         bar.close()
     result = {
-        "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
+        "size": list(size), "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
         "families": families, "flow": flow,
         "obstacle_model": obstacle_model_kind,
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},

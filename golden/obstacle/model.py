@@ -20,19 +20,36 @@ is nearer than the floor seen at the same pixel: its residual is positive
 (exactly ``g_j (Z_floor / Z_obstacle - 1)``).
 
 Pipeline, per frame (``j`` = row, rows arrive top to bottom)
-----------------------------------------------------------------
+----------------------------------------------------------
+Rows with floor (``s_j > 4`` px) and rows without (at and above the
+horizon) go through the same steps; in a row without floor every residual
+is mirrored (``e' = -e``, ``r' = -r``): a static point seen above the
+horizon is higher than the camera and rises in the image as the vehicle
+drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
+``N_j`` is the noise measured on row ``j`` (step 3), in px/frame.
+
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
-   offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` has no
-   floor), slope ``Bp_j = rho_{j-2} s_j``.  ``Dp_j = max(P_j, 0) + sigma``.
+   offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
+   ``j`` has no floor), slope ``Bp_j = rho_{j-2} s_j``.
+   ``Dp_j = max(P_j, 0) + sigma``.
 2. **Gated least-squares fit of row j** while it streams in: a valid pixel is
-   an inlier when ``-0.5 Dp_j <= v - P_j - Bp_j x <= (5/16) Dp_j`` (the gate is
-   tighter above: obstacles are positive).  Accumulators (inliers, and all
-   valid pixels): ``n, Sx, Sxx, Sv, Sxv``.  Row slope
-   ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
-3. **Confidence** ``c_j = n_inliers / W`` (the fraction of the row that agrees
-   with the floor prediction); the row is *trusted* when ``n_inliers >= W/4``.
-4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``), a
-   running weighted least-squares estimate of ``rho`` over the rows seen::
+   an inlier when ``-max(0.5 Dp_j, 3 N_{j-2}) <= e' <= (5/16) Dp_j`` with
+   ``e = v - P_j - Bp_j x``: the gate is tight on the side obstacles are on
+   and at least three noise levels wide on the other (``N_{j-2}`` is the
+   seed 0.125 px/frame for the first two rows of a frame and of each side of
+   the horizon).  Accumulators (inliers, and all valid pixels):
+   ``n, Sx, Sxx, Sv, Sxv``; and the **noise sum** ``sum max(-e', 0)`` over
+   the inliers.  Row slope ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
+3. **Confidence and noise**: ``c_j = n_inliers / W``; the row is *trusted*
+   when ``n_inliers >= W/4``.  The noise ``N_j`` is a running average over
+   the trusted rows of this side of the horizon (decay 3/4 per row) of twice
+   the mean of ``max(-e', 0)`` over the inliers: the mean absolute deviation
+   of the inliers on the side obstacles cannot be on (0 on exact flow);
+   ``N_{j-1}`` again for an untrusted row.  This is what the hardware
+   measures on the frame it processes; nothing about the scene is assumed.
+4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``, for
+   the points at infinity above the horizon as well), a running weighted
+   least-squares estimate of ``rho`` over the rows seen::
 
        num_j = 3/4 num_{j-1} + c_j b_j s_j,   den_j = 3/4 den_{j-1} + c_j s_j^2
        rho_j = num_j / den_j,                 beta_j = rho_j s_j
@@ -41,30 +58,43 @@ Pipeline, per frame (``j`` = row, rows arrive top to bottom)
    of one row of ``W/4`` pixels at ``s = f/2``).  De-rotation subtracts
    ``beta_j x``.
 5. **De-translation: robust per-row offset** ``off_j = (Sv - beta_j Sx) / n``
-   over the inliers.  An untrusted row with ``>= W/4`` valid pixels re-acquires
-   (the same formula over all valid pixels, confidence 0: used for nothing but
-   the offset), otherwise ``off_j = P_j``.
-6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``,
-   ``D_j = max(off_j, 0) + sigma``; candidate when ``r / D_j > 0.5`` (hardware:
-   ``2 r > D_j``, no division).  ``sigma = 15/256 = 0.0586`` px/frame.
-7. **Rows without floor** (``s_j <= 4`` px, at and above the horizon):
-   ``r = v - rho_prev s_j x`` with the previous frame's ``rho``; candidate when
-   ``|r| > 0.5 sigma`` ("any significant motion there is obstacle"; nothing on
-   the first frame of a sequence, which has no ``rho`` yet).
+   over the inliers of a floor row (0 above the horizon: points at
+   infinity).  An untrusted floor row with ``>= W/4`` valid pixels
+   re-acquires (the same formula over all valid pixels, confidence 0: used
+   for nothing but the offset), otherwise ``off_j = P_j``.
+6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
+   rows: ``D_j = max(off_j, 0) + sigma + 3 N_j``, candidate when
+   ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
+   floor: ``D_j = sigma + 3 N_j``, candidate when ``r' / D_j > 0.5``.
+   ``sigma = 2/256`` px/frame (the quantisation of ``v``).  So a candidate
+   always needs a residual of 1.5 measured noise levels, plus half the
+   floor's own parallax below the horizon.
+7. **Rows that cannot detect**: a floor row has no candidates when its
+   expected parallax is below the measured noise, ``off_j <= N_j``, or when
+   the flow core does not follow the floor there: ``off_j < 0.8 K s_j^2``
+   with ``K`` the last frame's ground-plane estimate (step 9; the flow core
+   underestimates large flows, by half at the bottom of scenes with 4
+   px/frame there, where its errors reach 1 px/frame).
 8. **Smoothing**: 5x5 spatial majority (``>= 21`` of 25 candidates), then a
-   2-of-3 temporal vote over the last three majority frames; at the start
-   ``min(2, frames seen)``, counting for the rows without floor only the
-   frames that had a yaw estimate; the result is ANDed with ``valid``.
-9. **Frame estimates**: ``rho`` from the trusted rows with
+   2-of-3 temporal vote over the last three majority frames (at the start
+   ``min(2, frames seen)``); the result is ANDed with ``valid``.
+9. **Frame estimates**: ``rho`` from the trusted floor rows with
    ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
    ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
    rows, speed ``V = K f h``.
 
+:meth:`ObstacleParams.old_design` is the detector before issue 14 in the same
+parameters: ``sigma = 15/256`` px/frame and no noise (``D_j = max(off_j, 0)
++ sigma``), no row rules, and rows without floor not fitted but de-rotated
+with the previous frame's ``rho`` (``|r| > 0.5 sigma``, nothing on a
+sequence's first frame, whose rows without floor the temporal vote then does
+not count).
+
 Causality
 ---------
 Row ``j``'s gate uses only rows ``<= j-2`` of this frame; its output uses rows
-``<= j`` of this frame and the previous frame's ``rho`` (the slope seed, and
-the rows without floor, which come first in the frame).  In hardware: row
+``<= j`` of this frame and the previous frame's ``rho`` (the slope seed) and
+``K`` (the consistency rule).  In hardware: row
 ``j`` streams into line buffer 1 and the gated accumulators (period ``j``);
 its divisions (``b_j``, ``rho_j``, ``off_j``, sequential, one row time) run in
 period ``j+1`` while row ``j+1`` streams in; so when row ``j`` streams in, row
@@ -581,8 +611,8 @@ class IntegerObstacleModel:
       ``S_j > round(16 s_min)``.  ``Q_j = round(2^16 (s_j / s_{j-2})^2)`` (ROM,
       0 when row ``j-2`` has no floor); ``Sq_j = round_shift(S_j, 2)`` (``s`` in
       1/4 px, for the speed estimate).
-    * ``SIG = round(256 sigma)`` (15); ``N_MIN =
-      ceil(min_inliers W)``.
+    * ``SIG = round(256 sigma)`` (2); ``N_MIN =
+      ceil(min_inliers W)``; ``NOISE_SEED = round(1024 noise_seed_px)``.
     * slopes ``B`` in 2^-20 px/px, s20; ``rho`` ``R`` in 2^-28 /px, s24;
       offsets in s4.8, s13.
     * rotation of pixel i: ``rot = round_shift(B X_i, 13)`` (s4.8).
@@ -592,8 +622,8 @@ class IntegerObstacleModel:
     * prior: ``P = round_shift(off_{j-2} Q_j, 16)`` (0 without floor at
       ``j-2``), ``Bp = sat20(round_shift(R_{j-2} S_j, 12))``,
       ``Dp = max(P, 0) + SIG``;
-      ``e = V - P - round_shift(Bp X, 13)``; inlier: ``16 e >= -8 Dp`` and
-      ``16 e <= 5 Dp``.
+      ``e = V - P - round_shift(Bp X, 13)``; inlier: ``16 e >= lo`` and
+      ``16 e <= 5 Dp`` (``lo`` below).
     * sums over inliers ``n, SX, SXX, SV, SXV`` and over all valid pixels
       ``na, SXa, SVa``; trusted when ``n >= N_MIN``.
     * trusted: ``B = sat20(round_div((n SXV - SX SV) 2^13, n SXX - SX^2))``;
@@ -602,11 +632,28 @@ class IntegerObstacleModel:
       ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
       over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``.
-    * ``D = max(off, 0) + SIG``; ``r = V - off - round_shift(beta X, 13)``;
-      candidate: ``valid and 2 r > D``.
-    * rows without floor: ``beta = sat20(round_shift(R_prev S_j, 12))``,
-      ``r = V - round_shift(beta X, 13)``, candidate ``valid and |2 r| > SIG``
-      (none while ``R_prev`` is unknown).
+    * ``D = max(off, 0) + SIG + round_shift(NK N, 4)``; ``r = V - off -
+      round_shift(beta X, 13)``; candidate: ``en and valid and 2 r > D`` with
+      ``en = 16 off > PK N and (K_prev unknown or 16 off >= CONS
+      round_shift(K_prev Sq_j^2, 20))``.
+    * noise (every fitted row): the gate's ``lo`` is ``-max(GATE_LO Dp,
+      GN N_{j-2})`` (``N_{j-2}`` = ``NOISE_SEED`` for the first two rows of the
+      frame and of each side of the horizon); the row's noise sum ``ne =
+      sum |e|`` over the inliers with ``e < 0``; running sums (restarted at
+      the frame start and at the horizon) ``A = A - (A >> 2) + ne``, ``Bn = Bn
+      - (Bn >> 2) + n`` (trusted rows; decay only otherwise); ``N =
+      min(round_div(A << 3, Bn), 2^14 - 1)`` in 2^-10 px/frame (trusted),
+      else the last row's ``N``.  ``GN, NK, PK`` = 4x ``gate_noise,
+      noise_scale, parallax_min`` (quarter steps), ``CONS`` = 16x
+      ``consistency``.
+    * rows without floor, ``sky_fit``: the same fit with ``P = 0``, the gate
+      and the noise mirrored (inliers ``-GATE_HI Dp <= 16 e <= lo``, the
+      noise side ``e > 0``), ``off = 0``; ``r' = -(V - round_shift(beta X,
+      13))``, ``D = SIG + round_shift(SK N, 4)``, candidate ``valid and 2 r' >
+      D`` (``no_floor_rows = "motion"``).  Without ``sky_fit`` (the old
+      design): ``beta = sat20(round_shift(R_prev S_j, 12))``, ``r = V -
+      round_shift(beta X, 13)``, candidate ``valid and |2 r| > SIG`` (none
+      while ``R_prev`` is unknown).
     * seed of each frame: ``den = N_MIN * round(8 f)^2``,
       ``num = round_shift(R_prev den, 12)`` (0, 0 on the first frame).
 

@@ -34,8 +34,16 @@ def add_parser(sub):
                    help="integer (default) or float obstacle model")
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
                    help="override an ObstacleParams field (repeatable)")
+    p.add_argument("--old-design", action="store_true",
+                   help="start from the detector before issue 14 (ObstacleParams.old_design)")
     p.add_argument("--cache", default="build/obstacle-bench",
                    help="rendered scenes and flow fields (default build/obstacle-bench)")
+    p.add_argument("--size", default="320x240", metavar="WxH",
+                   help="frame size of the drawn scenes (default 320x240)")
+    p.add_argument("--frames", type=int, default=None,
+                   help="frames per scene (default: the family's, 12)")
+    p.add_argument("--supersample", type=int, default=None,
+                   help="sub-samples per pixel (default: the family's, 2)")
     p.add_argument("--brief", action="store_true", help="leave out the per-scene scores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_obstacle_bench)
@@ -55,9 +63,13 @@ def run_obstacle_bench(args):
         if bad:
             raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
                              f"({allowed[0]}..{allowed[-1]})")
+    w, sep, h = args.size.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
+        raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")
     r = obstacle_benchmark(args.seed_set, args.family, args.config or ("paper", "improved"),
                            args.flow, args.cache, args.param or (), args.obstacle_model,
-                           seeds, args.quiet)
+                           seeds, args.quiet, args.old_design, (int(w), int(h)), args.frames,
+                           args.supersample)
     if args.brief:
         for c in r["configs"].values():
             c.pop("per_scene")

@@ -1,0 +1,81 @@
+"""ridgeflow obstacle-bench: the JSON it prints, its cache, its parameters and errors (tiny scenes)."""
+
+import json
+
+import pytest
+
+from ridgeflow.golden.obstacle.model import ObstacleParams
+from ridgeflow.sim.cli import main as cli_module
+from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.obstacle_bench import TARGETS, obstacle_benchmark, parse_params
+
+TINY = dict(size=(64, 48), frames=8, supersample=1)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("bench")
+
+
+def test_benchmark_json_and_cache(cache):
+    params = ["spatial_size=3", "spatial_min=5"]
+    r = obstacle_benchmark("tuning", ["reference", "empty"], ("paper",), cache=cache,
+                           params=params, seeds=[0], quiet=True, **TINY)
+    assert r["seed_set"] == "tuning" and r["seeds"] == {"reference": [0], "empty": [0]}
+    assert r["params"]["spatial_min"] == 5 and r["targets"] == TARGETS
+    c = r["configs"]["paper"]
+    for part in (c["overall"], c["per_family"]["reference"], c["per_scene"]["reference-0000"]):
+        for k in ("precision", "object_recall", "floor_fp_rate", "recall", "iou",
+                  "yaw_error_rad_per_frame", "instances", "frames_scored"):
+            assert k in part, k
+    assert c["overall"]["frames_scored"] == 4          # 8 frames, 7 per flow field, 2 scenes
+    assert c["no_obstacle"]["frames_scored"] == 2      # the empty family's scene
+    assert set(c["targets_met"]) == {"precision", "object_recall", "floor_fp_rate",
+                                     "no_obstacle_floor_fp_rate", "all"}
+    scenes = list((cache / "scenes-64x48-8-1").iterdir())
+    assert sorted(p.name for p in scenes) == ["empty-0000", "reference-0000"]
+    flows = sorted(p.name for p in (cache / "flow" / "paper").iterdir())
+    assert flows == ["scenes-64x48-8-1-empty-0000.npz", "scenes-64x48-8-1-reference-0000.npz"]
+    stamp = {p.name: p.stat().st_mtime_ns for p in (cache / "flow" / "paper").iterdir()}
+    again = obstacle_benchmark("tuning", ["reference", "empty"], ("paper",), cache=cache,
+                               params=params, seeds=[0], quiet=True, **TINY)
+    assert again["configs"] == r["configs"]            # the same from the cache
+    assert stamp == {p.name: p.stat().st_mtime_ns for p in (cache / "flow" / "paper").iterdir()}
+    old = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache, params=params,
+                             seeds=[0], quiet=True, old_design=True, **TINY)
+    assert old["params"]["sigma_px"] == 15 / 256 and old["params"]["sky_fit"] is False
+
+
+def test_cli_prints_one_json_object(cache, capsys):
+    assert cli_module.main(["obstacle-bench", "--seed-set", "tuning", "--family", "empty",
+                            "--seeds", "0", "--config", "paper", "--cache", str(cache),
+                            "--size", "64x48", "--frames", "8", "--supersample", "1",
+                            "--param", "spatial_size=3", "--param", "spatial_min=5",
+                            "--brief", "--quiet"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert "machine" in r and "per_scene" not in r["configs"]["paper"]
+    assert r["configs"]["paper"]["overall"]["instances"] == 0
+
+
+def test_parse_params():
+    p = parse_params(["noise_scale=2.5", "sky_fit=false", "spatial_min=17"])
+    assert p == ObstacleParams(noise_scale=2.5, sky_fit=False, spatial_min=17)
+    assert parse_params([], old_design=True) == ObstacleParams.old_design()
+    with pytest.raises(InputError, match="^--param expects NAME=VALUE with NAME one of "):
+        parse_params(["nope=1"])
+    with pytest.raises(InputError, match="^--param spatial_min: 'x' is not a int$"):
+        parse_params(["spatial_min=x"])
+    with pytest.raises(InputError, match="^--param: noise_decay must be 0, 1/2, 3/4 or 7/8"):
+        parse_params(["noise_decay=0.6"])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seeds", "5000"], "seed 5000 is not in the held-out set (1000..1023)"),
+    (["--seeds", "a"], "--seeds expects integers separated by commas, not 'a'"),
+    (["--size", "64"], "--size expects WxH (each at least 16), not '64'"),
+    (["--config", "nope"], "unknown configuration 'nope'"),
+])
+def test_cli_errors(capsys, tmp_path, argv, message):
+    assert cli_module.main(["obstacle-bench", "--cache", str(tmp_path), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ridgeflow: error: ") and message in err and "\n" not in err
