@@ -11,10 +11,12 @@ its docstring gives every formula, format and design choice)::
                                                                       TemporalVote -> o
 
 * :class:`~ridgeflow.hdl.obstacle.gate.RowGate` gates each pixel of row ``j`` against
-  the prior from row ``j - 2`` and accumulates the row's sums;
+  the prior from row ``j - 2`` and accumulates the row's sums (with the noise
+  sum of the inliers on the side obstacles cannot be on);
 * :class:`~ridgeflow.hdl.obstacle.solver.RowSolver` turns each row's sums into its
-  slope, offset and normaliser (and the gate of row ``j + 2``) while the next
-  row streams in, and the frame's ``rho`` and ``K`` at its end;
+  slope, offset, measured noise ``N_j``, normaliser and enable (and the gate of
+  row ``j + 2``, widened by ``N_j``) while the next row streams in, and the
+  frame's ``rho`` and ``K`` at its end;
 * the row waits in a FIFO (``2 * width + 64`` pixels of 15 bits) until its
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
   de-rotates, de-translates, normalises and thresholds it;
@@ -29,7 +31,7 @@ by the integer model); every frame must be ``width x height`` (the sensor's
 input guard makes sure of it).
 
 Throughput: one pixel per clock when a row lasts at least the row solver's
-step (about 90 clocks for a floor row with a trusted fit, see
+step (about 130 clocks for a floor row with a trusted fit, see
 :class:`~ridgeflow.hdl.obstacle.solver.RowSolver`); narrower frames are slowed down at
 each row start, never wrong.  A new frame's first row also waits for the last
 frame's end step (about 60 clocks): a few lines of vertical blanking hide it.
