@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from tqdm import tqdm
 
 from ridgeflow.hdl.flow.stage_tops import STAGES, startup_frames
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
 from ridgeflow.sim.sequences import crop_frames, load_frames, parse_crop, parse_slice
@@ -42,13 +43,17 @@ def add_parser(sub):
     p.add_argument("--stage", required=True, choices=(*STAGES, "sensor"),
                    help="der, ofc, flow: a stage top; sensor: the whole sensor with its "
                         "frame stores in a C++ AXI4 memory (--backend verilator)")
-    p.add_argument("--backend", default="pysim", choices=BACKEND_CHOICES)
-    p.add_argument("--config", default="paper")
+    p.add_argument("--backend", default="pysim", choices=BACKEND_CHOICES,
+                   help="simulator: Amaranth's (pysim, small frames) or Verilator on the "
+                        "exported Verilog (default pysim; the sensor needs verilator)")
+    p.add_argument("--config", default="paper",
+                   help="algorithm configuration (default paper)")
     p.add_argument("--crop", help="WxH[+X+Y] (centred without an offset)")
     p.add_argument("--frames", help="A:B, input frames by index (Python slice)")
     p.add_argument("--stall", type=float, default=0.0,
                    help="probability of an input gap and of output back-pressure per cycle")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the stall pattern (default 0)")
     p.add_argument("--vblank", type=int, default=10, help="blank lines between frames")
     p.add_argument("--store", default="onchip", choices=("onchip", "external"),
                    help="frame store: on-chip memory in the design, or (der, ofc) "
@@ -89,6 +94,10 @@ def run_sim(args):
                        "stage keeps its derivative store inside)")
     if args.vblank < 0:
         raise InputError(f"--vblank must be >= 0, not {args.vblank}")
+    if args.out:                       # before a long run, not after it
+        output_dir(args.out)
+    if args.vcd:
+        output_dir(Path(args.vcd).resolve().parent, "waveform folder")
     mem_options = {k: getattr(args, k) for k in SENSOR_DEFAULTS}
     if args.stage == "sensor":
         return _run_sensor(args, cfg, frames, names, a, b, mem_options)
@@ -102,13 +111,12 @@ def run_sim(args):
                        f"for one output, got {len(frames)}")
     h, w = frames[0].shape
     _, _, max_size = _check_size(args, cfg, frames, flow=args.stage != "der")
-    bar = None
-    if not args.quiet:
-        bar = tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
-                   file=sys.stderr, mininterval=0.5)
+    bar = _progress_bar(args, frames)
 
     def progress(done, total):
-        if bar is not None and (done % 256 == 0 or done == total):
+        # pysim reports every output pixel, Verilator about every 1 %: update in steps.
+        if bar is not None and (done - bar.n >= 256 or done == total):
+            _started(bar)
             bar.update(done - bar.n)
 
     sidecar = {"sequence": args.sequence, "crop": args.crop, "frames_slice": [a, b],
@@ -131,11 +139,33 @@ def run_sim(args):
         print(f"{args.stage} ({cfg.name}, {args.backend}): {result['frames']} frames, "
               f"{result['mismatches']} mismatches"
               + (f" (flow {result['flow_mismatches']}, mask {result['mask_mismatches']})"
-                 if result["mask_mismatches"] is not None else "")
+                 if result.get("mask_mismatches") is not None else "")
               + f", {result['pixels_per_clock']:.3f} px/clock, "
               f"{result['input_stall_cycles']} input stall cycles, latency "
               f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
     return 1 if result["mismatches"] else 0
+
+
+#: What the progress bar says until the first pixel comes out of a Verilator run.
+BUILD_NOTE = "exporting and building the Verilator model (cached after the first run)"
+
+
+def _progress_bar(args, frames):
+    """The run's progress bar over the input pixels (None with --quiet); for Verilator it
+    says that the model is being made until the simulation reports (see _started)."""
+    if args.quiet:
+        return None
+    return tqdm(total=sum(f.size for f in frames), unit="px", desc=f"sim {args.stage}",
+                file=sys.stderr, mininterval=0.5,
+                postfix=BUILD_NOTE if args.backend == "verilator" else None)
+
+
+def _started(bar):
+    """The simulation reports progress: drop the build note, and time the rate (and the
+    time left) from here, not from the start of the build."""
+    if bar.postfix:
+        bar.set_postfix_str("", refresh=False)
+        bar.reset()
 
 
 def _check_size(args, cfg, frames, flow=True):
@@ -181,13 +211,11 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
         raise InputError(f"stage sensor of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")
     _, _, max_size = _check_size(args, cfg, frames)
-    bar = None
-    if not args.quiet:
-        bar = tqdm(total=sum(f.size for f in frames), unit="px", desc="sim sensor",
-                   file=sys.stderr, mininterval=0.5)
+    bar = _progress_bar(args, frames)
 
     def progress(done, total):
         if bar is not None:
+            _started(bar)
             bar.update(done - bar.n)
 
     try:

@@ -25,15 +25,18 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_flow",
     "ridgeflow.sim.cli.cmd_sim",
     "ridgeflow.sim.cli.cmd_export",
+    "ridgeflow.sim.cli.cmd_package",
     "ridgeflow.sim.cli.cmd_compare",
     "ridgeflow.sim.cli.cmd_build",
     "ridgeflow.sim.cli.cmd_synth",
+    "ridgeflow.sim.cli.cmd_pnr",
     "ridgeflow.sim.cli.cmd_bench",
     "ridgeflow.sim.cli.cmd_sweep",
     "ridgeflow.sim.cli.cmd_bench_opencv",
     "ridgeflow.sim.cli.cmd_scene",
     "ridgeflow.sim.cli.cmd_obstacles",
     "ridgeflow.sim.cli.cmd_obstacle_bench",
+    "ridgeflow.sim.cli.cmd_report",
 ]
 
 

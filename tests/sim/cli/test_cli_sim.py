@@ -41,7 +41,9 @@ def test_der_yosemite_crop_with_stalls(capsys, tmp_path):
 
 @pytest.mark.slow
 def test_flow_core_yosemite_crop(capsys):
-    rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "64x48",
+    # the narrowest frame the row feedback takes (24) and a few rows: Amaranth's
+    # simulator runs the whole flow core at a few hundred cycles per second
+    rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "32x20",
                      "--frames", "4:11")
     assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 1
     assert r["input_stall_cycles"] == 0 and r["pixels_per_clock"] >= 0.99
@@ -73,6 +75,22 @@ def test_verilator_der_and_vcd_round_trip(capsys, tmp_path):
     assert main(["compare", str(vcd), "yosemite", "--json"]) == 0
     c = json.loads(capsys.readouterr().out)
     assert c["mismatches"] == 0 and c["frames"] == 6
+
+
+def test_verilator_progress_bar_reaches_the_end(capsys, tmp_path):
+    """The Verilator backend reports progress to the bar (it stayed at 0 %), and the bar
+    says that the model is being built until the simulation reports; then the summary."""
+    from ridgeflow.sim.cli.cmd_sim import BUILD_NOTE
+    rc = main(["sim", "yosemite", "--stage", "der", "--backend", "verilator", "--crop",
+               "40x24", "--frames", "6:12", "--stall", "0.3", "--seed", "2",
+               "--vcd", str(tmp_path / "der.vcd")])
+    out, err = capsys.readouterr()
+    assert rc == 0
+    assert out.startswith("der (paper, verilator): 2 frames, 0 mismatches, ")
+    states = [s for s in err.replace("\n", "\r").split("\r") if s.startswith("sim der")]
+    assert BUILD_NOTE in states[0] and "0/5760" in states[0]
+    assert "100%" in states[-1] and "5760/5760" in states[-1]
+    assert BUILD_NOTE not in states[-1]
 
 
 def test_compare_detects_a_corrupted_vcd(capsys, tmp_path):
