@@ -20,19 +20,36 @@ is nearer than the floor seen at the same pixel: its residual is positive
 (exactly ``g_j (Z_floor / Z_obstacle - 1)``).
 
 Pipeline, per frame (``j`` = row, rows arrive top to bottom)
-----------------------------------------------------------------
+----------------------------------------------------------
+Rows with floor (``s_j > 4`` px) and rows without (at and above the
+horizon) go through the same steps; in a row without floor every residual
+is mirrored (``e' = -e``, ``r' = -r``): a static point seen above the
+horizon is higher than the camera and rises in the image as the vehicle
+drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
+``N_j`` is the noise measured on row ``j`` (step 3), in px/frame.
+
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
-   offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` has no
-   floor), slope ``Bp_j = rho_{j-2} s_j``.  ``Dp_j = max(P_j, 0) + sigma``.
+   offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
+   ``j`` has no floor), slope ``Bp_j = rho_{j-2} s_j``.
+   ``Dp_j = max(P_j, 0) + sigma``.
 2. **Gated least-squares fit of row j** while it streams in: a valid pixel is
-   an inlier when ``-0.5 Dp_j <= v - P_j - Bp_j x <= (5/16) Dp_j`` (the gate is
-   tighter above: obstacles are positive).  Accumulators (inliers, and all
-   valid pixels): ``n, Sx, Sxx, Sv, Sxv``.  Row slope
-   ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
-3. **Confidence** ``c_j = n_inliers / W`` (the fraction of the row that agrees
-   with the floor prediction); the row is *trusted* when ``n_inliers >= W/4``.
-4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``), a
-   running weighted least-squares estimate of ``rho`` over the rows seen::
+   an inlier when ``-max(0.5 Dp_j, 3 N_{j-2}) <= e' <= (5/16) Dp_j`` with
+   ``e = v - P_j - Bp_j x``: the gate is tight on the side obstacles are on
+   and at least three noise levels wide on the other (``N_{j-2}`` is the
+   seed 0.125 px/frame for the first two rows of a frame and of each side of
+   the horizon).  Accumulators (inliers, and all valid pixels):
+   ``n, Sx, Sxx, Sv, Sxv``; and the **noise sum** ``sum max(-e', 0)`` over
+   the inliers.  Row slope ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
+3. **Confidence and noise**: ``c_j = n_inliers / W``; the row is *trusted*
+   when ``n_inliers >= W/4``.  The noise ``N_j`` is a running average over
+   the trusted rows of this side of the horizon (decay 3/4 per row) of twice
+   the mean of ``max(-e', 0)`` over the inliers: the mean absolute deviation
+   of the inliers on the side obstacles cannot be on (0 on exact flow);
+   ``N_{j-1}`` again for an untrusted row.  This is what the hardware
+   measures on the frame it processes; nothing about the scene is assumed.
+4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``, for
+   the points at infinity above the horizon as well), a running weighted
+   least-squares estimate of ``rho`` over the rows seen::
 
        num_j = 3/4 num_{j-1} + c_j b_j s_j,   den_j = 3/4 den_{j-1} + c_j s_j^2
        rho_j = num_j / den_j,                 beta_j = rho_j s_j
@@ -41,30 +58,43 @@ Pipeline, per frame (``j`` = row, rows arrive top to bottom)
    of one row of ``W/4`` pixels at ``s = f/2``).  De-rotation subtracts
    ``beta_j x``.
 5. **De-translation: robust per-row offset** ``off_j = (Sv - beta_j Sx) / n``
-   over the inliers.  An untrusted row with ``>= W/4`` valid pixels re-acquires
-   (the same formula over all valid pixels, confidence 0: used for nothing but
-   the offset), otherwise ``off_j = P_j``.
-6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``,
-   ``D_j = max(off_j, 0) + sigma``; candidate when ``r / D_j > 0.5`` (hardware:
-   ``2 r > D_j``, no division).  ``sigma = 15/256 = 0.0586`` px/frame.
-7. **Rows without floor** (``s_j <= 4`` px, at and above the horizon):
-   ``r = v - rho_prev s_j x`` with the previous frame's ``rho``; candidate when
-   ``|r| > 0.5 sigma`` ("any significant motion there is obstacle"; nothing on
-   the first frame of a sequence, which has no ``rho`` yet).
+   over the inliers of a floor row (0 above the horizon: points at
+   infinity).  An untrusted floor row with ``>= W/4`` valid pixels
+   re-acquires (the same formula over all valid pixels, confidence 0: used
+   for nothing but the offset), otherwise ``off_j = P_j``.
+6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
+   rows: ``D_j = max(off_j, 0) + sigma + 3 N_j``, candidate when
+   ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
+   floor: ``D_j = sigma + 3 N_j``, candidate when ``r' / D_j > 0.5``.
+   ``sigma = 2/256`` px/frame (the quantisation of ``v``).  So a candidate
+   always needs a residual of 1.5 measured noise levels, plus half the
+   floor's own parallax below the horizon.
+7. **Rows that cannot detect**: a floor row has no candidates when its
+   expected parallax is below the measured noise, ``off_j <= N_j``, or when
+   the flow core does not follow the floor there: ``off_j < 0.8 K s_j^2``
+   with ``K`` the last frame's ground-plane estimate (step 9; the flow core
+   underestimates large flows, by half at the bottom of scenes with 4
+   px/frame there, where its errors reach 1 px/frame).
 8. **Smoothing**: 5x5 spatial majority (``>= 21`` of 25 candidates), then a
-   2-of-3 temporal vote over the last three majority frames; at the start
-   ``min(2, frames seen)``, counting for the rows without floor only the
-   frames that had a yaw estimate; the result is ANDed with ``valid``.
-9. **Frame estimates**: ``rho`` from the trusted rows with
+   2-of-3 temporal vote over the last three majority frames (at the start
+   ``min(2, frames seen)``); the result is ANDed with ``valid``.
+9. **Frame estimates**: ``rho`` from the trusted floor rows with
    ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
    ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
    rows, speed ``V = K f h``.
 
+:meth:`ObstacleParams.old_design` is the detector before issue 14 in the same
+parameters: ``sigma = 15/256`` px/frame and no noise (``D_j = max(off_j, 0)
++ sigma``), no row rules, and rows without floor not fitted but de-rotated
+with the previous frame's ``rho`` (``|r| > 0.5 sigma``, nothing on a
+sequence's first frame, whose rows without floor the temporal vote then does
+not count).
+
 Causality
 ---------
 Row ``j``'s gate uses only rows ``<= j-2`` of this frame; its output uses rows
-``<= j`` of this frame and the previous frame's ``rho`` (the slope seed, and
-the rows without floor, which come first in the frame).  In hardware: row
+``<= j`` of this frame and the previous frame's ``rho`` (the slope seed) and
+``K`` (the consistency rule).  In hardware: row
 ``j`` streams into line buffer 1 and the gated accumulators (period ``j``);
 its divisions (``b_j``, ``rho_j``, ``off_j``, sequential, one row time) run in
 period ``j+1`` while row ``j+1`` streams in; so when row ``j`` streams in, row
@@ -256,9 +286,14 @@ class Camera:
 
 @dataclass(frozen=True)
 class ObstacleParams:
-    """The detector's design constants (see the module docstring for why)."""
+    """The detector's design constants (see the module docstring for why).
 
-    sigma_px: float = 15 / 256      # noise floor of the normaliser, px/frame (0.0586)
+    The defaults are the design; :meth:`old_design` gives the detector before
+    issue 14 (a fixed normaliser floor, rows without floor de-rotated with the
+    previous frame's yaw), which these parameters also express.
+    """
+
+    sigma_px: float = 2 / 256       # floor of the normaliser (quantisation), px/frame
     threshold: float = 0.5          # on the normalised residual (fixed by the spec)
     s_min_px: float = 4.0           # rows with s <= s_min have no floor
     gate_below: float = 0.5         # inlier gate, x Dp, below the prediction
@@ -271,6 +306,14 @@ class ObstacleParams:
     spatial_min: int = 21           # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
+    noise_scale: float = 3.0        # D = max(off, 0) + sigma + noise_scale * N_j
+    sky_noise_scale: float = 3.0    # rows without floor: 2 r' > sigma + this * N_j
+    gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
+    parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
+    consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
+    noise_decay: float = 0.75       # running noise over the rows (0: each row's own)
+    noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
+    sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
 
     def __post_init__(self):
         if self.spatial_size < 1 or self.spatial_size % 2 != 1:
@@ -281,6 +324,21 @@ class ObstacleParams:
             raise ValueError("no_floor_rows must be 'motion' or 'never'")
         if not 1 <= self.temporal_min <= self.temporal_frames:
             raise ValueError("need 1 <= temporal_min <= temporal_frames")
+        for name in ("noise_scale", "sky_noise_scale", "gate_noise", "parallax_min",
+                     "consistency", "noise_seed_px", "sigma_px"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < 64:
+                raise ValueError(f"{name} must be a number in [0, 64), not {v!r}")
+        if self.noise_decay not in (0, 0.5, 0.75, 0.875):
+            raise ValueError(f"noise_decay must be 0, 1/2, 3/4 or 7/8, not {self.noise_decay!r}")
+
+    @classmethod
+    def old_design(cls, **changes) -> "ObstacleParams":
+        """The detector before issue 14: ``sigma = 15/256`` px/frame, no measured noise,
+        rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
+        base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
+                    parallax_min=0.0, consistency=0.0, sky_fit=False)
+        return cls(**{**base, **changes})
 
 
 @dataclass
@@ -405,6 +463,7 @@ class FloatObstacleModel:
 
     def reset(self):
         self.rho_prev: float | None = None
+        self.k_prev: float | None = None
         self.smooth = _Smoother(self.p)
 
     def step(self, v, valid) -> ObstacleFrame:
@@ -415,24 +474,35 @@ class FloatObstacleModel:
         n_min = p.min_inliers * W
         rows = {k: np.zeros(H) for k in ("prior", "prior_slope", "n_valid", "n_inliers",
                                          "confidence", "slope_fit", "rho", "slope",
-                                         "offset", "norm")}
+                                         "offset", "norm", "noise")}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W))
         sig = p.sigma_px
+        seed = p.noise_seed_px
         seed_den = n_min / W * (f / 2) ** 2
         if self.rho_prev is None:
             num = den = 0.0
         else:
             num, den = self.rho_prev * seed_den, seed_den
-        rho_hist = [0.0, 0.0]          # rho_{j-2}, rho_{j-1}
+        rho0 = num / den if den > 0 else 0.0
+        rho_hist = [rho0, rho0]        # rho_{j-2}, rho_{j-1}
         off_hist = [None, None]        # off_{j-2}, off_{j-1} (None: no floor)
+        noise_hist = [seed, seed]      # N_{j-2}, N_{j-1}
+        na = nb = 0.0                  # running noise sums
+        k_model = self.k_prev
+        last_floor = None
         yn = yd = kn = kd = 0.0
         for j in range(H):
             vj, ok = v[j], valid[j]
-            rho_j2 = rho_hist[0]
-            if not self.floor[j]:
+            fl = bool(self.floor[j])
+            if last_floor is not None and fl != last_floor:      # the horizon
+                na = nb = 0.0
+                noise_hist = [seed, seed]
+            last_floor = fl
+            if not fl and not p.sky_fit:
                 rho_use = self.rho_prev
                 if rho_use is not None:
                     r = vj - rho_use * s[j] * x
@@ -443,53 +513,73 @@ class FloatObstacleModel:
                 rho_hist = [rho_hist[1], num / den if den > 0 else 0.0]
                 off_hist = [off_hist[1], None]
                 continue
-            # 1. prior from row j-2
+            # 1. prior from row j-2 (none above the horizon)
             o2 = off_hist[0]
-            P = o2 * (s[j] / s[j - 2]) ** 2 if o2 is not None else 0.0
-            Bp = rho_j2 * s[j]
+            P = o2 * (s[j] / s[j - 2]) ** 2 if fl and o2 is not None else 0.0
+            Bp = rho_hist[0] * s[j]
             Dp = max(P, 0.0) + sig
-            e = vj - P - Bp * x
-            inl = ok & (e >= -p.gate_below * Dp) & (e <= p.gate_above * Dp)
+            sg = 1.0 if fl else -1.0                 # obstacles: up (floor), rising (sky)
+            e = sg * (vj - P - Bp * x)
+            lo = max(p.gate_below * Dp, p.gate_noise * noise_hist[0])
+            inl = ok & (e >= -lo) & (e <= p.gate_above * Dp)
             rows["prior"][j], rows["prior_slope"][j] = P, Bp
             # 2. accumulate
             n, nv = int(inl.sum()), int(ok.sum())
             rows["n_valid"][j], rows["n_inliers"][j] = nv, n
             trusted = n >= n_min
+            num, den = p.slope_decay * num, p.slope_decay * den
+            na, nb = p.noise_decay * na, p.noise_decay * nb
             if trusted:
                 xs, vs = x[inl], vj[inl]
                 sx, sxx, sv, sxv = xs.sum(), (xs * xs).sum(), vs.sum(), (xs * vs).sum()
                 b = (n * sxv - sx * sv) / (n * sxx - sx * sx)
                 c = n / W
-                num = p.slope_decay * num + c * b * s[j]
-                den = p.slope_decay * den + c * s[j] ** 2
+                num += c * b * s[j]
+                den += c * s[j] ** 2
                 rows["slope_fit"][j], rows["confidence"][j] = b, c
-            else:
-                num, den = p.slope_decay * num, p.slope_decay * den
+                clean = inl & (e < 0)                # the side obstacles cannot be on
+                na += -2 * e[clean].sum()            # twice the mean of max(-e, 0): the MAD
+                nb += n
+            noise = na / nb if trusted else noise_hist[1]
+            noise_hist = [noise_hist[1], noise]
             rho_j = num / den if den > 0 else 0.0
             beta = rho_j * s[j]
-            if trusted:
+            if not fl:
+                off = 0.0
+            elif trusted:
                 off = (sv - beta * sx) / n
             elif nv >= n_min:
                 off = (vj[ok].sum() - beta * x[ok].sum()) / nv
                 rows["reacquired"][j] = True
             else:
                 off = P
-            if trusted and off <= p.trust_max_offset_px:
+            if fl and trusted and off <= p.trust_max_offset_px:
                 yn += c * b * s[j]
                 yd += c * s[j] ** 2
                 kn += c * off * s[j] ** 2
                 kd += c * s[j] ** 4
-            D = max(off, 0.0) + sig
-            r = vj - off - beta * x
+            r = sg * (vj - off - beta * x)
             res[j] = r
-            cand[j] = ok & (r > p.threshold * D)
-            rows["trusted"][j] = trusted
+            if fl:
+                D = max(off, 0.0) + sig + p.noise_scale * noise
+                enabled = (p.parallax_min == 0 or off > p.parallax_min * noise) and \
+                    (p.consistency == 0 or k_model is None
+                     or off >= p.consistency * k_model * s[j] ** 2)
+                if enabled:
+                    cand[j] = ok & (r > p.threshold * D)
+            else:
+                D = sig + p.sky_noise_scale * noise
+                enabled = p.no_floor_rows == "motion"
+                if enabled:
+                    cand[j] = ok & (r > p.threshold * D)
+            rows["trusted"][j], rows["enabled"][j], rows["noise"][j] = trusted, enabled, noise
             rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = rho_j, beta, off, D
             rho_hist = [rho_hist[1], rho_j]
-            off_hist = [off_hist[1], off]
-        row_ok = self.floor | (self.rho_prev is not None)
+            off_hist = [off_hist[1], off if fl else None]
+        row_ok = np.ones(H, bool) if p.sky_fit else self.floor | (self.rho_prev is not None)
         if yd > 0:
             self.rho_prev = yn / yd
+        self.k_prev = kn / kd if kd > 0 else None
         yaw = None if self.rho_prev is None else -self.rho_prev * f
         speed = kn / kd * f * self.camera.height_m if kd > 0 else None
         mask, maj = self.smooth(cand, valid, row_ok)
@@ -521,8 +611,8 @@ class IntegerObstacleModel:
       ``S_j > round(16 s_min)``.  ``Q_j = round(2^16 (s_j / s_{j-2})^2)`` (ROM,
       0 when row ``j-2`` has no floor); ``Sq_j = round_shift(S_j, 2)`` (``s`` in
       1/4 px, for the speed estimate).
-    * ``SIG = round(256 sigma)`` (15); ``N_MIN =
-      ceil(min_inliers W)``.
+    * ``SIG = round(256 sigma)`` (2); ``N_MIN =
+      ceil(min_inliers W)``; ``NOISE_SEED = round(1024 noise_seed_px)``.
     * slopes ``B`` in 2^-20 px/px, s20; ``rho`` ``R`` in 2^-28 /px, s24;
       offsets in s4.8, s13.
     * rotation of pixel i: ``rot = round_shift(B X_i, 13)`` (s4.8).
@@ -532,8 +622,8 @@ class IntegerObstacleModel:
     * prior: ``P = round_shift(off_{j-2} Q_j, 16)`` (0 without floor at
       ``j-2``), ``Bp = sat20(round_shift(R_{j-2} S_j, 12))``,
       ``Dp = max(P, 0) + SIG``;
-      ``e = V - P - round_shift(Bp X, 13)``; inlier: ``16 e >= -8 Dp`` and
-      ``16 e <= 5 Dp``.
+      ``e = V - P - round_shift(Bp X, 13)``; inlier: ``16 e >= lo`` and
+      ``16 e <= 5 Dp`` (``lo`` below).
     * sums over inliers ``n, SX, SXX, SV, SXV`` and over all valid pixels
       ``na, SXa, SVa``; trusted when ``n >= N_MIN``.
     * trusted: ``B = sat20(round_div((n SXV - SX SV) 2^13, n SXX - SX^2))``;
@@ -542,11 +632,28 @@ class IntegerObstacleModel:
       ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
       over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``.
-    * ``D = max(off, 0) + SIG``; ``r = V - off - round_shift(beta X, 13)``;
-      candidate: ``valid and 2 r > D``.
-    * rows without floor: ``beta = sat20(round_shift(R_prev S_j, 12))``,
-      ``r = V - round_shift(beta X, 13)``, candidate ``valid and |2 r| > SIG``
-      (none while ``R_prev`` is unknown).
+    * ``D = max(off, 0) + SIG + round_shift(NK N, 4)``; ``r = V - off -
+      round_shift(beta X, 13)``; candidate: ``en and valid and 2 r > D`` with
+      ``en = 16 off > PK N and (K_prev unknown or 16 off >= CONS
+      round_shift(K_prev Sq_j^2, 20))``.
+    * noise (every fitted row): the gate's ``lo`` is ``-max(GATE_LO Dp,
+      GN N_{j-2})`` (``N_{j-2}`` = ``NOISE_SEED`` for the first two rows of the
+      frame and of each side of the horizon); the row's noise sum ``ne =
+      sum |e|`` over the inliers with ``e < 0``; running sums (restarted at
+      the frame start and at the horizon) ``A = A - (A >> 2) + ne``, ``Bn = Bn
+      - (Bn >> 2) + n`` (trusted rows; decay only otherwise); ``N =
+      min(round_div(A << 3, Bn), 2^14 - 1)`` in 2^-10 px/frame (trusted),
+      else the last row's ``N``.  ``GN, NK, PK`` = 4x ``gate_noise,
+      noise_scale, parallax_min`` (quarter steps), ``CONS`` = 16x
+      ``consistency``.
+    * rows without floor, ``sky_fit``: the same fit with ``P = 0``, the gate
+      and the noise mirrored (inliers ``-GATE_HI Dp <= 16 e <= lo``, the
+      noise side ``e > 0``), ``off = 0``; ``r' = -(V - round_shift(beta X,
+      13))``, ``D = SIG + round_shift(SK N, 4)``, candidate ``valid and 2 r' >
+      D`` (``no_floor_rows = "motion"``).  Without ``sky_fit`` (the old
+      design): ``beta = sat20(round_shift(R_prev S_j, 12))``, ``r = V -
+      round_shift(beta X, 13)``, candidate ``valid and |2 r| > SIG`` (none
+      while ``R_prev`` is unknown).
     * seed of each frame: ``den = N_MIN * round(8 f)^2``,
       ``num = round_shift(R_prev den, 12)`` (0, 0 on the first frame).
 
@@ -568,6 +675,9 @@ class IntegerObstacleModel:
     V_BITS = 12
     Q_F = 16
     K_F = 24
+    N_F = 2           # extra fraction bits of the noise N (2^-10 px/frame)
+    N_BITS = 14       # N is saturated to u14 (16 px/frame)
+    NOISE_MAX = (1 << N_BITS) - 1
 
     def __init__(self, camera: Camera, width: int, height: int,
                  params: ObstacleParams | None = None):
@@ -594,6 +704,13 @@ class IntegerObstacleModel:
             raise ValueError("the integer model's slope decay must be 1/2, 3/4 or 7/8")
         self.OFF_MAX = int(math.floor(p.trust_max_offset_px * 256 + 0.5))
         self.SEED_DEN = self.N_MIN * int(math.floor(8 * camera.focal_px + 0.5)) ** 2
+        q4 = lambda x: int(math.floor(4 * x + 0.5))  # noqa: E731 (quarter steps)
+        self.GATE_N = q4(p.gate_noise)
+        self.NOISE_K, self.SKY_K, self.PARALLAX_K = q4(p.noise_scale), q4(p.sky_noise_scale), \
+            q4(p.parallax_min)
+        self.CONS = int(math.floor(16 * p.consistency + 0.5))
+        self.NOISE_SEED = int(math.floor(p.noise_seed_px * (1 << (8 + self.N_F)) + 0.5))
+        self.NOISE_SHIFT = {0.0: 0, 0.5: 1, 0.75: 2, 0.875: 3}[p.noise_decay]
         self.reset()
 
     def reset(self):
@@ -627,15 +744,17 @@ class IntegerObstacleModel:
     def step(self, v, valid) -> ObstacleFrame:
         """Process one frame: ``v`` (H, W) integer s4.8, ``valid`` (H, W) bool."""
         H, W, X, S = self.H, self.W, self.X, self.S
+        p = self.p
         v, valid = _check_input(v, valid, (H, W), True)
         V = saturate(v.astype(np.int64), self.V_BITS)
         SIG, NM = self.SIG, self.N_MIN
-        ds = self.DECAY_SHIFT
+        ds, ns = self.DECAY_SHIFT, self.NOISE_SHIFT
         names = ("prior", "prior_slope", "n_valid", "n_inliers", "slope_fit", "rho",
-                 "slope", "offset", "norm")
+                 "slope", "offset", "norm", "noise")
         rows = {k: np.zeros(H, np.int64) for k in names}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W), np.int64)
         if self.R_prev is None:
@@ -646,35 +765,54 @@ class IntegerObstacleModel:
         R_cur = round_div(num << 12, den) if den > 0 else 0
         rho_hist = [R_cur, R_cur]        # R_{j-2}, R_{j-1}
         off_hist = [None, None]          # off_{j-2}, off_{j-1}
+        seed = self.NOISE_SEED
+        noise_hist = [seed, seed]        # N_{j-2}, N_{j-1}
+        na = nb = 0                      # running noise sums
+        K_model = self.K
+        last_floor = None
         yn = yd = kn = kd = 0
         for j in range(H):
             Vj, ok = V[j], valid[j]
             Sj = int(S[j])
-            if not self.floor[j]:
+            fl = bool(self.floor[j])
+            if last_floor is not None and fl != last_floor:      # the horizon
+                na = nb = 0
+                noise_hist = [seed, seed]
+            last_floor = fl
+            if not fl and not p.sky_fit:
                 if self.R_prev is not None:
                     beta = int(saturate(round_shift(self.R_prev * Sj, 12), self.B_BITS))
                     r = Vj - round_shift(beta * X, 13)
                     res[j] = r
-                    if self.p.no_floor_rows == "motion":
+                    if p.no_floor_rows == "motion":
                         cand[j] = ok & (np.abs(2 * r) > SIG)
                     rows["slope"][j] = beta
                 rho_hist = [rho_hist[1], R_cur]
                 off_hist = [off_hist[1], None]
                 continue
-            # prior from row j-2
+            # prior from row j-2 (none above the horizon)
             o2 = off_hist[0]
-            P = int(round_shift(o2 * int(self.Q[j]), self.Q_F)) if o2 is not None else 0
+            P = int(round_shift(o2 * int(self.Q[j]), self.Q_F)) if fl and o2 is not None else 0
             Bp = int(saturate(round_shift(rho_hist[0] * Sj, 12), self.B_BITS))
             Dp = max(P, 0) + SIG
             e = Vj - P - round_shift(Bp * X, 13)
-            inl = ok & (16 * e >= -self.GATE_LO * Dp) & (16 * e <= self.GATE_HI * Dp)
+            lo = max(self.GATE_LO * Dp, self.GATE_N * noise_hist[0])
+            hi = self.GATE_HI * Dp
+            if fl:
+                inl = ok & (16 * e >= -lo) & (16 * e <= hi)
+                clean = inl & (e < 0)
+            else:                            # mirrored: obstacles rise above the horizon
+                inl = ok & (16 * e >= -hi) & (16 * e <= lo)
+                clean = inl & (e > 0)
             rows["prior"][j], rows["prior_slope"][j] = P, Bp
             # accumulators (Python ints: exact)
-            n, na = int(inl.sum()), int(ok.sum())
-            rows["n_valid"][j], rows["n_inliers"][j] = na, n
+            n, na_v = int(inl.sum()), int(ok.sum())
+            rows["n_valid"][j], rows["n_inliers"][j] = na_v, n
             trusted = n >= NM
             num -= num >> ds
             den -= den >> ds
+            na = na - (na >> ns) if ns else 0
+            nb = nb - (nb >> ns) if ns else 0
             if trusted:
                 Xi, Vi = X[inl], Vj[inl]
                 SX, SXX = int(Xi.sum()), int((Xi * Xi).sum())
@@ -684,32 +822,50 @@ class IntegerObstacleModel:
                 num += n * B * Sj
                 den += n * Sj * Sj
                 rows["slope_fit"][j] = B
+                na += int(np.abs(e[clean]).sum())
+                nb += n
+            if trusted:
+                noise = min(round_div(na << (self.N_F + 1), nb), self.NOISE_MAX)
+            else:
+                noise = noise_hist[1]
+            noise_hist = [noise_hist[1], noise]
             R_cur = int(saturate(round_div(num << 12, den), self.RHO_BITS)) if den > 0 else 0
             beta = int(saturate(round_shift(R_cur * Sj, 12), self.B_BITS))
-            if trusted:
+            if not fl:
+                off = 0
+            elif trusted:
                 off = round_div((SV << 13) - beta * SX, n << 13)
-            elif na >= NM:
+            elif na_v >= NM:
                 SXa, SVa = int(X[ok].sum()), int(Vj[ok].sum())
-                off = round_div((SVa << 13) - beta * SXa, na << 13)
+                off = round_div((SVa << 13) - beta * SXa, na_v << 13)
                 rows["reacquired"][j] = True
             else:
                 off = P
             off = int(saturate(off, self.OFF_BITS))
-            if trusted and off <= self.OFF_MAX:
+            if fl and trusted and off <= self.OFF_MAX:
                 yn += n * B * Sj
                 yd += n * Sj * Sj
                 sp2 = int(self.Sq[j]) ** 2
                 kn += n * off * sp2
                 kd += n * sp2 * sp2
-            D = max(off, 0) + SIG
             r = Vj - off - round_shift(beta * X, 13)
+            if fl:
+                D = max(off, 0) + SIG + int(round_shift(self.NOISE_K * noise, 4))
+                enabled = (self.PARALLAX_K == 0 or 16 * off > self.PARALLAX_K * noise) and \
+                    (self.CONS == 0 or K_model is None
+                     or 16 * off >= self.CONS * self.model_offset(K_model, j))
+            else:
+                r = -r
+                D = SIG + int(round_shift(self.SKY_K * noise, 4))
+                enabled = p.no_floor_rows == "motion"
             res[j] = r
-            cand[j] = ok & (2 * r > D)
-            rows["trusted"][j] = trusted
+            if enabled:
+                cand[j] = ok & (2 * r > D)
+            rows["trusted"][j], rows["enabled"][j], rows["noise"][j] = trusted, enabled, noise
             rows["rho"][j], rows["slope"][j], rows["offset"][j], rows["norm"][j] = R_cur, beta, off, D
             rho_hist = [rho_hist[1], R_cur]
-            off_hist = [off_hist[1], off]
-        row_ok = self.floor | (self.R_prev is not None)
+            off_hist = [off_hist[1], off if fl else None]
+        row_ok = np.ones(H, bool) if p.sky_fit else self.floor | (self.R_prev is not None)
         if yd > 0:
             self.R_prev = int(saturate(round_div(yn << 12, yd), self.RHO_BITS))
         self.K = round_div(kn << 20, kd) if kd > 0 else None
@@ -717,6 +873,11 @@ class IntegerObstacleModel:
         return ObstacleFrame(mask, cand, maj, res, self.yaw_of(self.R_prev),
                              self.speed_of(self.K), rows,
                              raw={"rho": self.R_prev, "speed_k": self.K})
+
+    def model_offset(self, K: int, j: int) -> int:
+        """The ground model's offset of row ``j`` for a frame estimate ``K``:
+        ``round_shift(K Sq_j^2, 20)`` (s4.8, as ``off``)."""
+        return int(round_shift(K * int(self.Sq[j]) ** 2, 20))
 
     # -- reporting (outside the datapath) ------------------------------------
     def yaw_of(self, R: int | None) -> float | None:
