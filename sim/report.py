@@ -538,7 +538,8 @@ def _render_times(results_dir):
 def _render_headline(results_dir):
     names = ["eval_yosemite_improved_fixed", "eval_yosemite_paper_fixed", "bench_opencv",
              "sim_flow_verilator_paper", "sim_sensor_paper_d128", "synth_sensor_xc4vfx60_paper",
-             "synth_sensor_xc4vfx60_improved"]
+             "synth_sensor_xc4vfx60_improved", "pnr_sensor_1080p", "pnr_flow_1080p",
+             "obstacle_bench_heldout"]
     recs = _records(names, results_dir)
     rows = []
     g = {n: (r["result"] if r else None) for n, r in recs.items()}
@@ -571,6 +572,19 @@ def _render_headline(results_dir):
             rows.append([f"fit, whole sensor, {label}, Virtex-4 FX60",
                          f"{worst:.1f} % of its scarcest resource (LUTs {u['luts']['percent']:.1f} %)",
                          "Wei: the obstacle module did not fit"])
+    for n, label in (("pnr_flow_1080p", "flow core"), ("pnr_sensor_1080p", "whole sensor")):
+        if g[n]:
+            x = g[n]
+            fps = x["fmax_mhz"] * 1e6 / (2200 * 1125)
+            rows.append([f"clock, {label}, ECP5-85F (placed and routed), 1920x1080",
+                         f"{x['fmax_mhz']:.1f} MHz: {fps:.1f} frames/s with 1080p blanking "
+                         f"(target {x['target_mhz']:g} MHz)", "Wei: 100 MHz, Virtex-4"])
+    if g["obstacle_bench_heldout"]:
+        c = g["obstacle_bench_heldout"]["configs"]["paper"]["overall"]
+        rows.append(["obstacles, held-out scene families, `paper` flow",
+                     f"precision {c['precision']:.2f}, object recall {c['object_recall']:.2f}, "
+                     f"floor false positives {_pct(c['floor_fp_rate'], 2)}",
+                     "targets 0.90 / 0.90 / 0.3 %"])
     if not rows:
         return _missing(names)
     return _table(["", "ridgeflow", "on record"], rows) + _footer(list(recs.values()))
