@@ -497,15 +497,22 @@ def _render_obstacles(results_dir):
     x = r["result"]
     targets = x["targets"]
     rows = []
-    for cfg, c in x["configs"].items():
-        groups = [("all scenes", c["overall"])] + list(c["per_family"].items())
-        for label, g in groups:
-            rows.append([f"`{cfg}`", label, f"{g['precision']:.3f}", f"{g['object_recall']:.3f}",
-                         _pct(g["floor_fp_rate"], 3), f"{g['recall']:.3f}",
-                         f"{g['instances_found']} / {g['instances']}"])
-        if c.get("no_obstacle"):
-            rows.append([f"`{cfg}`", "scenes without obstacles", "", "",
-                         _pct(c["no_obstacle"]["floor_fp_rate"], 3), "", ""])
+    order = ["paper", "improved"]
+    for cfg, c in sorted(x["configs"].items(),
+                         key=lambda kv: order.index(kv[0]) if kv[0] in order else 9):
+        families = sorted(c["per_family"].items(), key=lambda kv: kv[0] != "reference")
+        for label, g in [("all scenes", c["overall"])] + families:
+            if g["instances"]:
+                scores = [f"{g['precision']:.3f}", f"{g['object_recall']:.3f}"]
+                found = f"{g['instances_found']} / {g['instances']}"
+                recall = f"{g['recall']:.3f}"
+            else:       # no obstacles: only the floor's false positives mean something
+                scores, found, recall = ["-", "-"], "-", "-"
+            rows.append([f"`{cfg}`", label, *scores, _pct(g["floor_fp_rate"], 3), recall,
+                         found])
+        if c.get("no_obstacle") and "empty" not in c["per_family"]:
+            rows.append([f"`{cfg}`", "scenes without obstacles", "-", "-",
+                         _pct(c["no_obstacle"]["floor_fp_rate"], 3), "-", "-"])
     text = _table(["flow core", "scenes", "precision", "object recall", "floor false positives",
                    "pixel recall", "instances found"], rows)
     met = "; ".join(f"`{cfg}`: " + ", ".join(f"{k} {'met' if v else 'missed'}"
