@@ -1,9 +1,18 @@
 """Obstacle pipeline, row solver: slopes, rho, offsets, the next gates and the frame estimates.
 
-A small sequencer with one shared multiplier (registered product) and one
+A small sequencer with one shared multiplier and one
 :class:`~ridgeflow.hdl.arith.round_divider.RoundDivider`; it processes the rows of a frame in
 order, one at a time, exactly as :class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel`
 does (see that class for the formulas and formats).
+
+The multiplier is a three-stage pipeline (:data:`MUL_LATENCY` clocks from the state that
+gives its operands to the state that reads ``prod``): the operands, which the sequencer's
+state selects, are registered; then the partial products of ``a`` with 17-bit slices of
+``b`` (a few MULT18X18D / DSP blocks each, and their adders); then their sum.  The
+operand multiplexer, the wide product and the final sum were one clock before
+(``fsm_state -> prod`` limited the whole sensor to 35 MHz on the ECP5).  A state that
+gives operands goes to the state that reads the product through
+``MUL_LATENCY - 1`` wait states (:func:`RowSolver.elaborate`'s ``after_mul``).
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
@@ -15,7 +24,13 @@ from ridgeflow.hdl.arith.fixed import round_shift, saturate
 from ridgeflow.hdl.obstacle.gate import gate_params_layout, row_sums_layout
 from ridgeflow.hdl.arith.round_divider import RoundDivider
 
-__all__ = ["RowSolver", "row_results_layout", "MODE_FLOOR", "MODE_NO_FLOOR", "MODE_NONE"]
+__all__ = ["RowSolver", "row_results_layout", "MODE_FLOOR", "MODE_NO_FLOOR", "MODE_NONE",
+           "MUL_LATENCY"]
+
+#: Clocks from a state that gives the multiplier its operands to ``prod``.
+MUL_LATENCY = 3
+#: The slice of ``b`` each partial product takes (unsigned low slices, a signed top one).
+MUL_SLICE = 17
 
 #: Row modes of :func:`row_results_layout`.
 MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE = 0, 1, 2
@@ -50,9 +65,9 @@ class RowSolver(wiring.Component):
     ``round_shift(K Sq_j^2, 20)``), and an end step (``rho`` and ``K`` of the
     frame).
 
-    Latency: a floor row's results and next gate are ready about 130 clocks
+    Latency: a floor row's results and next gate are ready about 175 clocks
     after its sums (four divisions of 20, 24, 13 and 15 quotient bits, about
-    20 products and the hand-overs); a frame's estimates about 60 clocks
+    20 products of three clocks each and the hand-overs); a frame's estimates about 60 clocks
     after its last row.  Throughput: one row at a time; the input side waits for the
     gates, so rows narrower than the solver's step time run below one pixel per
     clock (the output stays exact).
@@ -109,7 +124,26 @@ class RowSolver(wiring.Component):
         mul_a = Signal(signed(w["mul_a"]))
         mul_b = Signal(signed(w["mul_b"]))
         prod = Signal(signed(w["mul_a"] + w["mul_b"]))
-        m.d.sync += prod.eq(mul_a * mul_b)
+        # stage 1: the operands the state selected; stage 2: a x (17-bit slices of b);
+        # stage 3: their sum.  a * b = sum_k a * b_k 2^(17 k), b_k unsigned but the top
+        # slice, which carries b's sign.
+        a_r = Signal.like(mul_a)
+        b_r = Signal.like(mul_b)
+        m.d.sync += [a_r.eq(mul_a), b_r.eq(mul_b)]
+        nb = w["mul_b"]
+        bounds = list(range(0, nb, MUL_SLICE))
+        partials = []
+        for k, lo in enumerate(bounds):
+            hi = min(lo + MUL_SLICE, nb)
+            top = k == len(bounds) - 1
+            piece = b_r[lo:hi].as_signed() if top else Cat(b_r[lo:hi], Const(0, 1)).as_signed()
+            pp = Signal(signed(w["mul_a"] + (hi - lo) + (0 if top else 1)), name=f"pp{k}")
+            m.d.sync += pp.eq(a_r * piece)
+            partials.append((pp, lo))
+        total = partials[0][0] << partials[0][1]
+        for pp, lo in partials[1:]:
+            total = total + (pp << lo)
+        m.d.sync += prod.eq(total)
         N_DIV = w["N"] + 1                         # the noise's quotient (saturated to u14)
         m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
                                                (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1, N_DIV))
@@ -119,6 +153,15 @@ class RowSolver(wiring.Component):
 
         def divide(n, d, qbits):
             return [div.start.eq(1), div.n.eq(n), div.d.eq(d), div.qbits.eq(qbits)]
+
+        mul_targets = []
+
+        def after_mul(target):
+            """The next state of one that gives the multiplier operands: ``target``
+            after ``MUL_LATENCY - 1`` wait states, when ``prod`` holds the product."""
+            if target not in mul_targets:
+                mul_targets.append(target)
+            return f"{target}_MUL_WAIT_1"
 
         # ---- state ----------------------------------------------------------
         sums = data.Signal(row_sums_layout(w))
@@ -172,7 +215,7 @@ class RowSolver(wiring.Component):
                              nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
-                    m.next = "SEED"
+                    m.next = after_mul("SEED")
                 with m.Else():
                     m.d.sync += [num.eq(0), den.eq(0), R_cur.eq(0)]
                     m.next = "WAIT"
@@ -192,11 +235,11 @@ class RowSolver(wiring.Component):
             # -- the gate of row j + 2 from off_p, R_cur and the noise N_j
             with m.State("GATE"):
                 m.d.comb += mul(Q2, off_p)
-                m.next = "GATE_P"
+                m.next = after_mul("GATE_P")
             with m.State("GATE_P"):
                 m.d.sync += gp.p.eq(round_shift(prod, c["Q_F"]))
                 m.d.comb += mul(S2, R_cur)
-                m.next = "GATE_B"
+                m.next = after_mul("GATE_B")
             with m.State("GATE_B"):
                 m.d.sync += gp.bp.eq(saturate(round_shift(prod, 12), B_BITS))
                 m.next = "GATE_ROT"
@@ -213,7 +256,7 @@ class RowSolver(wiring.Component):
                     m.d.sync += [gp.lo.eq(-lo_abs), gp.hi.eq(hi_abs), gp.sky.eq(0)]
                 with m.Else():
                     m.d.sync += [gp.lo.eq(-hi_abs), gp.hi.eq(lo_abs), gp.sky.eq(1)]
-                m.next = "GATE_ROT2"
+                m.next = after_mul("GATE_ROT2")
             with m.State("GATE_ROT2"):
                 m.d.sync += gp.rot0.eq(prod)
                 m.next = "GATE_PUSH"
@@ -243,7 +286,7 @@ class RowSolver(wiring.Component):
                 m.d.sync += [rs.mode.eq(Mux(self.rho_known, MODE_NO_FLOOR, MODE_NONE)),
                              rs.en.eq(1), rs.off.eq(0), rs.d.eq(sig),
                              last_floor.eq(0), started.eq(1)]
-                m.next = "NF1"
+                m.next = after_mul("NF1")
             with m.State("NF1"):
                 m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
                 m.next = "ROT"
@@ -253,23 +296,23 @@ class RowSolver(wiring.Component):
                 m.d.sync += [num.eq(num - (num >> ds)), den.eq(den - (den >> ds)),
                              trusted.eq(sums.n >= c["N_MIN"])]
                 m.d.comb += mul(n_s, sums.sxv)
-                m.next = "F1"
+                m.next = after_mul("F1")
             with m.State("F1"):
                 m.d.sync += t.eq(prod)
                 m.d.comb += mul(sums.sx, sums.sv)
-                m.next = "F2"
+                m.next = after_mul("F2")
             with m.State("F2"):
                 m.d.sync += sn.eq(t - prod)
                 m.d.comb += mul(n_s, sums.sxx)
-                m.next = "F3"
+                m.next = after_mul("F3")
             with m.State("F3"):
                 m.d.sync += t.eq(prod)
                 m.d.comb += mul(sums.sx, sums.sx)
-                m.next = "F4"
+                m.next = after_mul("F4")
             with m.State("F4"):
                 m.d.sync += sd.eq(t - prod)
                 m.d.comb += mul(S, S)
-                m.next = "F5"
+                m.next = after_mul("F5")
             with m.State("F5"):
                 m.d.sync += SS.eq(prod)
                 with m.If(trusted):
@@ -285,14 +328,14 @@ class RowSolver(wiring.Component):
                     m.next = "NB"
             with m.State("NB"):
                 m.d.comb += mul(n_s, B)
-                m.next = "NBS"
+                m.next = after_mul("NBS")
             with m.State("NBS"):
                 m.d.comb += mul(S, prod)
-                m.next = "NSS"
+                m.next = after_mul("NSS")
             with m.State("NSS"):
                 m.d.sync += [nBS.eq(prod), num.eq(num + prod)]
                 m.d.comb += mul(n_s, SS)
-                m.next = "DEN"
+                m.next = after_mul("DEN")
             with m.State("DEN"):
                 m.d.sync += [nSS.eq(prod), den.eq(den + prod)]
                 m.next = "DIV_R"
@@ -309,7 +352,7 @@ class RowSolver(wiring.Component):
                     m.next = "BETA"
             with m.State("BETA"):
                 m.d.comb += mul(S, R_cur)
-                m.next = "BETA2"
+                m.next = after_mul("BETA2")
             with m.State("BETA2"):
                 m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
                 with m.If(floor_j):
@@ -320,7 +363,7 @@ class RowSolver(wiring.Component):
                     m.next = "NOISE"
             with m.State("OFF"):
                 m.d.comb += mul(beta, csx)
-                m.next = "OFF2"
+                m.next = after_mul("OFF2")
             with m.State("OFF2"):
                 with m.If(trusted | use_all):
                     m.d.comb += divide((csv << 13) - prod, cn << 13, OFF_BITS)
@@ -337,23 +380,23 @@ class RowSolver(wiring.Component):
                 m.d.comb += mul(Sq, Sq)
                 with m.If(trusted & (off <= c["OFF_MAX"])):
                     m.d.sync += [yn.eq(yn + nBS), yd.eq(yd + nSS)]
-                    m.next = "K1"
+                    m.next = after_mul("K1")
                 with m.Else():
                     m.next = "NOISE"
             with m.State("K1"):
                 m.d.sync += Sq2.eq(prod)
                 m.d.comb += mul(n_s, off)
-                m.next = "K2"
+                m.next = after_mul("K2")
             with m.State("K2"):
                 m.d.comb += mul(Sq2, prod)
-                m.next = "K3"
+                m.next = after_mul("K3")
             with m.State("K3"):
                 m.d.sync += kn.eq(kn + prod)
                 m.d.comb += mul(Sq2, Sq2)
-                m.next = "K4"
+                m.next = after_mul("K4")
             with m.State("K4"):
                 m.d.comb += mul(n_s, prod)
-                m.next = "K5"
+                m.next = after_mul("K5")
             with m.State("K5"):
                 m.d.sync += kd.eq(kd + prod)
                 m.next = "NOISE"
@@ -380,10 +423,10 @@ class RowSolver(wiring.Component):
             # the row's normaliser and whether it may have candidates
             with m.State("CONS1"):
                 m.d.comb += mul(Sq, Sq)
-                m.next = "CONS2"
+                m.next = after_mul("CONS2")
             with m.State("CONS2"):
                 m.d.comb += mul(prod, K)
-                m.next = "CONS3"
+                m.next = after_mul("CONS3")
             with m.State("CONS3"):
                 m.d.sync += model.eq(round_shift(prod, 20))
                 m.next = "ENABLE"
@@ -405,7 +448,7 @@ class RowSolver(wiring.Component):
             with m.State("ROT"):
                 m.d.comb += mul(c["X0"], beta)
                 m.d.sync += rs.step.eq(beta << 1)
-                m.next = "ROT2"
+                m.next = after_mul("ROT2")
             with m.State("ROT2"):
                 m.d.sync += rs.rot0.eq(prod)
                 m.next = "PUSH"
@@ -441,4 +484,11 @@ class RowSolver(wiring.Component):
                     m.d.sync += [K.eq(div.q), self.speed_known.eq(1), self.estimate.eq(1),
                                  yn.eq(0), yd.eq(0), kn.eq(0), kd.eq(0)]
                     m.next = "FRAME_START"
+
+            # -- the multiplier's wait states (the operands, then the partial products)
+            for target in mul_targets:
+                for k in range(1, MUL_LATENCY):
+                    with m.State(f"{target}_MUL_WAIT_{k}"):
+                        m.next = (target if k == MUL_LATENCY - 1
+                                  else f"{target}_MUL_WAIT_{k + 1}")
         return m

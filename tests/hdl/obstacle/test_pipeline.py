@@ -121,8 +121,9 @@ def test_verilator_matches_integer_model_on_scenes(name, stall):
 
 @needs_verilator
 def test_verilator_default_params_full_rate():
-    """5x5 majority, 2 of 3; 160x120 rows are long enough for one pixel per clock."""
-    camera, fields = scene_fields("near_obstacle", 3, 160, 120)
+    """5x5 majority, 2 of 3; 208x156 rows are longer than the solver's step (about 175
+    clocks), so the pipeline takes one pixel per clock."""
+    camera, fields = scene_fields("near_obstacle", 3, 208, 156)
     r, got = run_obstacles_hdl(fields, camera, None, "verilator", build_dir=BUILD)
     assert r["mismatches"] == 0, r["first_mismatches"]
     assert r["pixels_per_clock"] >= 0.99

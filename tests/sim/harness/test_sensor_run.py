@@ -1,8 +1,7 @@
 """The whole sensor in Verilator with the C++ AXI4 memory (``ridgeflow sim --stage sensor``).
 
-One small sensor (128x48 frames: rows of at least about 100 pixels leave the
-obstacle pipeline time for its per-row solver, so the sensor keeps one pixel per
-clock) is built once into ``build/verilator`` (cached like the other models:
+One small sensor (192x48 frames: rows longer than the obstacle pipeline's per-row
+solver step, about 175 clocks, so the sensor keeps one pixel per clock) is built once into ``build/verilator`` (cached like the other models:
 about 20-60 s the first time, nothing afterwards); each run of 9 Yosemite frames
 takes a second or two.  With the obstacle pipeline in the sensor its mask stream
 is compared with the golden model as well.
@@ -20,7 +19,10 @@ needs_tools = pytest.mark.skipif(
     not all(shutil.which(t) for t in ("verilator", "g++", "make")),
     reason="verilator, g++ or make missing")
 
-RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "128x48",
+# 192 pixels per row: longer than the obstacle solver's step (about 175 clocks per floor
+# row), so the whole sensor can take one pixel per clock.
+W = 192
+RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", f"{W}x48",
        "--frames", "0:9", "--json", "--quiet"]
 
 
@@ -38,7 +40,7 @@ def test_sensor_bit_exact(capsys, argv):
     rc, r = sensor_json(capsys, *argv)
     assert r["mismatches"] == 0 and rc == 0, r["first_mismatches"]
     assert r["frames"] == 3 and r["startup_frames"] == 6 and r["input_frames"] == 9
-    assert r["pixels"] == 9 * 128 * 48 and r["errors"] == []
+    assert r["pixels"] == 9 * W * 48 and r["errors"] == []
     assert r["registers"]["frames_in"] == r["registers"]["frames_flow"] == 9
     # The sensor has the obstacle pipeline: its mask stream is there and compared.
     assert r["has_mask"] is True and r["camera"] is not None
