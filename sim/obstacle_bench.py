@@ -28,6 +28,16 @@ precision >= 0.90, object recall >= 0.90, floor false positives <= 0.3 %
 overall and on the scenes without obstacles).  It is a benchmark, not a
 timed test: the first run renders the 64 scenes of a set (about 20 s each on one
 core of this machine), later runs only detect (about a minute per configuration).
+
+``--ceiling 0.5,0.25,...`` (``ceiling=``) adds, per configuration,
+``candidate_ceiling``: for each ratio, the scores of the *candidates* (before
+the spatial and temporal smoothing) that a threshold ``r / D > ratio`` would
+give (:meth:`~ridgeflow.golden.obstacle.model.ObstacleFrame.candidates_at`;
+0.5 is the design's threshold).  No smoothing adds an obstacle pixel the
+candidates lack, so the candidates' object recall at a ratio bounds what any
+smoothing after that threshold can reach, and their floor false positives say
+what it would have to remove: a diagnostic of what the flow core's output
+gives the detector, not a detector.
 """
 
 from __future__ import annotations
@@ -54,9 +64,10 @@ from ridgeflow.golden.obstacle.scene import camera_info, write_scene
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
-from ridgeflow.sim.obstacles import score_frame
+from ridgeflow.sim.obstacles import score_against, score_frame
 
-__all__ = ["TARGETS", "parse_params", "ensure_scene", "flow_cache", "detect_and_score",
+__all__ = ["TARGETS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
+           "detect_and_score",
            "obstacle_benchmark"]
 
 #: The targets of issue 14 (held-out seeds).
@@ -146,22 +157,42 @@ def _gt_fields(scene: Path, names, shape, border):
 
 
 def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
-                     kind="fixed") -> ObstacleScore:
+                     kind="fixed", ceiling=()):
     """Run the obstacle model over ``fields`` (``(index, v s4.8, valid)``) of one
-    scene directory and score every frame against its ground truth."""
+    scene directory and score every frame against its ground truth.  Returns the
+    :class:`ObstacleScore` of the masks, and one of the candidates per ratio of
+    ``ceiling`` (a dict, empty without)."""
     cam = json.loads((scene / "camera.json").read_text())
     camera = Camera.from_dict(cam)
     h, w = frames[0].shape
     det = obstacle_model(kind, camera, w, h, params)
     sp = scene_params_from_camera(cam)
     score = ObstacleScore()
+    bounds = {ratio: ObstacleScore() for ratio in ceiling}
     for idx, v, valid in fields:
         fr = det.step(v.astype(np.int64) if kind == "fixed" else v.astype(np.float64) / 256,
                       valid)
         name = names[idx]
-        score_frame(score, fr, valid, scene / "masks", scene, Path(name).stem, name, idx,
-                    cam, camera, sp, (h, w))
-    return score
+        truth = score_frame(score, fr, valid, scene / "masks", scene, Path(name).stem, name,
+                            idx, cam, camera, sp, (h, w))
+        for ratio, bound in bounds.items():
+            score_against(bound, fr.candidates_at(ratio, valid), valid, truth)
+    return score, bounds
+
+
+def parse_ceiling(text) -> tuple[float, ...]:
+    """``--ceiling``: ratios separated by commas, each in (0, 4]."""
+    ratios = []
+    for part in str(text).split(","):
+        try:
+            ratio = float(part)
+        except ValueError:
+            ratio = None
+        if ratio is None or not 0 < ratio <= 4:
+            raise InputError(f"--ceiling expects ratios in (0, 4] separated by commas, not "
+                             f"{text!r}")
+        ratios.append(ratio)
+    return tuple(dict.fromkeys(ratios))
 
 
 def _summary(score: ObstacleScore) -> dict:
@@ -186,7 +217,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                        flow="estimated", cache="build/obstacle-bench", params=(),
                        obstacle_model_kind="fixed", seeds=None, quiet=False,
                        old_design=False, size=(320, 240), frames=None,
-                       supersample=None) -> dict:
+                       supersample=None, ceiling=()) -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
@@ -201,6 +232,10 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         raise InputError(f"unknown flow source {flow!r} (known: estimated, gt)")
     configs = ["gt"] if flow == "gt" else [config_or_error(c).name for c in configs]
     p = parse_params(params, old_design) if not isinstance(params, ObstacleParams) else params
+    ceiling = tuple(ceiling)
+    if ceiling and not p.sky_fit:
+        raise InputError("--ceiling needs the noise-tied design (sky_fit): the old design "
+                         "thresholds its rows without floor by another rule")
     cache = Path(cache)
     if not frames and frames is not None:
         raise InputError("--frames must be at least 1")
@@ -228,8 +263,9 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                     fields = _gt_fields(scene, names, images[0].shape, border)
                 else:
                     fields = flow_cache(scene, images, c, cache)
-                score = detect_and_score(scene, fields, names, images, p, obstacle_model_kind)
-                per[c][name] = (fam, len(sp.boxes) == 0, score)
+                score, bounds = detect_and_score(scene, fields, names, images, p,
+                                                 obstacle_model_kind, ceiling)
+                per[c][name] = (fam, len(sp.boxes) == 0, score, bounds)
     finally:
         bar.close()
     result = {
@@ -242,7 +278,10 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         overall, empty = ObstacleScore(), ObstacleScore()
         fams = {f: ObstacleScore() for f in families}
         any_empty = False
-        for name, (fam, no_obstacle, score) in per[c].items():
+        bound_all = {ratio: ObstacleScore() for ratio in ceiling}
+        for name, (fam, no_obstacle, score, bounds) in per[c].items():
+            for ratio, bound in bounds.items():
+                bound_all[ratio].merge(bound)
             overall.merge(score)
             fams[fam].merge(score)
             if no_obstacle:
@@ -253,8 +292,11 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         result["configs"][c] = {
             "overall": o, "no_obstacle": e,
             "per_family": {f: _summary(s) for f, s in fams.items()},
-            "per_scene": {n: _summary(s) for n, (_, _, s) in per[c].items()},
+            "per_scene": {n: _summary(s) for n, (_, _, s, _) in per[c].items()},
             "targets_met": _targets(o, e),
         }
+        if ceiling:
+            result["configs"][c]["candidate_ceiling"] = [
+                {"ratio": ratio, **_summary(bound)} for ratio, bound in bound_all.items()]
     result["wall_seconds"] = round(time.perf_counter() - t0, 1)
     return result

@@ -69,7 +69,8 @@ from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 
 __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open_inputs",
-           "detect_scene", "obstacles", "score_frame", "write_animation", "ANIMATION_FRAMES"]
+           "detect_scene", "obstacles", "score_frame", "frame_truth", "score_against",
+           "write_animation", "ANIMATION_FRAMES"]
 
 #: The camera file's required fields.
 CAMERA_FIELDS = ("focal_px", "cx", "cy", "height_m", "pitch_deg")
@@ -406,9 +407,18 @@ def _hdl_detection(source, camera, backend, bar, hardware, params=None):
 def score_frame(result, fr, valid, mask_dir, scene, stem, name, idx, cam, camera, params, shape):
     """Score one frame's result ``fr`` (``mask``, ``yaw_rad_per_frame``) into
     ``result`` (an :class:`~ridgeflow.golden.obstacle.metrics.ObstacleScore`)
-    against the scene's ground truth: the mask in ``mask_dir``, the instances
-    and floor from the rebuilt scene ``params`` (or the mask's components),
-    the detectable pixels from the exact flow ``scene/flow/<stem>.flo``."""
+    against the scene's ground truth (:func:`frame_truth`)."""
+    truth = frame_truth(valid, mask_dir, scene, stem, name, idx, cam, camera, params, shape)
+    score_against(result, fr.mask, valid, truth, fr.yaw_rad_per_frame)
+    return truth
+
+
+def frame_truth(valid, mask_dir, scene, stem, name, idx, cam, camera, params, shape) -> dict:
+    """The ground truth of one frame: ``gt`` (the mask in ``mask_dir``), the
+    ``instances`` and ``floor`` from the rebuilt scene ``params`` (or the mask's
+    components), the ``detectable`` pixels from the exact flow
+    ``scene/flow/<stem>.flo`` (None without it) and the true ``yaw`` (None when
+    camera.json has none)."""
     mp = mask_dir / f"{stem}.png"
     if not mp.is_file():
         mp = mask_dir / name
@@ -438,9 +448,14 @@ def score_frame(result, fr, valid, mask_dir, scene, stem, name, idx, cam, camera
             raise InputError(str(exc)) from None
         if ev.shape == shape:
             detectable = detectable_mask(ev, camera, speed, yaw)
-    has_yaw = "yaw_rad_per_frame" in cam
-    result.add(fr.mask, gt, valid, floor, instances, detectable,
-               fr.yaw_rad_per_frame, yaw if has_yaw else None)
+    return {"gt": gt, "floor": floor, "instances": instances, "detectable": detectable,
+            "yaw": yaw if "yaw_rad_per_frame" in cam else None}
+
+
+def score_against(result, mask, valid, truth, yaw_estimate=None):
+    """Add one frame's ``mask`` to ``result`` against ``truth`` (:func:`frame_truth`)."""
+    result.add(mask, truth["gt"], valid, truth["floor"], truth["instances"],
+               truth["detectable"], yaw_estimate, truth["yaw"])
 
 
 def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,

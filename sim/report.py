@@ -302,7 +302,8 @@ _PNR_RUNS = {
 #: The obstacle detector on the held-out seeds of every scene family (docs/obstacles.md);
 #: every design choice was measured on the tuning seeds only.
 _measure("obstacle_bench_heldout", ["obstacle-bench", "--seed-set", "held-out", "--brief",
-                                    "--quiet"], _FLOW_TOOLS, 35)
+                                    "--ceiling", "0.5,0.35,0.25,0.15", "--quiet"],
+         _FLOW_TOOLS, 35)
 for _name, (_extra, _minutes) in _PNR_RUNS.items():
     _measure(_name, ["pnr", *_extra, "--width", "1920", "--height", "1080", "--json"],
              _PNR_TOOLS, _minutes)
@@ -526,6 +527,30 @@ def _render_obstacles(results_dir):
     return text + _footer([r])
 
 
+def _render_obstacle_ceiling(results_dir):
+    name = "obstacle_bench_heldout"
+    r = _records([name], results_dir)[name]
+    if r is None:
+        return _missing([name])
+    x = r["result"]
+    rows = []
+    for cfg, c in x["configs"].items():
+        if "candidate_ceiling" not in c:
+            return _missing([name + " (with --ceiling)"])
+        o = c["overall"]
+        rows.append([f"`{cfg}`", "detector (0.5, smoothed)", f"{o['object_recall']:.3f}",
+                     f"{o['recall']:.3f}", _pct(o["floor_fp_rate"], 2)])
+        for b in c["candidate_ceiling"]:
+            rows.append([f"`{cfg}`", f"candidates, r / D > {b['ratio']:g}",
+                         f"{b['object_recall']:.3f}", f"{b['recall']:.3f}",
+                         _pct(b["floor_fp_rate"], 2)])
+    text = _table(["flow core", "decision", "object recall", "pixel recall",
+                   "floor false positives"], rows)
+    text += (f"\n\n{x['seed_set'].capitalize()} seeds, {x['flow']} flow, `{x['obstacle_model']}` "
+             "obstacle model; the candidates are before the spatial and temporal smoothing.")
+    return text + _footer([r])
+
+
 def _render_times(results_dir):
     recs = _records(["tasks_demo", "tasks_test"], results_dir)
     rows = []
@@ -608,6 +633,7 @@ TABLES: dict[str, Table] = {t.name: t for t in (
     Table("bench", _render_bench),
     Table("timing", _render_timing),
     Table("obstacles", _render_obstacles),
+    Table("obstacle-ceiling", _render_obstacle_ceiling),
 )}
 
 #: The files that hold generated tables.

@@ -362,6 +362,24 @@ class ObstacleFrame:
     rows: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict)
 
+    def candidates_at(self, ratio: float, valid) -> np.ndarray:
+        """The candidates a threshold at another ``ratio`` of the normalised residual
+        would give, before any smoothing: ``valid`` pixels of the rows that may detect
+        (``rows["enabled"]``) with ``residual > ratio * rows["norm"]`` (the residual
+        and ``D`` of the model's units, mirrored in rows without floor).  At the
+        design's 0.5 these are ``candidates`` exactly (with ``sky_fit``, the design
+        since issue 14; :meth:`ObstacleParams.old_design` thresholds its rows without
+        floor otherwise).  A diagnostic of what the flow gives the threshold: it
+        changes nothing in the detector."""
+        if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not ratio > 0:
+            raise ValueError(f"ratio must be a positive number, not {ratio!r}")
+        valid = np.asarray(valid, dtype=bool)
+        if valid.shape != self.residual.shape:
+            raise ValueError(f"valid is {valid.shape}, the frame {self.residual.shape}")
+        enabled = np.asarray(self.rows["enabled"], bool)[:, None]
+        norm = np.asarray(self.rows["norm"])[:, None]
+        return valid & enabled & (self.residual > ratio * norm)
+
 
 # --------------------------------------------------------------------------
 # Shared integer helpers (also the hardware's contract)

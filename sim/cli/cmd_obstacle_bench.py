@@ -11,7 +11,7 @@ from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
 from ridgeflow.sim.cli.options import add_command
-from ridgeflow.sim.obstacle_bench import obstacle_benchmark
+from ridgeflow.sim.obstacle_bench import obstacle_benchmark, parse_ceiling
 
 __all__ = ["add_parser"]
 
@@ -44,6 +44,10 @@ def add_parser(sub):
                    help="frames per scene (default: the family's, 12)")
     p.add_argument("--supersample", type=int, default=None,
                    help="sub-samples per pixel (default: the family's, 2)")
+    p.add_argument("--ceiling", default=None, metavar="RATIO,RATIO,...",
+                   help="also score the candidates before smoothing at these thresholds of "
+                        "the normalised residual (the design's is 0.5): what the flow gives "
+                        "the detector")
     p.add_argument("--brief", action="store_true", help="leave out the per-scene scores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_obstacle_bench)
@@ -69,7 +73,8 @@ def run_obstacle_bench(args):
     r = obstacle_benchmark(args.seed_set, args.family, args.config or ("paper", "improved"),
                            args.flow, args.cache, args.param or (), args.obstacle_model,
                            seeds, args.quiet, args.old_design, (int(w), int(h)), args.frames,
-                           args.supersample)
+                           args.supersample,
+                           parse_ceiling(args.ceiling) if args.ceiling is not None else ())
     if args.brief:
         for c in r["configs"].values():
             c.pop("per_scene")

@@ -7,7 +7,7 @@ import pytest
 from ridgeflow.golden.obstacle.model import ObstacleParams
 from ridgeflow.sim.cli import main as cli_module
 from ridgeflow.sim.errors import InputError
-from ridgeflow.sim.obstacle_bench import TARGETS, obstacle_benchmark, parse_params
+from ridgeflow.sim.obstacle_bench import TARGETS, obstacle_benchmark, parse_ceiling, parse_params
 
 TINY = dict(size=(64, 48), frames=8, supersample=1)
 
@@ -46,6 +46,37 @@ def test_benchmark_json_and_cache(cache):
     assert old["params"]["sigma_px"] == 15 / 256 and old["params"]["sky_fit"] is False
 
 
+def test_candidate_ceiling(cache):
+    params = ["spatial_size=3", "spatial_min=5"]
+    r = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache, params=params,
+                           seeds=[0, 1], quiet=True, ceiling=(0.5, 0.1), **TINY)
+    c = r["configs"]["paper"]
+    at_design, low = c["candidate_ceiling"]
+    assert at_design["ratio"] == 0.5 and low["ratio"] == 0.1
+    assert at_design["frames_scored"] == c["overall"]["frames_scored"]
+    assert at_design["instances"] == c["overall"]["instances"]
+    # Candidates before smoothing: a lower threshold keeps more of every instance and of
+    # the floor; the smoothing only removes candidates, so it finds no more pixels.
+    assert low["recall"] >= at_design["recall"] >= c["overall"]["recall"]
+    assert low["recall"] > at_design["recall"]
+    assert low["floor_fp_rate"] >= at_design["floor_fp_rate"] >= c["overall"]["floor_fp_rate"]
+    assert low["object_recall"] >= at_design["object_recall"]
+    without = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache,
+                                 params=params, seeds=[0, 1], quiet=True, **TINY)
+    assert "candidate_ceiling" not in without["configs"]["paper"]
+    assert without["configs"]["paper"]["overall"] == c["overall"]
+    with pytest.raises(InputError, match="^--ceiling needs the noise-tied design"):
+        obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache, seeds=[0],
+                           quiet=True, old_design=True, ceiling=(0.5,), **TINY)
+
+
+def test_parse_ceiling():
+    assert parse_ceiling("0.5,0.25,0.5") == (0.5, 0.25)
+    for bad in ("", "0", "a", "0.5,,0.2", "5"):
+        with pytest.raises(InputError, match="^--ceiling expects ratios in \\(0, 4\\] separated"):
+            parse_ceiling(bad)
+
+
 def test_cli_prints_one_json_object(cache, capsys):
     assert cli_module.main(["obstacle-bench", "--seed-set", "tuning", "--family", "empty",
                             "--seeds", "0", "--config", "paper", "--cache", str(cache),
@@ -74,6 +105,7 @@ def test_parse_params():
     (["--seeds", "a"], "--seeds expects integers separated by commas, not 'a'"),
     (["--size", "64"], "--size expects WxH (each at least 16), not '64'"),
     (["--config", "nope"], "unknown configuration 'nope'"),
+    (["--ceiling", "0.5,x"], "--ceiling expects ratios in (0, 4] separated by commas, not '0.5,x'"),
 ])
 def test_cli_errors(capsys, tmp_path, argv, message):
     assert cli_module.main(["obstacle-bench", "--cache", str(tmp_path), "--quiet", *argv]) == 2

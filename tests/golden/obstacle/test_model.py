@@ -93,6 +93,28 @@ def test_integer_agrees_with_float_on_flow_core_output():
     assert n == 2
 
 
+def test_candidates_at_the_design_ratio_are_the_candidates():
+    p = scene_params("near_obstacle", frames=8, **SMALL)
+    frames = [render_image(p, t) for t in range(p.frames)]
+    cam = Camera.from_dict(camera_info(p))
+    for model in (IntegerObstacleModel, FloatObstacleModel):
+        det = model(cam, p.width, p.height, SMALL_PARAMS)
+        n = 0
+        for _, st in FlowModel("paper", "fixed").run(frames):
+            fr = det.step(st.flow[..., 1] if model is IntegerObstacleModel else st.flow_px[..., 1],
+                          st.valid)
+            assert np.array_equal(fr.candidates_at(0.5, st.valid), fr.candidates)
+            low, high = fr.candidates_at(0.2, st.valid), fr.candidates_at(1.0, st.valid)
+            assert (high <= fr.candidates).all() and (fr.candidates <= low).all()
+            assert low.sum() > fr.candidates.sum() > high.sum()
+            n += 1
+        assert n == 2
+    with pytest.raises(ValueError, match="^ratio must be a positive number, not 0$"):
+        fr.candidates_at(0, st.valid)
+    with pytest.raises(ValueError, match="^valid is "):
+        fr.candidates_at(0.5, st.valid[1:])
+
+
 def test_integer_model_rejects_float_input():
     cam = Camera(50.0, 31.5, 23.5, 0.45, 12.0)
     with pytest.raises(ValueError):
