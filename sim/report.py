@@ -534,7 +534,9 @@ def _render_obstacle_ceiling(results_dir):
         return _missing([name])
     x = r["result"]
     rows = []
-    for cfg, c in x["configs"].items():
+    order = ["paper", "improved"]
+    for cfg, c in sorted(x["configs"].items(),
+                         key=lambda kv: order.index(kv[0]) if kv[0] in order else 9):
         if "candidate_ceiling" not in c:
             return _missing([name + " (with --ceiling)"])
         o = c["overall"]
