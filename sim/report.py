@@ -288,6 +288,8 @@ _SYNTH_RUNS = {
                                        "--config", "improved"],
     "synth_sensor_xc7a100t_paper": ["--family", "xc7", "--device", "xc7a100t"],
     "synth_sensor_xc2vp30_paper": ["--family", "xc2vp", "--device", "xc2vp30"],
+    "synth_sensor_xc7a100t_paper_1080p": ["--family", "xc7", "--device", "xc7a100t",
+                                          "--width", "1920", "--height", "1080"],
 }
 for _name, _extra in _SYNTH_RUNS.items():
     _measure(_name, ["synth", *_extra, "--stage", "sensor", "--data-width", "128",
@@ -298,6 +300,8 @@ _PNR_RUNS = {
     "pnr_der_1080p": (["--stage", "der"], 5),
     "pnr_flow_1080p": (["--stage", "der+ofc"], 35),
     "pnr_sensor_1080p": (["--stage", "sensor", "--router", "router2"], 100),
+    "pnr_sensor_improved_1080p": (["--stage", "sensor", "--config", "improved", "--router",
+                                   "router2"], 100),
 }
 #: The obstacle detector on the held-out seeds of every scene family (docs/obstacles.md);
 #: every design choice was measured on the tuning seeds only.
@@ -404,17 +408,21 @@ def _render_synth(results_dir):
             continue
         x = r["result"]
         u = x["utilisation"]
-        rows.append([f"whole sensor, `{x['config']}`", x["device"], _res(u["luts"]),
+        rows.append([f"whole sensor, `{x['config']}`", f"{x['width']}x{x['height']}",
+                     x["device"], _res(u["luts"]),
                      _res(u["ffs"]), f"{_res(u['dsp'])} {u['dsp']['cell']}",
                      f"{_res(u['bram'])} {u['bram']['unit']}", f"{x['ltp']['length']} cells"])
     if not rows:
         return _missing(names)
-    text = _table(["design", "device", "LUTs", "flip-flops", "DSP / multipliers",
+    text = _table(["design", "frame", "device", "LUTs", "flip-flops", "DSP / multipliers",
                    "block RAM", "longest path"], rows)
+    missing = [n for n in names if recs[n] is None]
+    if missing:
+        text += "\n\n" + _missing(missing)
     text += ("\n\nThe whole sensor: input guard, both pipelines, the obstacle pipeline, output "
-             "validity, registers and the AXI4 frame stores (128-bit port), 640x480; Yosys "
+             "validity, registers and the AXI4 frame stores (128-bit port); Yosys "
              "`synth_xilinx` cell counts, not a vendor's place and route.")
-    return text + _footer(list(recs.values()))
+    return text + _footer([r for r in recs.values() if r is not None])
 
 
 def _render_synth_parts(results_dir):
