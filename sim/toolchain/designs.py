@@ -19,9 +19,13 @@ Bad parameters raise :class:`ridgeflow.sim.errors.InputError` with the message a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+
 from ridgeflow.sim.errors import InputError
 
-__all__ = ["STAGES", "design_parts", "load_camera", "sensor_camera", "build_design"]
+__all__ = ["STAGES", "design_parts", "load_camera", "sensor_camera", "build_design",
+           "build_parts", "combine_parts", "Part"]
 
 #: Everything a driver can build, by the name the command line uses.
 STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
@@ -96,3 +100,49 @@ def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,
         raise
     except ValueError as exc:
         raise InputError(str(exc)) from None
+
+
+@dataclass
+class Part:
+    """One part of a stage, built: its ``name``, ``store``, elaboratable ``top``, the
+    ``info`` a report keeps (stage, store, config, size; data width and obstacles for
+    the sensor), its ``label`` in a report and its output directory ``out_dir``."""
+
+    name: str
+    store: str | None
+    top: object
+    info: dict
+    label: str
+    out_dir: Path
+
+
+def build_parts(stage, store, cfg, width, height, out_dir, camera=None, obstacles=True,
+                data_width=256) -> list[Part]:
+    """Every part of ``stage`` (:func:`design_parts`) built (:func:`build_design`), each
+    with its directory: ``out_dir`` for a single part, ``out_dir/<part>`` for several.
+    What ``ridgeflow synth`` and ``ridgeflow pnr`` run their tool on."""
+    parts = design_parts(stage, store)
+    out = Path(out_dir)
+    built = []
+    for name, pstage, pstore in parts:
+        top = build_design(pstage, pstore, cfg, width, height, camera, obstacles, data_width)
+        info = {"stage": pstage, "store": pstore, "config": cfg.name,
+                "max_width": width, "max_height": height}
+        if pstage == "sensor":
+            info.update(data_width=data_width, obstacles=obstacles)
+        built.append(Part(name, pstore, top, info,
+                          f"{name} ({pstore} store)" if pstore else name,
+                          out / name if len(parts) > 1 else out))
+    return built
+
+
+def combine_parts(stage, parts: list[Part], reports: list[dict], combine) -> dict:
+    """One report for ``stage`` from the ``reports`` of its ``parts`` (labelled in
+    place): the only one, or ``combine(reports, label)`` with ``part_reports``."""
+    for part, rep in zip(parts, reports):
+        rep["label"] = part.label
+    if len(reports) == 1:
+        return reports[0]
+    result = combine(reports, f"{stage} ({parts[0].store} stores)")
+    result["part_reports"] = reports
+    return result

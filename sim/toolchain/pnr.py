@@ -457,36 +457,26 @@ def pnr_stage(stage, cfg, width, height, out_dir, *, store=None, camera=None,
     part of it; the report (:func:`place_and_route`, or :func:`combine_pnr_reports`
     of the parts with ``part_reports``) gets ``stage``, ``config``, ``width``,
     ``height`` and is written to ``out_dir/report.json``."""
-    from ridgeflow.sim.toolchain.designs import build_design, design_parts
+    from ridgeflow.sim.toolchain.designs import build_parts, combine_parts, design_parts
     dev = device if isinstance(device, EcpDevice) else get_ecp5(device)
-    parts = design_parts(stage, store)
+    design_parts(stage, store)          # a bad stage or store before looking for tools
     target = default_target_mhz(stage) if target_mhz is None else float(target_mhz)
     ytool = yosys if isinstance(yosys, YosysTool) else find_yosys(yosys)
     ntool = nextpnr if isinstance(nextpnr, NextpnrTool) else find_nextpnr(nextpnr)
     out = Path(out_dir)
+    parts = build_parts(stage, store, cfg, width, height, out, camera, obstacles, data_width)
     reports = []
-    for part, pstage, pstore in parts:
-        top = build_design(pstage, pstore, cfg, width, height, camera, obstacles, data_width)
-        pdir = out / part if len(parts) > 1 else out
+    for part in parts:
         if log is not None:
-            log(f"pnr: {part}{f' ({pstore} store)' if pstore else ''} {cfg.name} "
+            log(f"pnr: {part.name}{f' ({part.store} store)' if part.store else ''} {cfg.name} "
                 f"{width}x{height} for {dev.name} ...")
-        info = {"stage": pstage, "store": pstore, "config": cfg.name,
-                "max_width": width, "max_height": height}
-        if pstage == "sensor":
-            info.update(data_width=data_width, obstacles=obstacles)
-        rep = place_and_route(top, f"{part}_top", pdir, device=dev, target_mhz=target,
-                              seed=seed, yosys=ytool, nextpnr=ntool, timeout=timeout,
-                              info=info, log=log, router=router)
-        rep["label"] = f"{part} ({pstore} store)" if pstore else part
-        reports.append(rep)
-    if len(reports) > 1:
-        result = combine_pnr_reports(reports, f"{stage} ({parts[0][2]} stores)")
-        result["part_reports"] = reports
-    else:
-        result = reports[0]
+        reports.append(place_and_route(part.top, f"{part.name}_top", part.out_dir, device=dev,
+                                       target_mhz=target, seed=seed, yosys=ytool,
+                                       nextpnr=ntool, timeout=timeout, info=part.info,
+                                       log=log, router=router))
+    result = combine_parts(stage, parts, reports, combine_pnr_reports)
     result.update({"stage": stage, "config": cfg.name, "width": width, "height": height,
-                   "store": parts[0][2], "out_dir": str(out)})
+                   "store": parts[0].store, "out_dir": str(out)})
     if stage == "sensor":
         result.update(data_width=data_width, obstacles=obstacles)
     out.mkdir(parents=True, exist_ok=True)

@@ -757,31 +757,21 @@ def synthesise_stage(stage, family, device, cfg, width, height, out_dir, *, stor
     ``config``, ``width``, ``height``, ``out_dir`` and ``device_totals``, and writes it
     to ``out_dir/report.json``.  ``log(text)`` is told which part starts.
     """
-    from ridgeflow.sim.toolchain.designs import build_design, design_parts
+    from ridgeflow.sim.toolchain.designs import build_parts, combine_parts, design_parts
     dev = get_device(family, device)
-    parts = design_parts(stage, store)
+    design_parts(stage, store)          # a bad stage or store before looking for tools
     tool = yosys if isinstance(yosys, YosysTool) else find_yosys(yosys)
     out = Path(out_dir)
+    parts = build_parts(stage, store, cfg, width, height, out, camera, obstacles, data_width)
     reports = []
-    for part, pstage, pstore in parts:
-        top = build_design(pstage, pstore, cfg, width, height, camera, obstacles, data_width)
-        pdir = out / part if len(parts) > 1 else out
+    for part in parts:
         if log is not None:
-            log(f"synth: {part}{f' ({pstore} store)' if pstore else ''} for {dev.family} "
-                f"{dev.name} with {tool.kind} {tool.version} in {pdir} ...")
-        info = {"stage": pstage, "store": pstore, "config": cfg.name,
-                "max_width": width, "max_height": height}
-        if pstage == "sensor":
-            info.update(data_width=data_width, obstacles=obstacles)
-        rep = synthesise(top, dev.family, dev.name, f"{part}_top", pdir, yosys=tool,
-                         timeout=timeout, edif=edif, info=info)
-        rep["label"] = f"{part} ({pstore} store)" if pstore else part
-        reports.append(rep)
-    if len(reports) > 1:
-        result = combine_reports(reports, f"{stage} ({parts[0][2]} stores)")
-        result["part_reports"] = reports
-    else:
-        result = reports[0]
+            log(f"synth: {part.name}{f' ({part.store} store)' if part.store else ''} for "
+                f"{dev.family} {dev.name} with {tool.kind} {tool.version} in {part.out_dir} ...")
+        reports.append(synthesise(part.top, dev.family, dev.name, f"{part.name}_top",
+                                  part.out_dir, yosys=tool, timeout=timeout, edif=edif,
+                                  info=part.info))
+    result = combine_parts(stage, parts, reports, combine_reports)
     result.update({"stage": stage, "config": cfg.name, "width": width, "height": height,
                    "out_dir": str(out),
                    "device_totals": {k: getattr(dev, k) for k in

@@ -296,6 +296,29 @@ def test_cli_resolve_defaults():
         design_parts("bogus")
 
 
+def test_build_parts_and_combine_parts(tmp_path):
+    from ridgeflow.sim.flow_source import config_or_error
+    from ridgeflow.sim.toolchain.designs import build_parts, combine_parts
+    cfg = config_or_error("paper")
+    two = build_parts("der+ofc", None, cfg, 64, 48, tmp_path)
+    assert [(p.name, p.store, p.label, p.out_dir) for p in two] == [
+        ("der", "external", "der (external store)", tmp_path / "der"),
+        ("ofc", "external", "ofc (external store)", tmp_path / "ofc")]
+    assert two[0].info == {"stage": "der", "store": "external", "config": "paper",
+                           "max_width": 64, "max_height": 48}
+    seen = []
+    result = combine_parts("der+ofc", two, [{"a": 1}, {"a": 2}],
+                           lambda reps, label: seen.append(label) or {"sum": len(reps)})
+    assert seen == ["der+ofc (external stores)"] and result["sum"] == 2
+    assert [r["label"] for r in result["part_reports"]] == ["der (external store)",
+                                                            "ofc (external store)"]
+    (one,) = build_parts("sensor", None, cfg, 64, 48, tmp_path, data_width=128)
+    assert one.out_dir == tmp_path and one.label == "sensor"
+    assert one.info["data_width"] == 128 and one.info["obstacles"] is True
+    alone = {"a": 1}
+    assert combine_parts("sensor", [one], [alone], None) is alone and alone["label"] == "sensor"
+
+
 def test_cli_rejects_an_unknown_stage_in_one_line(capsys):
     from ridgeflow.sim.cli.main import main
     with pytest.raises(SystemExit) as exc:
