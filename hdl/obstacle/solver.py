@@ -15,7 +15,7 @@ gives operands goes to the state that reads the product through
 ``MUL_LATENCY - 1`` wait states (:func:`RowSolver.elaborate`'s ``after_mul``).
 """
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
@@ -40,6 +40,30 @@ def _times(x, c):
     """``x * c`` for a small constant ``c >= 0`` as shifts and adds (no multiplier)."""
     terms = [x << k for k in range(c.bit_length()) if c >> k & 1]
     return sum(terms[1:], terms[0]) if terms else 0
+
+
+def _saturate(value, bits):
+    """:func:`~ridgeflow.hdl.arith.fixed.saturate` without comparators: a value fits
+    ``bits`` bits when the bits from ``bits - 1`` up are all equal (signed) or all zero
+    (unsigned), a tree of LUTs instead of two carry chains of the value's width."""
+    value = Value.cast(value)
+    shape = value.shape()
+    if shape.width <= bits - (0 if shape.signed else 1):
+        return saturate(value, bits)
+    top = value[bits - 1:]
+    lo, hi = Const(-(1 << (bits - 1)), signed(bits)), Const((1 << (bits - 1)) - 1, signed(bits))
+    if shape.signed:
+        fits = top.all() | ~top.any()
+        return Mux(fits, value[:bits].as_signed(), Mux(value[-1], lo, hi))
+    return Mux(~top.any(), value[:bits].as_signed(), hi)
+
+
+def _positive(value):
+    """``value > 0`` without a carry chain: a non-negative value with a bit set."""
+    value = Value.cast(value)
+    if not value.shape().signed:
+        return value.any()
+    return ~value[-1] & value.any()
 
 
 def row_results_layout(w):
@@ -103,22 +127,31 @@ class RowSolver(wiring.Component):
         B_BITS, RHO_BITS, OFF_BITS = 20, 24, 13
 
         # ---- row constants: S_j at row j, (S, Q) at row j + 2 --------------
-        rom_w = w["S"] + w["Q"]
-        init = [(int(s) & ((1 << w["S"]) - 1)) | (int(q) << w["S"])
+        # Each word: S_j, Q_j, round_shift(S_j, 2) and the floor flag S_j > S_MIN
+        # (computed here, not behind the block RAM's output).
+        sw, qw = w["S"], w["Q"]
+        rom_w = 2 * sw + qw + 1
+        smask = (1 << sw) - 1
+        init = [(int(s) & smask) | (int(q) << sw) | ((((int(s) + 2) >> 2) & smask) << (sw + qw))
+                | (int(int(s) > c["S_MIN"]) << (2 * sw + qw))
                 for s, q in zip(c["S"], c["Q"])]
         m.submodules.rom = rom = Memory(shape=unsigned(rom_w), depth=H, init=init)
         port_j = rom.read_port()
         port_j2 = rom.read_port()
         jj = Signal(range(-2, H + 3))            # row being processed (-2, -1: frame start)
         m.d.comb += [port_j.addr.eq(jj), port_j2.addr.eq(jj + 2)]
-        S = Signal(signed(w["S"]))
-        S2 = Signal(signed(w["S"]))
-        Q2 = Signal(unsigned(w["Q"]))
-        m.d.comb += [S.eq(port_j.data[:w["S"]]), S2.eq(port_j2.data[:w["S"]]),
-                     Q2.eq(port_j2.data[w["S"]:])]
-        Sq = Signal(signed(w["S"]))
-        m.d.comb += Sq.eq(round_shift(S, 2))
-        floor_j = S > c["S_MIN"]
+        # The ROM's outputs registered (every clock): valid two clocks after jj changes
+        # (NEXT -> WAIT -> WAIT2).
+        S = Signal(signed(sw))
+        S2 = Signal(signed(sw))
+        Q2 = Signal(unsigned(qw))
+        Sq = Signal(signed(sw))
+        floor_j = Signal()
+        floor_j2 = Signal()
+        m.d.sync += [S.eq(port_j.data[:sw]), Sq.eq(port_j.data[sw + qw:2 * sw + qw]),
+                     floor_j.eq(port_j.data[-1]),
+                     S2.eq(port_j2.data[:sw]), Q2.eq(port_j2.data[sw:sw + qw]),
+                     floor_j2.eq(port_j2.data[-1])]
 
         # ---- shared multiplier and divider ---------------------------------
         mul_a = Signal(signed(w["mul_a"]))
@@ -144,6 +177,10 @@ class RowSolver(wiring.Component):
         for pp, lo in partials[1:]:
             total = total + (pp << lo)
         m.d.sync += prod.eq(total)
+        # prod rounded by 2^12, registered: a state that reads it waits one clock more
+        # (after_mul(..., extra=1)) and saturates it there (no adder before the clamp).
+        prod12 = Signal(signed(prod.shape().width - 11))
+        m.d.sync += prod12.eq(round_shift(prod, 12))
         N_DIV = w["N"] + 1                         # the noise's quotient (saturated to u14)
         m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
                                                (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1, N_DIV))
@@ -154,14 +191,35 @@ class RowSolver(wiring.Component):
         def divide(n, d, qbits):
             return [div.start.eq(1), div.n.eq(n), div.d.eq(d), div.qbits.eq(qbits)]
 
-        mul_targets = []
+        mul_targets = {}
 
-        def after_mul(target):
+        def after_mul(target, extra=0):
             """The next state of one that gives the multiplier operands: ``target``
-            after ``MUL_LATENCY - 1`` wait states, when ``prod`` holds the product."""
-            if target not in mul_targets:
-                mul_targets.append(target)
+            after ``MUL_LATENCY - 1`` wait states, when ``prod`` holds the product
+            (``extra`` more: ``prod12`` and the other registers after ``prod``)."""
+            waits = MUL_LATENCY - 1 + extra
+            assert mul_targets.setdefault(target, waits) == waits, target
             return f"{target}_MUL_WAIT_1"
+
+        def products(prefix, steps, then):
+            """Independent products on consecutive clocks: state ``{prefix}_{k}`` gives
+            the operands of ``steps[k]`` (``(a, b, read, extra)``: ``read(prod)`` the
+            sync statements of its product, ``extra`` more statements of that state)
+            and reads the product of ``steps[k - MUL_LATENCY]``; ``then()`` after the
+            last product (its statements, m.next included)."""
+            n = len(steps) + MUL_LATENCY
+            for k in range(n):
+                with m.State(f"{prefix}_{k}"):
+                    if k < len(steps):
+                        a, b, _, extra = steps[k]
+                        m.d.comb += mul(a, b)
+                        m.d.sync += extra
+                    if k >= MUL_LATENCY:
+                        m.d.sync += steps[k - MUL_LATENCY][2](prod)
+                    if k == n - 1:
+                        then()
+                    else:
+                        m.next = f"{prefix}_{k + 1}"
 
         # ---- state ----------------------------------------------------------
         sums = data.Signal(row_sums_layout(w))
@@ -198,7 +256,6 @@ class RowSolver(wiring.Component):
         model = Signal(signed(w["model"]))
 
         n_s = Cat(sums.n, Const(0, 1)).as_signed()    # n as a signed operand
-        use_all = ~trusted & (sums.na >= c["N_MIN"])
         cn = Mux(trusted, sums.n, sums.na)
         csx = Mux(trusted, sums.sx, sums.sxa)
         csv = Mux(trusted, sums.sv, sums.sva)
@@ -206,7 +263,58 @@ class RowSolver(wiring.Component):
         sig = c["SIG"]
         sky_fit = c["SKY_FIT"]
         crossed = started & (floor_j != last_floor)   # the horizon lies between j-1 and j
-        floor_j2 = S2 > c["S_MIN"]
+
+        # ---- registers behind the state's registers (updated every clock) ---------
+        # Each is valid one clock after its inputs are, and the sequencer reads it
+        # only when its inputs have been stable long enough (noted at each).
+        # The row's enough-valid-pixels test (sums: from IDLE on).
+        na_ok = Signal()
+        m.d.sync += na_ok.eq(sums.na >= c["N_MIN"])
+        # The offset's dividend (prod: OFF2 reads it one clock after the product).
+        off_n = Signal(signed(max(w["SV"] + 13, prod.shape().width) + 1))
+        m.d.sync += off_n.eq((csv << 13) - prod)
+        # The noise sums' decay (nsa, nsb change only in NOISE, once per row).
+        base_a = Signal.like(nsa)
+        base_b = Signal.like(nsb)
+        m.d.sync += [base_a.eq(0 if ns == 0 else nsa - (nsa >> ns)),
+                     base_b.eq(0 if ns == 0 else nsb - (nsb >> ns))]
+        # The gate of row j + 2, in four steps from gp.p (set in GATE_P; read in
+        # GATE_ROT2, six clocks later), N_cur, jj and the row flags (stable in the gate).
+        dp = Signal(signed(w["P"] + 2))
+        ng = Signal.like(N_cur)
+        m.d.sync += [dp.eq(Mux(_positive(gp.p), gp.p, 0) + sig),
+                     # N_{j-2} for the gate of row j+2 only on the same side of the horizon
+                     ng.eq(Mux(~jj[-1] & (floor_j == floor_j2), N_cur, c["NOISE_SEED"]))]
+        below = Signal(signed(dp.shape().width + c["GATE_LO"].bit_length()))
+        above = Signal(signed(dp.shape().width + c["GATE_HI"].bit_length()))
+        wide = Signal(unsigned(ng.shape().width + c["GATE_N"].bit_length()))
+        m.d.sync += [below.eq(_times(dp, c["GATE_LO"])), above.eq(_times(dp, c["GATE_HI"])),
+                     wide.eq(_times(ng, c["GATE_N"]))]
+        lo_abs = Signal(signed(max(below.shape().width, wide.shape().width + 1)))
+        hi_abs = Signal.like(above)
+        m.d.sync += [lo_abs.eq(Mux(wide > below, wide, below)), hi_abs.eq(above)]
+        g_lo = Signal.like(gp.lo)
+        g_hi = Signal.like(gp.hi)
+        m.d.sync += [g_lo.eq(Mux(floor_j2, -lo_abs, -hi_abs)),
+                     g_hi.eq(Mux(floor_j2, hi_abs, lo_abs))]
+        # The enable's terms: from N_cur (read in ENABLE, two clocks after N_cur is
+        # set), model (three clocks after CONS3) and off (set well before).
+        noise_part = Signal(unsigned(w["N"] + c["NOISE_K"].bit_length()))
+        sky_part = Signal(unsigned(w["N"] + c["SKY_K"].bit_length()))
+        par_thr = Signal(unsigned(w["N"] + c["PARALLAX_K"].bit_length()))
+        m.d.sync += [noise_part.eq(round_shift(_times(N_cur, c["NOISE_K"]), 4)),
+                     sky_part.eq(round_shift(_times(N_cur, c["SKY_K"]), 4)),
+                     par_thr.eq(_times(N_cur, c["PARALLAX_K"]))]
+        off_sig = Signal(signed(w["OFF"] + 1))
+        m.d.sync += off_sig.eq(Mux(_positive(off), off, 0) + sig)
+        off16 = off << 4
+        consistent = Signal()
+        if c["CONS"] == 0:
+            m.d.comb += consistent.eq(1)
+        else:
+            cons_thr = Signal(signed(w["model"] + c["CONS"].bit_length()))
+            m.d.sync += [cons_thr.eq(_times(model, c["CONS"])),
+                         consistent.eq(~k_known | (off16 >= cons_thr))]
 
         with m.FSM(init="FRAME_START"):
             # -- frame start: the slope seed, then the gates of rows 0 and 1
@@ -215,22 +323,24 @@ class RowSolver(wiring.Component):
                              nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
-                    m.next = after_mul("SEED")
+                    m.next = after_mul("SEED", extra=1)
                 with m.Else():
                     m.d.sync += [num.eq(0), den.eq(0), R_cur.eq(0)]
                     m.next = "WAIT"
             with m.State("SEED"):
                 # round_div(round_shift(R SD, 12) << 12, SD) == R when SD > 2^12 (checked).
-                m.d.sync += [num.eq(round_shift(prod, 12)), den.eq(c["SEED_DEN"]),
-                             R_cur.eq(R_prev)]
+                m.d.sync += [num.eq(prod12), den.eq(c["SEED_DEN"]), R_cur.eq(R_prev)]
                 m.next = "WAIT"
             with m.State("WAIT"):                      # the ROM reads the new row
                 with m.If(jj < 0):
-                    m.next = "GATE"
+                    m.next = "WAIT2_GATE"
                 with m.Elif(jj == H):
                     m.next = "FRAME_END"
                 with m.Else():
-                    m.next = "IDLE"
+                    m.next = "WAIT2_IDLE"
+            for target in ("GATE", "IDLE"):            # the ROM's outputs are registered
+                with m.State(f"WAIT2_{target}"):
+                    m.next = target
 
             # -- the gate of row j + 2 from off_p, R_cur and the noise N_j
             with m.State("GATE"):
@@ -239,26 +349,17 @@ class RowSolver(wiring.Component):
             with m.State("GATE_P"):
                 m.d.sync += gp.p.eq(round_shift(prod, c["Q_F"]))
                 m.d.comb += mul(S2, R_cur)
-                m.next = after_mul("GATE_B")
+                m.next = after_mul("GATE_B", extra=1)
             with m.State("GATE_B"):
-                m.d.sync += gp.bp.eq(saturate(round_shift(prod, 12), B_BITS))
+                m.d.sync += gp.bp.eq(_saturate(prod12, B_BITS))
                 m.next = "GATE_ROT"
             with m.State("GATE_ROT"):
                 m.d.comb += mul(c["X0"], gp.bp)
-                dp = Mux(gp.p > 0, gp.p, 0) + sig
-                # N_{j-2} for the gate of row j+2 only on the same side of the horizon
-                ng = Mux((jj >= 0) & (floor_j == floor_j2), N_cur, c["NOISE_SEED"])
-                below = _times(dp, c["GATE_LO"])
-                wide = _times(ng, c["GATE_N"])
-                lo_abs = Mux(wide > below, wide, below)
-                hi_abs = _times(dp, c["GATE_HI"])
-                with m.If(floor_j2):
-                    m.d.sync += [gp.lo.eq(-lo_abs), gp.hi.eq(hi_abs), gp.sky.eq(0)]
-                with m.Else():
-                    m.d.sync += [gp.lo.eq(-hi_abs), gp.hi.eq(lo_abs), gp.sky.eq(1)]
                 m.next = after_mul("GATE_ROT2")
             with m.State("GATE_ROT2"):
-                m.d.sync += gp.rot0.eq(prod)
+                # the bounds: 7 clocks after GATE_P (4 needed)
+                m.d.sync += [gp.rot0.eq(prod), gp.lo.eq(g_lo), gp.hi.eq(g_hi),
+                             gp.sky.eq(~floor_j2)]
                 m.next = "GATE_PUSH"
             with m.State("GATE_PUSH"):
                 m.d.comb += self.params.valid.eq(1)
@@ -275,7 +376,7 @@ class RowSolver(wiring.Component):
                 with m.If(self.sums.valid):
                     m.d.sync += sums.eq(self.sums.payload)
                     with m.If(floor_j | sky_fit):
-                        m.next = "F0"
+                        m.next = "F_0"
                     with m.Else():
                         m.d.sync += off_p.eq(0)
                         m.next = "NF0"
@@ -286,45 +387,34 @@ class RowSolver(wiring.Component):
                 m.d.sync += [rs.mode.eq(Mux(self.rho_known, MODE_NO_FLOOR, MODE_NONE)),
                              rs.en.eq(1), rs.off.eq(0), rs.d.eq(sig),
                              last_floor.eq(0), started.eq(1)]
-                m.next = after_mul("NF1")
+                m.next = after_mul("NF1", extra=1)
             with m.State("NF1"):
-                m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
+                m.d.sync += beta.eq(_saturate(prod12, B_BITS))
                 m.next = "ROT"
 
-            # fitted rows (every floor row; rows without floor too with sky_fit)
-            with m.State("F0"):
-                m.d.sync += [num.eq(num - (num >> ds)), den.eq(den - (den >> ds)),
-                             trusted.eq(sums.n >= c["N_MIN"])]
-                m.d.comb += mul(n_s, sums.sxv)
-                m.next = after_mul("F1")
-            with m.State("F1"):
-                m.d.sync += t.eq(prod)
-                m.d.comb += mul(sums.sx, sums.sv)
-                m.next = after_mul("F2")
-            with m.State("F2"):
-                m.d.sync += sn.eq(t - prod)
-                m.d.comb += mul(n_s, sums.sxx)
-                m.next = after_mul("F3")
-            with m.State("F3"):
-                m.d.sync += t.eq(prod)
-                m.d.comb += mul(sums.sx, sums.sx)
-                m.next = after_mul("F4")
-            with m.State("F4"):
-                m.d.sync += sd.eq(t - prod)
-                m.d.comb += mul(S, S)
-                m.next = after_mul("F5")
-            with m.State("F5"):
+            # fitted rows (every floor row; rows without floor too with sky_fit): the five
+            # products of the fit on consecutive clocks
+            def fit_done():
                 m.d.sync += SS.eq(prod)
                 with m.If(trusted):
                     m.next = "DIV_B"
                 with m.Else():
                     m.next = "DIV_R"
+            products("F", [
+                (n_s, sums.sxv, lambda p: [t.eq(p)],
+                 [num.eq(num - (num >> ds)), den.eq(den - (den >> ds)),
+                  trusted.eq(sums.n >= c["N_MIN"])]),
+                (sums.sx, sums.sv, lambda p: [sn.eq(t - p)], []),
+                (n_s, sums.sxx, lambda p: [t.eq(p)], []),
+                (sums.sx, sums.sx, lambda p: [sd.eq(t - p)], []),
+                (S, S, lambda p: [], []),
+            ], fit_done)
             with m.State("DIV_B"):
                 m.d.comb += divide(sn << 13, sd, B_BITS)
                 m.next = "WAIT_B"
             with m.State("WAIT_B"):
                 with m.If(div.done):
-                    m.d.sync += B.eq(saturate(div.q, B_BITS))
+                    m.d.sync += B.eq(_saturate(div.q, B_BITS))
                     m.next = "NB"
             with m.State("NB"):
                 m.d.comb += mul(n_s, B)
@@ -340,7 +430,7 @@ class RowSolver(wiring.Component):
                 m.d.sync += [nSS.eq(prod), den.eq(den + prod)]
                 m.next = "DIV_R"
             with m.State("DIV_R"):
-                with m.If(den > 0):
+                with m.If(_positive(den)):
                     m.d.comb += divide(num << 12, den, RHO_BITS)
                     m.next = "WAIT_R"
                 with m.Else():
@@ -348,13 +438,13 @@ class RowSolver(wiring.Component):
                     m.next = "BETA"
             with m.State("WAIT_R"):
                 with m.If(div.done):
-                    m.d.sync += R_cur.eq(saturate(div.q, RHO_BITS))
+                    m.d.sync += R_cur.eq(_saturate(div.q, RHO_BITS))
                     m.next = "BETA"
             with m.State("BETA"):
                 m.d.comb += mul(S, R_cur)
-                m.next = after_mul("BETA2")
+                m.next = after_mul("BETA2", extra=1)
             with m.State("BETA2"):
-                m.d.sync += beta.eq(saturate(round_shift(prod, 12), B_BITS))
+                m.d.sync += beta.eq(_saturate(prod12, B_BITS))
                 with m.If(floor_j):
                     m.next = "OFF"
                 with m.Else():
@@ -363,17 +453,18 @@ class RowSolver(wiring.Component):
                     m.next = "NOISE"
             with m.State("OFF"):
                 m.d.comb += mul(beta, csx)
-                m.next = after_mul("OFF2")
+                m.next = after_mul("OFF2", extra=1)
             with m.State("OFF2"):
-                with m.If(trusted | use_all):
-                    m.d.comb += divide((csv << 13) - prod, cn << 13, OFF_BITS)
+                # trusted, or enough valid pixels to use them all
+                with m.If(trusted | na_ok):
+                    m.d.comb += divide(off_n, cn << 13, OFF_BITS)
                     m.next = "WAIT_OFF"
                 with m.Else():
-                    m.d.sync += off.eq(saturate(sums.p, OFF_BITS))
+                    m.d.sync += off.eq(_saturate(sums.p, OFF_BITS))
                     m.next = "YAW"
             with m.State("WAIT_OFF"):
                 with m.If(div.done):
-                    m.d.sync += off.eq(saturate(div.q, OFF_BITS))
+                    m.d.sync += off.eq(_saturate(div.q, OFF_BITS))
                     m.next = "YAW"
             with m.State("YAW"):
                 m.d.sync += [rs.mode.eq(MODE_FLOOR), rs.off.eq(off), off_p.eq(off)]
@@ -401,25 +492,19 @@ class RowSolver(wiring.Component):
                 m.d.sync += kd.eq(kd + prod)
                 m.next = "NOISE"
 
-            # the noise of the row: running sums (restarted at the horizon), N_j
+            # the noise of the row: running sums (restarted at the horizon), N_j; its
+            # division runs while the multiplier gives the ground model (CONS1-3)
             with m.State("NOISE"):
-                base_a = Const(0) if ns == 0 else nsa - (nsa >> ns)
-                base_b = Const(0) if ns == 0 else nsb - (nsb >> ns)
-                new_a = Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)
-                new_b = Mux(crossed, 0, base_b) + Mux(trusted, sums.n, 0)
-                carry = Mux(crossed, c["NOISE_SEED"], N_cur)
-                m.d.sync += [nsa.eq(new_a), nsb.eq(new_b), last_floor.eq(floor_j),
-                             started.eq(1)]
-                with m.If(trusted):                  # new_b >= N_MIN > 0
-                    m.d.comb += divide(new_a << (c["N_F"] + 1), new_b, N_DIV)
-                    m.next = "WAIT_N"
-                with m.Else():
-                    m.d.sync += N_cur.eq(carry)
-                    m.next = "CONS1"
-            with m.State("WAIT_N"):
-                with m.If(div.done):
-                    m.d.sync += N_cur.eq(saturate(div.q, N_DIV))
-                    m.next = "CONS1"
+                m.d.sync += [nsa.eq(Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)),
+                             nsb.eq(Mux(crossed, 0, base_b) + Mux(trusted, sums.n, 0)),
+                             last_floor.eq(floor_j), started.eq(1)]
+                with m.If(~trusted):
+                    m.d.sync += N_cur.eq(Mux(crossed, c["NOISE_SEED"], N_cur))
+                m.next = "NOISE2"
+            with m.State("NOISE2"):
+                with m.If(trusted):                  # nsb >= N_MIN > 0
+                    m.d.comb += divide(nsa << (c["N_F"] + 1), nsb, N_DIV)
+                m.next = "CONS1"
             # the row's normaliser and whether it may have candidates
             with m.State("CONS1"):
                 m.d.comb += mul(Sq, Sq)
@@ -429,16 +514,19 @@ class RowSolver(wiring.Component):
                 m.next = after_mul("CONS3")
             with m.State("CONS3"):
                 m.d.sync += model.eq(round_shift(prod, 20))
+                m.next = "WAIT_N"
+            with m.State("WAIT_N"):                  # the noise division (busy since CONS1)
+                with m.If(~trusted):
+                    m.next = "ENABLE_W"
+                with m.Elif(~div.busy):
+                    m.d.sync += N_cur.eq(_saturate(div.q, N_DIV))
+                    m.next = "ENABLE_W"
+            with m.State("ENABLE_W"):                # noise_part, sky_part, par_thr; consistent
                 m.next = "ENABLE"
             with m.State("ENABLE"):
-                off16 = off << 4
-                noise_part = round_shift(_times(N_cur, c["NOISE_K"]), 4)
-                sky_part = round_shift(_times(N_cur, c["SKY_K"]), 4)
-                parallax = 1 if c["PARALLAX_K"] == 0 else off16 > _times(N_cur, c["PARALLAX_K"])
-                consistent = 1 if c["CONS"] == 0 else \
-                    ~k_known | (off16 >= _times(model, c["CONS"]))
+                parallax = 1 if c["PARALLAX_K"] == 0 else off16 > par_thr
                 with m.If(floor_j):
-                    m.d.sync += [rs.d.eq(Mux(off > 0, off, 0) + sig + noise_part),
+                    m.d.sync += [rs.d.eq(off_sig + noise_part),
                                  rs.en.eq(parallax & consistent)]
                 with m.Else():
                     m.d.sync += [rs.d.eq(sig + sky_part), rs.en.eq(c["MOTION"])]
@@ -462,17 +550,17 @@ class RowSolver(wiring.Component):
 
             # -- frame end: rho and K of the frame
             with m.State("FRAME_END"):
-                with m.If(yd > 0):
+                with m.If(_positive(yd)):
                     m.d.comb += divide(yn << 12, yd, RHO_BITS)
                     m.next = "WAIT_YAW"
                 with m.Else():
                     m.next = "SPEED"
             with m.State("WAIT_YAW"):
                 with m.If(div.done):
-                    m.d.sync += [R_prev.eq(saturate(div.q, RHO_BITS)), self.rho_known.eq(1)]
+                    m.d.sync += [R_prev.eq(_saturate(div.q, RHO_BITS)), self.rho_known.eq(1)]
                     m.next = "SPEED"
             with m.State("SPEED"):
-                with m.If(kd > 0):
+                with m.If(_positive(kd)):
                     m.d.comb += divide(kn << 20, kd, w["K"] - 1)
                     m.next = "WAIT_SPEED"
                 with m.Else():
@@ -485,10 +573,10 @@ class RowSolver(wiring.Component):
                                  yn.eq(0), yd.eq(0), kn.eq(0), kd.eq(0)]
                     m.next = "FRAME_START"
 
-            # -- the multiplier's wait states (the operands, then the partial products)
-            for target in mul_targets:
-                for k in range(1, MUL_LATENCY):
+            # -- the multiplier's wait states (the operands, the partial products, and
+            # for extra > 0 the registers after prod)
+            for target, waits in mul_targets.items():
+                for k in range(1, waits + 1):
                     with m.State(f"{target}_MUL_WAIT_{k}"):
-                        m.next = (target if k == MUL_LATENCY - 1
-                                  else f"{target}_MUL_WAIT_{k + 1}")
+                        m.next = target if k == waits else f"{target}_MUL_WAIT_{k + 1}"
         return m
