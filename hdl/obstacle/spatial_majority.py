@@ -29,7 +29,8 @@ class SpatialMajority(wiring.Component):
 
     Latency: the vertical window's ``r = size // 2`` rows plus its 3
     clocks (2 for ``size = 1``), the horizontal window's ``r + 2`` clocks and
-    two maps of 2 clocks.  Throughput: one pixel per clock, any gaps and
+    two maps of 3 clocks (each in two stages: the taps inside the frame, then
+    their sum).  Throughput: one pixel per clock, any gaps and
     back-pressure (every part is a stream block).  Memory: ``size - 1`` line
     buffers of 3 bits.
 
@@ -80,26 +81,42 @@ class SpatialMajority(wiring.Component):
                 return at + d < size
             return 1
 
-        def column(window, pos):
-            count = 0
-            for k in range(K):
-                count = count + (window[k].cand & inside(pos.y, k - r, pos.height))
-            return {"count": count, "valid": window[r].valid, "row_ok": window[r].row_ok,
+        def centre(window):
+            return {"valid": window[r].valid, "row_ok": window[r].row_ok,
                     "floor": window[r].floor}
 
-        def threshold(window, pos):
+        # Each map in two stages: the taps inside the frame (the position compares),
+        # registered; then their sum (and the comparison with need).
+        def column_taps(window, pos):
+            return {"taps": [window[k].cand & inside(pos.y, k - r, pos.height)
+                             for k in range(K)], **centre(window)}
+
+        def column_sum(d):
+            count = 0
+            for tap in d["taps"]:
+                count = count + tap
+            return {"count": count, "valid": d["valid"], "row_ok": d["row_ok"],
+                    "floor": d["floor"]}
+
+        def threshold_taps(window, pos):
+            return {"taps": [Mux(inside(pos.x, k - r, pos.width), window[k].count, 0)
+                             for k in range(K)], **centre(window)}
+
+        def threshold(d):
             total = 0
-            for k in range(K):
-                total = total + Mux(inside(pos.x, k - r, pos.width), window[k].count, 0)
-            return {"maj": total >= self.need, "valid": window[r].valid,
-                    "row_ok": window[r].row_ok, "floor": window[r].floor}
+            for tap in d["taps"]:
+                total = total + tap
+            return {"maj": total >= self.need, "valid": d["valid"], "row_ok": d["row_ok"],
+                    "floor": d["floor"]}
 
         connect_chain(m, self, [
             ("vwin", VerticalWindow(self.in_layout, K, W, H)),
-            ("colsum", PixelMap(data.ArrayLayout(self.in_layout, K), col_layout, column,
+            ("colsum", PixelMap(data.ArrayLayout(self.in_layout, K), col_layout,
+                                [column_taps, column_sum],
                                 position=True, max_width=W, max_height=H)),
             ("hwin", HorizontalWindow(col_layout, K, W)),
-            ("rowsum", PixelMap(data.ArrayLayout(col_layout, K), majority_layout(), threshold,
+            ("rowsum", PixelMap(data.ArrayLayout(col_layout, K), majority_layout(),
+                                [threshold_taps, threshold],
                                 position=True, max_width=W, max_height=H)),
         ])
         return m
