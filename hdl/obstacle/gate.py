@@ -64,7 +64,7 @@ class RowGate(wiring.Component):
     for its row's results.  A row's first pixel is taken only when the row's
     gate is in ``params``; any pixel only when ``pix`` is ready.
 
-    Latency: the sums of a row leave 4 clocks after its last pixel.
+    Latency: the sums of a row leave 5 clocks after its last pixel.
     Throughput: one pixel per clock while ``params`` and ``pix`` keep up.
     ``sums`` is written without back-pressure: the pipeline guarantees room
     (``overflow`` goes high, sticky, if not).
@@ -128,22 +128,34 @@ class RowGate(wiring.Component):
                 m.d.sync += [P.eq(prm.p), bp.eq(prm.bp), lo.eq(prm.lo), hi.eq(prm.hi),
                              sky.eq(prm.sky)]
 
-        # Stage 1: residual against the prior.
+        # Stage 1: the pixel, the row's prior and gate, and the rounded rotation.
+        s0 = Signal(); s0_v = Signal(signed(self.v_bits)); s0_ok = Signal(); s0_eol = Signal()
+        s0_X = Signal.like(X); s0_XX = Signal.like(XX)
+        s0_rot = Signal(signed(w["rot"] - 12)); s0_lo = Signal.like(lo); s0_hi = Signal.like(hi)
+        s0_p = Signal.like(P)
+        s0_sky = Signal()
+        m.d.sync += s0.eq(take)
+        with m.If(take):
+            m.d.sync += [
+                s0_v.eq(v_sat), s0_ok.eq(p_in.data.valid), s0_eol.eq(p_in.eol),
+                s0_X.eq(cur_X), s0_XX.eq(cur_XX), s0_rot.eq(round_shift(cur_rot, 13)),
+                s0_lo.eq(Mux(in_row, lo, prm.lo)), s0_hi.eq(Mux(in_row, hi, prm.hi)),
+                s0_p.eq(Mux(in_row, P, prm.p)), s0_sky.eq(Mux(in_row, sky, prm.sky)),
+            ]
+        # Stage 2: residual against the prior.
         s1 = Signal(); s1_v = Signal(signed(self.v_bits)); s1_ok = Signal(); s1_eol = Signal()
         s1_X = Signal.like(X); s1_XX = Signal.like(XX)
         s1_e = Signal(signed(w["e"])); s1_lo = Signal.like(lo); s1_hi = Signal.like(hi)
         s1_p = Signal.like(P)
         s1_sky = Signal()
-        m.d.sync += s1.eq(take)
-        with m.If(take):
+        m.d.sync += s1.eq(s0)
+        with m.If(s0):
             m.d.sync += [
-                s1_v.eq(v_sat), s1_ok.eq(p_in.data.valid), s1_eol.eq(p_in.eol),
-                s1_X.eq(cur_X), s1_XX.eq(cur_XX),
-                s1_e.eq(v_sat - Mux(in_row, P, prm.p) - round_shift(cur_rot, 13)),
-                s1_lo.eq(Mux(in_row, lo, prm.lo)), s1_hi.eq(Mux(in_row, hi, prm.hi)),
-                s1_p.eq(Mux(in_row, P, prm.p)), s1_sky.eq(Mux(in_row, sky, prm.sky)),
+                s1_v.eq(s0_v), s1_ok.eq(s0_ok), s1_eol.eq(s0_eol),
+                s1_X.eq(s0_X), s1_XX.eq(s0_XX), s1_e.eq(s0_v - s0_p - s0_rot),
+                s1_lo.eq(s0_lo), s1_hi.eq(s0_hi), s1_p.eq(s0_p), s1_sky.eq(s0_sky),
             ]
-        # Stage 2: inlier decision, the noise side, |e| and the product X V.
+        # Stage 3: inlier decision, the noise side, |e| and the product X V.
         s2 = Signal(); s2_in = Signal(); s2_ok = Signal(); s2_eol = Signal()
         s2_v = Signal.like(s1_v); s2_X = Signal.like(X); s2_XX = Signal.like(XX)
         s2_xv = Signal(signed(w["X"] + self.v_bits)); s2_p = Signal.like(P)
@@ -159,7 +171,7 @@ class RowGate(wiring.Component):
             s2_clean.eq(inlier & Mux(s1_sky, positive, negative)),
             s2_ae.eq(Mux(negative, -s1_e, s1_e)),
         ]
-        # Stage 3: the row's sums (restart after an end of line).
+        # Stage 4: the row's sums (restart after an end of line).
         acc = data.Signal(row_sums_layout(w))
         first = Signal(init=1)
         with m.If(s2):
@@ -173,7 +185,7 @@ class RowGate(wiring.Component):
                 add = Mux(cond, term, 0)
                 m.d.sync += field.eq(Mux(first, add, field + add))
             m.d.sync += acc.p.eq(s2_p)
-        # Stage 4: hand the sums over.
+        # Stage 5: hand the sums over.
         push = Signal()
         m.d.sync += push.eq(s2 & s2_eol)
         m.d.comb += [self.sums.valid.eq(push), self.sums.payload.eq(acc)]

@@ -29,9 +29,10 @@ class ResidualThreshold(wiring.Component):
     ``valid and |2 r| > SIG``, none while no ``rho`` is known (``row_ok`` 0).
     ``beta X`` is stepped by ``2 beta`` from the row's ``rot0``.
 
-    Pipeline: clock enable ``ce = ~o.valid | o.ready``, one register stage
-    after the pixel store plus the output register.  Latency: 2 clocks from a
-    pixel leaving ``pix`` (which happens once its row's ``results`` are there).
+    Pipeline: clock enable ``ce = ~o.valid | o.ready``, two register stages
+    after the pixel store (``V - off`` beside the rounded rotation, then the
+    residual) plus the output register.  Latency: 3 clocks from a pixel leaving
+    ``pix`` (which happens once its row's ``results`` are there).
     Throughput: one pixel per clock.
 
     Members
@@ -73,21 +74,33 @@ class ResidualThreshold(wiring.Component):
             with m.If(~in_row):
                 m.d.sync += row.eq(res)
 
-        # Stage 1: the residual.
+        # Stage 1: V - off and the rounded rotation, side by side.
+        s0 = Signal(); s0_ok = Signal(); s0_sof = Signal(); s0_eol = Signal()
+        s0_a = Signal(signed(max(self.v_bits, w["OFF"]) + 1))
+        s0_rot = Signal(signed(w["rot"] - 12))
+        s0_d = Signal(signed(w["D"]))
+        s0_mode = Signal(2)
+        s0_en = Signal()
+        with m.If(ce):
+            m.d.sync += s0.eq(take)
+            with m.If(take):
+                m.d.sync += [
+                    s0_ok.eq(px.ok), s0_sof.eq(px.sof), s0_eol.eq(px.eol),
+                    s0_a.eq(px.v - cur.off), s0_rot.eq(round_shift(cur_rot, 13)),
+                    s0_d.eq(cur.d), s0_mode.eq(cur.mode), s0_en.eq(cur.en),
+                ]
+        # Stage 2: the residual.
         s1 = Signal(); s1_ok = Signal(); s1_sof = Signal(); s1_eol = Signal()
         s1_r = Signal(signed(w["r"]))
         s1_d = Signal(signed(w["D"]))
         s1_mode = Signal(2)
         s1_en = Signal()
         with m.If(ce):
-            m.d.sync += s1.eq(take)
-            with m.If(take):
-                m.d.sync += [
-                    s1_ok.eq(px.ok), s1_sof.eq(px.sof), s1_eol.eq(px.eol),
-                    s1_r.eq(px.v - cur.off - round_shift(cur_rot, 13)),
-                    s1_d.eq(cur.d), s1_mode.eq(cur.mode), s1_en.eq(cur.en),
-                ]
-        # Stage 2: the threshold.
+            m.d.sync += [
+                s1.eq(s0), s1_ok.eq(s0_ok), s1_sof.eq(s0_sof), s1_eol.eq(s0_eol),
+                s1_r.eq(s0_a - s0_rot), s1_d.eq(s0_d), s1_mode.eq(s0_mode), s1_en.eq(s0_en),
+            ]
+        # Stage 3: the threshold.
         r2 = s1_r << 1
         floor_cand = r2 > s1_d
         if self.sky_fit:
