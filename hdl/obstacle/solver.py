@@ -267,6 +267,14 @@ class RowSolver(wiring.Component):
         # ---- registers behind the state's registers (updated every clock) ---------
         # Each is valid one clock after its inputs are, and the sequencer reads it
         # only when its inputs have been stable long enough (noted at each).
+        # The divisors' signs: den (DIV_R's division starts regardless; WAIT_R reads
+        # den_pos, many clocks after den's last change), yd and kd (FRAME_END, SPEED:
+        # many clocks after the last row's YAW and K5).
+        den_pos = Signal()
+        yd_pos = Signal()
+        kd_pos = Signal()
+        m.d.sync += [den_pos.eq(_positive(den)), yd_pos.eq(_positive(yd)),
+                     kd_pos.eq(_positive(kd))]
         # The row's enough-valid-pixels test (sums: from IDLE on).
         na_ok = Signal()
         m.d.sync += na_ok.eq(sums.na >= c["N_MIN"])
@@ -430,15 +438,13 @@ class RowSolver(wiring.Component):
                 m.d.sync += [nSS.eq(prod), den.eq(den + prod)]
                 m.next = "DIV_R"
             with m.State("DIV_R"):
-                with m.If(_positive(den)):
-                    m.d.comb += divide(num << 12, den, RHO_BITS)
-                    m.next = "WAIT_R"
-                with m.Else():
-                    m.d.sync += R_cur.eq(0)
-                    m.next = "BETA"
+                # R = 0 unless den > 0: the division runs anyway (it ends for any
+                # divisor), WAIT_R keeps its quotient only when den_pos.
+                m.d.comb += divide(num << 12, den, RHO_BITS)
+                m.next = "WAIT_R"
             with m.State("WAIT_R"):
                 with m.If(div.done):
-                    m.d.sync += R_cur.eq(_saturate(div.q, RHO_BITS))
+                    m.d.sync += R_cur.eq(Mux(den_pos, _saturate(div.q, RHO_BITS), 0))
                     m.next = "BETA"
             with m.State("BETA"):
                 m.d.comb += mul(S, R_cur)
@@ -550,7 +556,7 @@ class RowSolver(wiring.Component):
 
             # -- frame end: rho and K of the frame
             with m.State("FRAME_END"):
-                with m.If(_positive(yd)):
+                with m.If(yd_pos):
                     m.d.comb += divide(yn << 12, yd, RHO_BITS)
                     m.next = "WAIT_YAW"
                 with m.Else():
@@ -560,7 +566,7 @@ class RowSolver(wiring.Component):
                     m.d.sync += [R_prev.eq(_saturate(div.q, RHO_BITS)), self.rho_known.eq(1)]
                     m.next = "SPEED"
             with m.State("SPEED"):
-                with m.If(_positive(kd)):
+                with m.If(kd_pos):
                     m.d.comb += divide(kn << 20, kd, w["K"] - 1)
                     m.next = "WAIT_SPEED"
                 with m.Else():
