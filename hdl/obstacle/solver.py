@@ -5,15 +5,27 @@ A small sequencer with one shared multiplier and one
 order, one at a time, exactly as :class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel`
 does (see that class for the formulas and formats).
 
-The multiplier is a three-stage pipeline (:data:`MUL_LATENCY` clocks from the state that
-gives its operands to the state that reads ``prod``): the operands, which the sequencer's
-state selects, are registered; then the partial products of ``a`` with 17-bit slices of
-``b`` (a few MULT18X18D / DSP blocks each, and their adders); then their sum.  The
-operand multiplexer, the wide product and the final sum were one clock before
-(``fsm_state -> prod`` limited the whole sensor to 35 MHz on the ECP5).  A state that
-gives operands goes to the state that reads the product through
-``MUL_LATENCY - 1`` wait states (:func:`RowSolver.elaborate`'s ``after_mul``).
+The multiplier is a four-stage pipeline (:data:`MUL_LATENCY` clocks from the state that
+gives its operands to the state that reads ``prod``): the operands, which the sequencer
+selects by one registered flag per state (not by decoding its state), are registered;
+then the products of their 17-bit slices (one MULT18X18D each, nothing behind it); then
+those of each slice of ``b`` summed; then the total.  A state that gives operands goes
+to the state that reads the product through ``MUL_LATENCY - 1`` wait states
+(:func:`RowSolver.elaborate`'s ``after_mul``); independent products go in on
+consecutive clocks (``products``).
+
+Every step of the sequencer's arithmetic is one register stage: the row constants
+are read from the ROM into registers (with ``round_shift(S_j, 2)`` and the floor
+flag stored beside ``S_j``); the gate's bounds, the enable's terms, the offset's
+dividend, the noise sums' decay and the divisors' signs are registers behind the
+state's registers, updated every clock and read when their inputs have been stable
+long enough; rounded products (``prod12``) and quotients (``q_r``) are registered
+before their clamps, which test the upper bits (LUTs, no comparators).
 """
+
+import functools
+import operator
+from contextlib import contextmanager
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
@@ -28,8 +40,9 @@ __all__ = ["RowSolver", "row_results_layout", "MODE_FLOOR", "MODE_NO_FLOOR", "MO
            "MUL_LATENCY"]
 
 #: Clocks from a state that gives the multiplier its operands to ``prod``.
-MUL_LATENCY = 3
-#: The slice of ``b`` each partial product takes (unsigned low slices, a signed top one).
+MUL_LATENCY = 4
+#: The slice of ``a`` and ``b`` each partial product takes (unsigned low slices, a signed
+#: top one): every slice product is one 18 x 18 multiplier block.
 MUL_SLICE = 17
 
 #: Row modes of :func:`row_results_layout`.
@@ -139,7 +152,12 @@ class RowSolver(wiring.Component):
         port_j = rom.read_port()
         port_j2 = rom.read_port()
         jj = Signal(range(-2, H + 3))            # row being processed (-2, -1: frame start)
-        m.d.comb += [port_j.addr.eq(jj), port_j2.addr.eq(jj + 2)]
+        # jj + 2 and jj's tests, registered with jj (FRAME_START, NEXT)
+        jj2 = Signal(range(H + 5))
+        jj_neg = Signal()                        # jj < 0
+        jj_end = Signal()                        # jj == H
+        jj_more = Signal()                       # jj + 2 < H: a gate to give
+        m.d.comb += [port_j.addr.eq(jj), port_j2.addr.eq(jj2)]
         # The ROM's outputs registered (every clock): valid two clocks after jj changes
         # (NEXT -> WAIT -> WAIT2).
         S = Signal(signed(sw))
@@ -157,21 +175,34 @@ class RowSolver(wiring.Component):
         mul_a = Signal(signed(w["mul_a"]))
         mul_b = Signal(signed(w["mul_b"]))
         prod = Signal(signed(w["mul_a"] + w["mul_b"]))
-        # stage 1: the operands the state selected; stage 2: a x (17-bit slices of b);
-        # stage 3: their sum.  a * b = sum_k a * b_k 2^(17 k), b_k unsigned but the top
-        # slice, which carries b's sign.
+        # stage 1: the operands the state selected; stage 2: the products of their
+        # 17-bit slices (one multiplier block each, nothing after it); stage 3: the
+        # products of each slice of b summed over a's slices, a * b_k; stage 4: their
+        # sum.  a * b = sum_k a * b_k 2^(17 k) = sum_k sum_i a_i b_k 2^(17 (i + k)),
+        # slices unsigned but the top ones, which carry the signs.
         a_r = Signal.like(mul_a)
         b_r = Signal.like(mul_b)
         m.d.sync += [a_r.eq(mul_a), b_r.eq(mul_b)]
-        nb = w["mul_b"]
-        bounds = list(range(0, nb, MUL_SLICE))
+
+        def slices(value, n):
+            out = []
+            for lo in range(0, n, MUL_SLICE):
+                hi = min(lo + MUL_SLICE, n)
+                top = hi == n
+                out.append((value[lo:hi].as_signed() if top
+                            else Cat(value[lo:hi], Const(0, 1)).as_signed(), lo))
+            return out
+        na, nb = w["mul_a"], w["mul_b"]
         partials = []
-        for k, lo in enumerate(bounds):
-            hi = min(lo + MUL_SLICE, nb)
-            top = k == len(bounds) - 1
-            piece = b_r[lo:hi].as_signed() if top else Cat(b_r[lo:hi], Const(0, 1)).as_signed()
-            pp = Signal(signed(w["mul_a"] + (hi - lo) + (0 if top else 1)), name=f"pp{k}")
-            m.d.sync += pp.eq(a_r * piece)
+        for k, (piece, lo) in enumerate(slices(b_r, nb)):
+            terms = []
+            for i, (a_piece, a_lo) in enumerate(slices(a_r, na)):
+                sp = Signal(signed(a_piece.shape().width + piece.shape().width),
+                            name=f"sp{i}_{k}")
+                m.d.sync += sp.eq(a_piece * piece)
+                terms.append((sp, a_lo))
+            pp = Signal(signed(na + piece.shape().width), name=f"pp{k}")
+            m.d.sync += pp.eq(sum((t << s for t, s in terms[1:]), terms[0][0] << terms[0][1]))
             partials.append((pp, lo))
         total = partials[0][0] << partials[0][1]
         for pp, lo in partials[1:]:
@@ -185,11 +216,42 @@ class RowSolver(wiring.Component):
         m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
                                                (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1, N_DIV))
 
+        # The operands of the multiplier and the divider are selected by one register
+        # per state, ``sel[X]``, high exactly while the sequencer is in state X (set by
+        # every transition into X, :func:`go`, cleared in X), not by decoding the
+        # state: an AND-OR of registered selects before a_r, b_r and the divider's
+        # operand registers.
+        sel = {}
+        mul_ops = {}                           # state -> (a, b)
+        div_ops = {}                           # state -> (n, d, qbits)
+        current = []
+
+        def sel_of(name):
+            if name not in sel:
+                sel[name] = Signal(init=int(name == "FRAME_START"), name=f"sel_{name}")
+            return sel[name]
+
+        @contextmanager
+        def state(name):
+            with m.State(name):
+                current.append(name)
+                m.d.sync += sel_of(name).eq(0)
+                yield
+                current.pop()
+
+        def go(target):
+            m.next = target
+            m.d.sync += sel_of(target).eq(1)
+
         def mul(a, b):
-            return [mul_a.eq(a), mul_b.eq(b)]
+            assert current[-1] not in mul_ops, current[-1]
+            mul_ops[current[-1]] = (a, b)
+            return []
 
         def divide(n, d, qbits):
-            return [div.start.eq(1), div.n.eq(n), div.d.eq(d), div.qbits.eq(qbits)]
+            assert current[-1] not in div_ops, current[-1]
+            div_ops[current[-1]] = (n, d, qbits)
+            return [div.start.eq(1)]
 
         mul_targets = {}
 
@@ -198,18 +260,18 @@ class RowSolver(wiring.Component):
             after ``MUL_LATENCY - 1`` wait states, when ``prod`` holds the product
             (``extra`` more: ``prod12`` and the other registers after ``prod``)."""
             waits = MUL_LATENCY - 1 + extra
-            assert mul_targets.setdefault(target, waits) == waits, target
-            return f"{target}_MUL_WAIT_1"
+            assert waits >= 0 and mul_targets.setdefault(target, waits) == waits, target
+            return f"{target}_MUL_WAIT_1" if waits else target
 
         def products(prefix, steps, then):
             """Independent products on consecutive clocks: state ``{prefix}_{k}`` gives
             the operands of ``steps[k]`` (``(a, b, read, extra)``: ``read(prod)`` the
             sync statements of its product, ``extra`` more statements of that state)
             and reads the product of ``steps[k - MUL_LATENCY]``; ``then()`` after the
-            last product (its statements, m.next included)."""
+            last product (its statements, the next state included)."""
             n = len(steps) + MUL_LATENCY
             for k in range(n):
-                with m.State(f"{prefix}_{k}"):
+                with state(f"{prefix}_{k}"):
                     if k < len(steps):
                         a, b, _, extra = steps[k]
                         m.d.comb += mul(a, b)
@@ -219,7 +281,7 @@ class RowSolver(wiring.Component):
                     if k == n - 1:
                         then()
                     else:
-                        m.next = f"{prefix}_{k + 1}"
+                        go(f"{prefix}_{k + 1}")
 
         # ---- state ----------------------------------------------------------
         sums = data.Signal(row_sums_layout(w))
@@ -275,6 +337,12 @@ class RowSolver(wiring.Component):
         kd_pos = Signal()
         m.d.sync += [den_pos.eq(_positive(den)), yd_pos.eq(_positive(yd)),
                      kd_pos.eq(_positive(kd))]
+        # The divider's quotient, done and busy registered: the states that wait for a
+        # division clamp q_r (no negation before the clamp in one clock).
+        q_r = Signal.like(div.q)
+        done_r = Signal()
+        busy_r = Signal()
+        m.d.sync += [q_r.eq(div.q), done_r.eq(div.done), busy_r.eq(div.busy)]
         # The row's enough-valid-pixels test (sums: from IDLE on).
         na_ok = Signal()
         m.d.sync += na_ok.eq(sums.na >= c["N_MIN"])
@@ -286,8 +354,9 @@ class RowSolver(wiring.Component):
         base_b = Signal.like(nsb)
         m.d.sync += [base_a.eq(0 if ns == 0 else nsa - (nsa >> ns)),
                      base_b.eq(0 if ns == 0 else nsb - (nsb >> ns))]
-        # The gate of row j + 2, in four steps from gp.p (set in GATE_P; read in
-        # GATE_ROT2, six clocks later), N_cur, jj and the row flags (stable in the gate).
+        # The gate of row j + 2, in four steps from gp.p (set in GATE_<MUL_LATENCY>; read
+        # in GATE_ROT2, MUL_LATENCY + 3 clocks later), N_cur, jj and the row flags
+        # (stable in the gate).
         dp = Signal(signed(w["P"] + 2))
         ng = Signal.like(N_cur)
         m.d.sync += [dp.eq(Mux(_positive(gp.p), gp.p, 0) + sig),
@@ -326,88 +395,89 @@ class RowSolver(wiring.Component):
 
         with m.FSM(init="FRAME_START"):
             # -- frame start: the slope seed, then the gates of rows 0 and 1
-            with m.State("FRAME_START"):
-                m.d.sync += [jj.eq(-2), off_p.eq(0), started.eq(0), N_cur.eq(c["NOISE_SEED"]),
+            with state("FRAME_START"):
+                m.d.sync += [jj.eq(-2), jj2.eq(0), jj_neg.eq(1), jj_end.eq(H == -2),
+                             jj_more.eq(0 < H), off_p.eq(0), started.eq(0), N_cur.eq(c["NOISE_SEED"]),
                              nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
-                    m.next = after_mul("SEED", extra=1)
+                    go(after_mul("SEED", extra=1))
                 with m.Else():
                     m.d.sync += [num.eq(0), den.eq(0), R_cur.eq(0)]
-                    m.next = "WAIT"
-            with m.State("SEED"):
+                    go("WAIT")
+            with state("SEED"):
                 # round_div(round_shift(R SD, 12) << 12, SD) == R when SD > 2^12 (checked).
                 m.d.sync += [num.eq(prod12), den.eq(c["SEED_DEN"]), R_cur.eq(R_prev)]
-                m.next = "WAIT"
-            with m.State("WAIT"):                      # the ROM reads the new row
-                with m.If(jj < 0):
-                    m.next = "WAIT2_GATE"
-                with m.Elif(jj == H):
-                    m.next = "FRAME_END"
+                go("WAIT")
+            with state("WAIT"):                      # the ROM reads the new row
+                with m.If(jj_neg):
+                    go("WAIT2_GATE_0")
+                with m.Elif(jj_end):
+                    go("FRAME_END")
                 with m.Else():
-                    m.next = "WAIT2_IDLE"
-            for target in ("GATE", "IDLE"):            # the ROM's outputs are registered
-                with m.State(f"WAIT2_{target}"):
-                    m.next = target
+                    go("WAIT2_IDLE")
+            for target in ("GATE_0", "IDLE"):          # the ROM's outputs are registered
+                with state(f"WAIT2_{target}"):
+                    go(target)
 
             # -- the gate of row j + 2 from off_p, R_cur and the noise N_j
-            with m.State("GATE"):
-                m.d.comb += mul(Q2, off_p)
-                m.next = after_mul("GATE_P")
-            with m.State("GATE_P"):
-                m.d.sync += gp.p.eq(round_shift(prod, c["Q_F"]))
-                m.d.comb += mul(S2, R_cur)
-                m.next = after_mul("GATE_B", extra=1)
-            with m.State("GATE_B"):
+            # (the prior and the slope's product on consecutive clocks; GATE_B reads
+            # prod12 of the second)
+            products("GATE", [
+                (Q2, off_p, lambda p: [gp.p.eq(round_shift(p, c["Q_F"]))], []),
+                (S2, R_cur, lambda p: [], []),
+            ], lambda: go("GATE_B"))
+            with state("GATE_B"):
                 m.d.sync += gp.bp.eq(_saturate(prod12, B_BITS))
-                m.next = "GATE_ROT"
-            with m.State("GATE_ROT"):
+                go("GATE_ROT")
+            with state("GATE_ROT"):
                 m.d.comb += mul(c["X0"], gp.bp)
-                m.next = after_mul("GATE_ROT2")
-            with m.State("GATE_ROT2"):
-                # the bounds: 7 clocks after GATE_P (4 needed)
+                go(after_mul("GATE_ROT2"))
+            with state("GATE_ROT2"):
+                # the bounds: MUL_LATENCY + 3 clocks after gp.p (4 needed)
                 m.d.sync += [gp.rot0.eq(prod), gp.lo.eq(g_lo), gp.hi.eq(g_hi),
                              gp.sky.eq(~floor_j2)]
-                m.next = "GATE_PUSH"
-            with m.State("GATE_PUSH"):
+                go("GATE_PUSH")
+            with state("GATE_PUSH"):
                 m.d.comb += self.params.valid.eq(1)
                 with m.If(self.params.ready):
-                    m.next = "NEXT"
+                    go("NEXT")
 
-            with m.State("NEXT"):
-                m.d.sync += jj.eq(jj + 1)
-                m.next = "WAIT"
+            with state("NEXT"):
+                m.d.sync += [jj.eq(jj + 1), jj2.eq(jj2 + 1), jj_neg.eq(jj + 1 < 0),
+                             jj_end.eq(jj + 1 == H), jj_more.eq(jj + 3 < H)]
+                go("WAIT")
 
             # -- a row's sums
-            with m.State("IDLE"):
+            with state("IDLE"):
                 m.d.comb += self.sums.ready.eq(1)
                 with m.If(self.sums.valid):
                     m.d.sync += sums.eq(self.sums.payload)
                     with m.If(floor_j | sky_fit):
-                        m.next = "F_0"
+                        go("F_0")
                     with m.Else():
                         m.d.sync += off_p.eq(0)
-                        m.next = "NF0"
+                        go("NF0")
 
             # rows without floor, not fitted: beta from the previous frame's rho
-            with m.State("NF0"):
+            with state("NF0"):
                 m.d.comb += mul(S, R_prev)
                 m.d.sync += [rs.mode.eq(Mux(self.rho_known, MODE_NO_FLOOR, MODE_NONE)),
                              rs.en.eq(1), rs.off.eq(0), rs.d.eq(sig),
                              last_floor.eq(0), started.eq(1)]
-                m.next = after_mul("NF1", extra=1)
-            with m.State("NF1"):
+                go(after_mul("NF1", extra=1))
+            with state("NF1"):
                 m.d.sync += beta.eq(_saturate(prod12, B_BITS))
-                m.next = "ROT"
+                go("ROT")
 
             # fitted rows (every floor row; rows without floor too with sky_fit): the five
             # products of the fit on consecutive clocks
             def fit_done():
                 m.d.sync += SS.eq(prod)
                 with m.If(trusted):
-                    m.next = "DIV_B"
+                    go("DIV_B")
                 with m.Else():
-                    m.next = "DIV_R"
+                    go("DIV_R")
             products("F", [
                 (n_s, sums.sxv, lambda p: [t.eq(p)],
                  [num.eq(num - (num >> ds)), den.eq(den - (den >> ds)),
@@ -417,172 +487,189 @@ class RowSolver(wiring.Component):
                 (sums.sx, sums.sx, lambda p: [sd.eq(t - p)], []),
                 (S, S, lambda p: [], []),
             ], fit_done)
-            with m.State("DIV_B"):
+            with state("DIV_B"):
                 m.d.comb += divide(sn << 13, sd, B_BITS)
-                m.next = "WAIT_B"
-            with m.State("WAIT_B"):
-                with m.If(div.done):
-                    m.d.sync += B.eq(_saturate(div.q, B_BITS))
-                    m.next = "NB"
-            with m.State("NB"):
+                go("WAIT_B")
+            with state("WAIT_B"):
+                with m.If(done_r):
+                    m.d.sync += B.eq(_saturate(q_r, B_BITS))
+                    go("NB")
+            # n B, then n SS on the next clock; S (n B) as soon as n B is there
+            with state("NB"):
                 m.d.comb += mul(n_s, B)
-                m.next = after_mul("NBS")
-            with m.State("NBS"):
-                m.d.comb += mul(S, prod)
-                m.next = after_mul("NSS")
-            with m.State("NSS"):
-                m.d.sync += [nBS.eq(prod), num.eq(num + prod)]
+                go("NB_1")
+            with state("NB_1"):
                 m.d.comb += mul(n_s, SS)
-                m.next = after_mul("DEN")
-            with m.State("DEN"):
+                go(after_mul("NBS", extra=-1))
+            with state("NBS"):                       # prod = n B
+                m.d.comb += mul(S, prod)
+                go("NSS")
+            with state("NSS"):                       # prod = n SS
                 m.d.sync += [nSS.eq(prod), den.eq(den + prod)]
-                m.next = "DIV_R"
-            with m.State("DIV_R"):
+                go(after_mul("NBS2", extra=-1))
+            with state("NBS2"):                      # prod = S n B
+                m.d.sync += [nBS.eq(prod), num.eq(num + prod)]
+                go("DIV_R")
+            with state("DIV_R"):
                 # R = 0 unless den > 0: the division runs anyway (it ends for any
                 # divisor), WAIT_R keeps its quotient only when den_pos.
                 m.d.comb += divide(num << 12, den, RHO_BITS)
-                m.next = "WAIT_R"
-            with m.State("WAIT_R"):
-                with m.If(div.done):
-                    m.d.sync += R_cur.eq(Mux(den_pos, _saturate(div.q, RHO_BITS), 0))
-                    m.next = "BETA"
-            with m.State("BETA"):
+                go("WAIT_R")
+            with state("WAIT_R"):
+                with m.If(done_r):
+                    m.d.sync += R_cur.eq(Mux(den_pos, _saturate(q_r, RHO_BITS), 0))
+                    go("BETA")
+            with state("BETA"):
                 m.d.comb += mul(S, R_cur)
-                m.next = after_mul("BETA2", extra=1)
-            with m.State("BETA2"):
+                go(after_mul("BETA2", extra=1))
+            with state("BETA2"):
                 m.d.sync += beta.eq(_saturate(prod12, B_BITS))
                 with m.If(floor_j):
-                    m.next = "OFF"
+                    go("OFF")
                 with m.Else():
                     m.d.sync += [off.eq(0), off_p.eq(0), rs.mode.eq(MODE_NO_FLOOR),
                                  rs.off.eq(0)]
-                    m.next = "NOISE"
-            with m.State("OFF"):
+                    go("NOISE")
+            with state("OFF"):
                 m.d.comb += mul(beta, csx)
-                m.next = after_mul("OFF2", extra=1)
-            with m.State("OFF2"):
+                go(after_mul("OFF2", extra=1))
+            with state("OFF2"):
                 # trusted, or enough valid pixels to use them all
                 with m.If(trusted | na_ok):
                     m.d.comb += divide(off_n, cn << 13, OFF_BITS)
-                    m.next = "WAIT_OFF"
+                    go("WAIT_OFF")
                 with m.Else():
                     m.d.sync += off.eq(_saturate(sums.p, OFF_BITS))
-                    m.next = "YAW"
-            with m.State("WAIT_OFF"):
-                with m.If(div.done):
-                    m.d.sync += off.eq(_saturate(div.q, OFF_BITS))
-                    m.next = "YAW"
-            with m.State("YAW"):
+                    go("YAW")
+            with state("WAIT_OFF"):
+                with m.If(done_r):
+                    m.d.sync += off.eq(_saturate(q_r, OFF_BITS))
+                    go("YAW")
+            with state("YAW"):
                 m.d.sync += [rs.mode.eq(MODE_FLOOR), rs.off.eq(off), off_p.eq(off)]
                 m.d.comb += mul(Sq, Sq)
                 with m.If(trusted & (off <= c["OFF_MAX"])):
                     m.d.sync += [yn.eq(yn + nBS), yd.eq(yd + nSS)]
-                    m.next = after_mul("K1")
+                    go("K0")
                 with m.Else():
-                    m.next = "NOISE"
-            with m.State("K1"):
-                m.d.sync += Sq2.eq(prod)
+                    go("NOISE")
+            # the speed sums: Sq^2 (from YAW) and n off on consecutive clocks, then
+            # Sq^2 (n off) and Sq^4 on consecutive clocks, then n Sq^4
+            with state("K0"):
                 m.d.comb += mul(n_s, off)
-                m.next = after_mul("K2")
-            with m.State("K2"):
+                go(after_mul("K1", extra=-1))
+            with state("K1"):                        # prod = Sq^2
+                m.d.sync += Sq2.eq(prod)
+                go("K1B")
+            with state("K1B"):                       # prod = n off
                 m.d.comb += mul(Sq2, prod)
-                m.next = after_mul("K3")
-            with m.State("K3"):
-                m.d.sync += kn.eq(kn + prod)
+                go("K2")
+            with state("K2"):
                 m.d.comb += mul(Sq2, Sq2)
-                m.next = after_mul("K4")
-            with m.State("K4"):
+                go(after_mul("K3", extra=-1))
+            with state("K3"):                        # prod = Sq^2 n off
+                m.d.sync += kn.eq(kn + prod)
+                go("K4")
+            with state("K4"):                        # prod = Sq^4
                 m.d.comb += mul(n_s, prod)
-                m.next = after_mul("K5")
-            with m.State("K5"):
+                go(after_mul("K5"))
+            with state("K5"):
                 m.d.sync += kd.eq(kd + prod)
-                m.next = "NOISE"
+                go("NOISE")
 
             # the noise of the row: running sums (restarted at the horizon), N_j; its
             # division runs while the multiplier gives the ground model (CONS1-3)
-            with m.State("NOISE"):
+            with state("NOISE"):
                 m.d.sync += [nsa.eq(Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)),
                              nsb.eq(Mux(crossed, 0, base_b) + Mux(trusted, sums.n, 0)),
                              last_floor.eq(floor_j), started.eq(1)]
                 with m.If(~trusted):
                     m.d.sync += N_cur.eq(Mux(crossed, c["NOISE_SEED"], N_cur))
-                m.next = "NOISE2"
-            with m.State("NOISE2"):
+                go("NOISE2")
+            with state("NOISE2"):
                 with m.If(trusted):                  # nsb >= N_MIN > 0
                     m.d.comb += divide(nsa << (c["N_F"] + 1), nsb, N_DIV)
-                m.next = "CONS1"
+                go("CONS1")
             # the row's normaliser and whether it may have candidates
-            with m.State("CONS1"):
+            with state("CONS1"):
                 m.d.comb += mul(Sq, Sq)
-                m.next = after_mul("CONS2")
-            with m.State("CONS2"):
+                go(after_mul("CONS2"))
+            with state("CONS2"):
                 m.d.comb += mul(prod, K)
-                m.next = after_mul("CONS3")
-            with m.State("CONS3"):
+                go(after_mul("CONS3"))
+            with state("CONS3"):
                 m.d.sync += model.eq(round_shift(prod, 20))
-                m.next = "WAIT_N"
-            with m.State("WAIT_N"):                  # the noise division (busy since CONS1)
+                go("WAIT_N")
+            with state("WAIT_N"):                  # the noise division (busy_r since CONS2)
                 with m.If(~trusted):
-                    m.next = "ENABLE_W"
-                with m.Elif(~div.busy):
-                    m.d.sync += N_cur.eq(_saturate(div.q, N_DIV))
-                    m.next = "ENABLE_W"
-            with m.State("ENABLE_W"):                # noise_part, sky_part, par_thr; consistent
-                m.next = "ENABLE"
-            with m.State("ENABLE"):
+                    go("ENABLE_W")
+                with m.Elif(~busy_r):
+                    m.d.sync += N_cur.eq(_saturate(q_r, N_DIV))
+                    go("ENABLE_W")
+            with state("ENABLE_W"):                # noise_part, sky_part, par_thr; consistent
+                go("ENABLE")
+            with state("ENABLE"):
                 parallax = 1 if c["PARALLAX_K"] == 0 else off16 > par_thr
                 with m.If(floor_j):
                     m.d.sync += [rs.d.eq(off_sig + noise_part),
                                  rs.en.eq(parallax & consistent)]
                 with m.Else():
                     m.d.sync += [rs.d.eq(sig + sky_part), rs.en.eq(c["MOTION"])]
-                m.next = "ROT"
+                go("ROT")
 
             # results of the row, then the gate of row j + 2
-            with m.State("ROT"):
+            with state("ROT"):
                 m.d.comb += mul(c["X0"], beta)
                 m.d.sync += rs.step.eq(beta << 1)
-                m.next = after_mul("ROT2")
-            with m.State("ROT2"):
+                go(after_mul("ROT2"))
+            with state("ROT2"):
                 m.d.sync += rs.rot0.eq(prod)
-                m.next = "PUSH"
-            with m.State("PUSH"):
+                go("PUSH")
+            with state("PUSH"):
                 m.d.comb += self.results.valid.eq(1)
                 with m.If(self.results.ready):
-                    with m.If(jj + 2 < H):
-                        m.next = "GATE"
+                    with m.If(jj_more):
+                        go("GATE_0")
                     with m.Else():
-                        m.next = "NEXT"
+                        go("NEXT")
 
             # -- frame end: rho and K of the frame
-            with m.State("FRAME_END"):
+            with state("FRAME_END"):
                 with m.If(yd_pos):
                     m.d.comb += divide(yn << 12, yd, RHO_BITS)
-                    m.next = "WAIT_YAW"
+                    go("WAIT_YAW")
                 with m.Else():
-                    m.next = "SPEED"
-            with m.State("WAIT_YAW"):
-                with m.If(div.done):
-                    m.d.sync += [R_prev.eq(_saturate(div.q, RHO_BITS)), self.rho_known.eq(1)]
-                    m.next = "SPEED"
-            with m.State("SPEED"):
+                    go("SPEED")
+            with state("WAIT_YAW"):
+                with m.If(done_r):
+                    m.d.sync += [R_prev.eq(_saturate(q_r, RHO_BITS)), self.rho_known.eq(1)]
+                    go("SPEED")
+            with state("SPEED"):
                 with m.If(kd_pos):
                     m.d.comb += divide(kn << 20, kd, w["K"] - 1)
-                    m.next = "WAIT_SPEED"
+                    go("WAIT_SPEED")
                 with m.Else():
                     m.d.sync += [self.speed_known.eq(0), self.estimate.eq(1),
                                  yn.eq(0), yd.eq(0), kn.eq(0), kd.eq(0)]
-                    m.next = "FRAME_START"
-            with m.State("WAIT_SPEED"):
-                with m.If(div.done):
-                    m.d.sync += [K.eq(div.q), self.speed_known.eq(1), self.estimate.eq(1),
+                    go("FRAME_START")
+            with state("WAIT_SPEED"):
+                with m.If(done_r):
+                    m.d.sync += [K.eq(q_r), self.speed_known.eq(1), self.estimate.eq(1),
                                  yn.eq(0), yd.eq(0), kn.eq(0), kd.eq(0)]
-                    m.next = "FRAME_START"
+                    go("FRAME_START")
 
             # -- the multiplier's wait states (the operands, the partial products, and
             # for extra > 0 the registers after prod)
             for target, waits in mul_targets.items():
                 for k in range(1, waits + 1):
-                    with m.State(f"{target}_MUL_WAIT_{k}"):
-                        m.next = target if k == waits else f"{target}_MUL_WAIT_{k + 1}"
+                    with state(f"{target}_MUL_WAIT_{k}"):
+                        go(target if k == waits else f"{target}_MUL_WAIT_{k + 1}")
+
+        def select(ops, k):
+            """The k-th operand of the states in ops, by their selects (0 in no such state)."""
+            terms = [Mux(sel_of(name), Value.cast(v[k]), 0) for name, v in ops.items()]
+            return functools.reduce(operator.or_, terms)
+        m.d.comb += [mul_a.eq(select(mul_ops, 0)), mul_b.eq(select(mul_ops, 1)),
+                     div.n.eq(select(div_ops, 0)), div.d.eq(select(div_ops, 1)),
+                     div.qbits.eq(select(div_ops, 2))]
         return m
