@@ -31,10 +31,10 @@ by the integer model); every frame must be ``width x height`` (the sensor's
 input guard makes sure of it).
 
 Throughput: one pixel per clock when a row lasts at least the row solver's
-step (about 175 clocks for a floor row with a trusted fit, see
+step (about 162 clocks for a floor row with a trusted fit, see
 :class:`~ridgeflow.hdl.obstacle.solver.RowSolver`); narrower frames are slowed down at
 each row start, never wrong.  A new frame's first row also waits for the last
-frame's end step (about 60 clocks): a few lines of vertical blanking hide it.
+frame's end step (about 65 clocks): a few lines of vertical blanking hide it.
 Latency: a row leaves the threshold when its results are known (about its
 solver step after its last pixel), then the majority's 2 rows and the vote.
 Output: one mask pixel per input pixel, ``obstacle`` already ANDed with

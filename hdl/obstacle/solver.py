@@ -102,10 +102,11 @@ class RowSolver(wiring.Component):
     ``round_shift(K Sq_j^2, 20)``), and an end step (``rho`` and ``K`` of the
     frame).
 
-    Latency: a floor row's results and next gate are ready about 175 clocks
+    Latency: a floor row's results and next gate are ready about 162 clocks
     after its sums (four divisions of 20, 24, 13 and 15 quotient bits, about
-    20 products of three clocks each and the hand-overs); a frame's estimates about 60 clocks
-    after its last row.  Throughput: one row at a time; the input side waits for the
+    20 products of four clocks each, several of them on consecutive clocks, and the
+    hand-overs; rows without floor and untrusted rows take less); a frame's estimates
+    about 65 clocks after its last row.  Throughput: one row at a time; the input side waits for the
     gates, so rows narrower than the solver's step time run below one pixel per
     clock (the output stays exact).
 

@@ -121,7 +121,7 @@ def test_verilator_matches_integer_model_on_scenes(name, stall):
 
 @needs_verilator
 def test_verilator_default_params_full_rate():
-    """5x5 majority, 2 of 3; 208x156 rows are longer than the solver's step (about 175
+    """5x5 majority, 2 of 3; 208x156 rows are longer than the solver's step (about 162
     clocks), so the pipeline takes one pixel per clock."""
     camera, fields = scene_fields("near_obstacle", 3, 208, 156)
     r, got = run_obstacles_hdl(fields, camera, None, "verilator", build_dir=BUILD)

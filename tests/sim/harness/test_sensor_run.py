@@ -1,7 +1,7 @@
 """The whole sensor in Verilator with the C++ AXI4 memory (``ridgeflow sim --stage sensor``).
 
 One small sensor (192x48 frames: rows longer than the obstacle pipeline's per-row
-solver step, about 175 clocks, so the sensor keeps one pixel per clock) is built once into ``build/verilator`` (cached like the other models:
+solver step, about 162 clocks, so the sensor keeps one pixel per clock) is built once into ``build/verilator`` (cached like the other models:
 about 20-60 s the first time, nothing afterwards); each run of 9 Yosemite frames
 takes a second or two.  With the obstacle pipeline in the sensor its mask stream
 is compared with the golden model as well.
@@ -19,7 +19,7 @@ needs_tools = pytest.mark.skipif(
     not all(shutil.which(t) for t in ("verilator", "g++", "make")),
     reason="verilator, g++ or make missing")
 
-# 192 pixels per row: longer than the obstacle solver's step (about 175 clocks per floor
+# 192 pixels per row: longer than the obstacle solver's step (about 162 clocks per floor
 # row), so the whole sensor can take one pixel per clock.
 W = 192
 RUN = ["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", f"{W}x48",
