@@ -1,6 +1,6 @@
 """One-row delay line on block RAM."""
 
-from amaranth.hdl import Cat, Module, Shape, Value
+from amaranth.hdl import Cat, Module, Shape, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
@@ -44,9 +44,24 @@ class LineBuffer(wiring.Component):
     address written on the same clock returns the old word; a read on a later
     clock returns the new one.
 
+    With ``read_latency=2`` the word read is registered a second time, on the
+    next clock with ``en`` high, with nothing between the block RAM's output
+    and that register: the RAM's output register where the synthesiser maps
+    it into the block RAM (Vivado: ``DOB_REG``), else a flip-flop next to it.
+    Yosys' ``synth_ecp5`` (0.71) maps the DP16KD with ``REGMODE NOREG`` only,
+    so on ECP5 it is a fabric flip-flop: the path out of the RAM is its
+    4.3 ns clock-to-out plus one net, no logic (issue 15).  A block that
+    modifies the words it reads (read-modify-write, as
+    :class:`~ridgeflow.hdl.stream.window.VerticalWindow`) gets a word read on
+    enabled clock ``t`` on ``r_data`` after clock ``t + 1``, so writes it back
+    on clock ``t + 2`` at the earliest, and may read it again from clock
+    ``t + 3`` on: a loop of 3 addresses (``width >= 3``) rather than 2.
+
     Words are stored unchanged (any shape, no fixed-point interpretation).
 
-    Latency: 1 clock (``r_data`` is valid after the clock edge with ``en``
+    Latency: :attr:`read_latency` clocks with ``en`` high, 1 (default) or 2
+    (``r_data`` is the word read at ``addr`` on the ``read_latency``-th clock
+    with ``en`` high before, i.e. valid after the clock edge with ``en``
     high, and holds while ``en`` is low; a write is visible to reads on later
     clocks).  Throughput: one read and one write
     per clock.  The memory starts uninitialised (``init=[]``, zero in
@@ -58,7 +73,9 @@ class LineBuffer(wiring.Component):
     18 Kbit of ``max_width * width`` (RAMB16 on Virtex-II Pro/Virtex-4, RAMB18
     on 7 series: 1024 x 18, 2048 x 9, 512 x 36), e.g. one per 8- or 9-bit
     line of up to 2048 pixels, two for 16-bit pixels at 1024 < width <= 2048.
-    Small buffers may be mapped to distributed RAM by the synthesiser.  Words
+    Small buffers may be mapped to distributed RAM by the synthesiser.  With
+    ``read_latency=2``, ``Shape.cast(shape).width`` more flip-flops where the
+    RAM's output register is not used (ECP5 with Yosys).  Words
     wider than one block RAM holds at ``max_width`` (:func:`slice_bits`: 18 bits
     up to 1024 words, 9 up to 2048) are stored in slices of that width, one
     memory each: the same number of block RAMs, none cascaded in depth, so no
@@ -73,6 +90,10 @@ class LineBuffer(wiring.Component):
     separate_w_addr : bool
         Write at ``w_addr`` rather than at ``addr`` (default ``False``: one
         address for the read and the write, and no ``w_addr`` member).
+    read_latency : int
+        1 (default): ``r_data`` is the RAM's read register; 2: ``r_data`` is
+        that word registered once more (same enable ``en``), ``shape``-wide
+        flip-flops outside the RAM where the synthesiser does not absorb them.
 
     Members
     -------
@@ -87,10 +108,10 @@ class LineBuffer(wiring.Component):
     w_data : ``In(shape)``
         Word to store at ``addr`` (or ``w_addr``).
     r_data : ``Out(shape)``
-        Word read from ``addr`` (registered).
+        Word read from ``addr`` (registered; twice with ``read_latency=2``).
     """
 
-    def __init__(self, shape, max_width, *, separate_w_addr=False):
+    def __init__(self, shape, max_width, *, separate_w_addr=False, read_latency=1):
         try:
             Shape.cast(shape)
         except TypeError as e:
@@ -98,9 +119,14 @@ class LineBuffer(wiring.Component):
         check_dimension("max_width", max_width)
         if not isinstance(separate_w_addr, bool):
             raise TypeError(f"separate_w_addr must be a bool, not {separate_w_addr!r}")
+        if not isinstance(read_latency, int) or isinstance(read_latency, bool):
+            raise TypeError(f"read_latency must be an integer, not {read_latency!r}")
+        if read_latency not in (1, 2):
+            raise ValueError(f"read_latency must be 1 or 2, not {read_latency}")
         self._shape = shape
         self._max_width = max_width
         self._separate_w_addr = separate_w_addr
+        self._read_latency = read_latency
         members = {
             "en": In(1),
             "w_en": In(1, init=1),
@@ -123,6 +149,11 @@ class LineBuffer(wiring.Component):
     @property
     def separate_w_addr(self):
         return self._separate_w_addr
+
+    @property
+    def read_latency(self):
+        """Clocks with ``en`` high from a read at ``addr`` to its word on ``r_data`` (1 or 2)."""
+        return self._read_latency
 
     def elaborate(self, platform):
         m = Module()
@@ -147,7 +178,15 @@ class LineBuffer(wiring.Component):
                 wr.data.eq(w_data[lo:hi]),
             ]
             parts.append(rd.data)
-        m.d.comb += Value.cast(self.r_data).eq(Cat(*parts))
+        if self._read_latency == 1:
+            m.d.comb += Value.cast(self.r_data).eq(Cat(*parts))
+        else:
+            # The second register: the RAM's data straight in, no logic (reset-less, as
+            # the RAM's own read register).
+            out = Signal(bits, name="r_data_reg", reset_less=True)
+            with m.If(self.en):
+                m.d.sync += out.eq(Cat(*parts))
+            m.d.comb += Value.cast(self.r_data).eq(out)
         return m
 
 

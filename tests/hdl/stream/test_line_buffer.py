@@ -8,14 +8,16 @@ from amaranth.sim import Simulator
 from ridgeflow.hdl.stream.line_buffer import LineBuffer
 
 
-def ref_line_buffer(values, width):
-    """r_data after each enabled clock: the value one row (``width`` writes) earlier."""
-    return [values[k - width] if k >= width else None for k in range(len(values))]
+def ref_line_buffer(values, width, read_latency=1):
+    """r_data after each enabled clock: the value one row (``width`` writes) earlier,
+    read ``read_latency - 1`` enabled clocks before."""
+    lag = width + read_latency - 1
+    return [values[k - lag] if k >= lag else None for k in range(len(values))]
 
 
-def rtl_line_buffer(shape, max_width, width, values, stall, seed):
+def rtl_line_buffer(shape, max_width, width, values, stall, seed, read_latency=1):
     """Write ``values`` row by row (``addr`` = column); r_data after each enabled clock."""
-    dut = LineBuffer(shape, max_width)
+    dut = LineBuffer(shape, max_width, read_latency=read_latency)
     rng = np.random.default_rng(seed)
     out = []
 
@@ -56,13 +58,15 @@ CASES = [
 
 @pytest.mark.parametrize("shape, max_width, width", CASES)
 @pytest.mark.parametrize("stall", [0.0, 0.3])
-def test_row_delay(shape, max_width, width, stall):
+@pytest.mark.parametrize("read_latency", [1, 2])
+def test_row_delay(shape, max_width, width, stall, read_latency):
     rng = np.random.default_rng(width)
     lo, hi = (-128, 128) if shape.signed else (0, 1 << shape.width)
     values = [int(v) for v in rng.integers(lo, hi, width * 6)]
-    got = rtl_line_buffer(shape, max_width, width, values, stall, 1)
-    ref = ref_line_buffer(values, width)
-    assert got[width:] == ref[width:]
+    got = rtl_line_buffer(shape, max_width, width, values, stall, 1, read_latency)
+    ref = ref_line_buffer(values, width, read_latency)
+    lag = width + read_latency - 1
+    assert got[lag:] == ref[lag:]
 
 
 def test_struct_words():
@@ -202,3 +206,88 @@ def test_delayed_write_chain(width, stall):
     sim.run()
     assert got1[width:] == values[:-width]
     assert got2[2 * width:] == values[:-2 * width]
+
+
+def test_read_latency_option():
+    assert LineBuffer(unsigned(8), 16).read_latency == 1
+    assert LineBuffer(unsigned(8), 16, read_latency=2).read_latency == 2
+    for bad in (0, 3):
+        with pytest.raises(ValueError, match=rf"^read_latency must be 1 or 2, not {bad}$"):
+            LineBuffer(unsigned(8), 16, read_latency=bad)
+    for bad in (True, 2.0, "2"):
+        with pytest.raises(TypeError, match=r"^read_latency must be an integer, not "):
+            LineBuffer(unsigned(8), 16, read_latency=bad)
+
+
+def test_read_latency_2_timing():
+    """With ``read_latency=2`` r_data is the word read on the enabled clock before the
+    last one (the write-before-read order of ``test_separate_write_address_timing``),
+    held while ``en`` is low, one enabled clock later than with ``read_latency=1``."""
+    dut = LineBuffer(unsigned(8), 4, separate_w_addr=True, read_latency=2)
+    got = []
+
+    async def bench(ctx):
+        # (en, w_en, addr, w_addr, w_data), as in test_separate_write_address_timing,
+        # with a second clock of en low and a last read.
+        steps = [(1, 1, 0, 0, 11), (1, 1, 0, 1, 22), (1, 1, 1, 2, 33), (1, 1, 0, 0, 44),
+                 (1, 0, 0, 1, 55), (0, 1, 0, 1, 66), (0, 1, 3, 1, 67), (1, 1, 1, 3, 77),
+                 (1, 1, 0, 2, 88), (1, 1, 2, 0, 99), (1, 1, 3, 3, 0), (1, 0, 0, 0, 0)]
+        for en, w_en, addr, w_addr, w_data in steps:
+            ctx.set(dut.en, en)
+            ctx.set(dut.w_en, w_en)
+            ctx.set(dut.addr, addr)
+            ctx.set(dut.w_addr, w_addr)
+            ctx.set(dut.w_data, w_data)
+            await ctx.tick()
+            got.append(ctx.get(dut.r_data))
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    # Reads as with read_latency=1 (0, 11, 22, 11, 44, -, -, 22, 44, 88, 77), each one
+    # enabled clock later; the first r_data is the register's initial 0.
+    assert got == [0, 0, 11, 22, 11, 11, 11, 44, 22, 44, 88, 77]
+
+
+@pytest.mark.parametrize("width", [3, 4, 7, 16])
+@pytest.mark.parametrize("stall", [0.0, 0.3, 0.7])
+def test_read_latency_2_read_modify_write(width, stall):
+    """The word read at a column on enabled clock i is on r_data after clock i + 1 and
+    written back plus one on clock i + 2 (VerticalWindow's loop, row 0 writing 1): the
+    read of the next row, on clock i + width, sees it for width >= 3, whatever clocks
+    with ``en`` low come between; r_data holds on those."""
+    dut = LineBuffer(unsigned(8), 16, separate_w_addr=True, read_latency=2)
+    rng = np.random.default_rng(width + int(10 * stall))
+    rows = 6
+    got = []                            # r_data at enabled clock i + 2: the word read at i
+
+    async def bench(ctx):
+        held = None
+        j = 0                           # enabled clocks so far
+        while j < width * rows + 2:
+            en = not (stall and rng.random() < stall)
+            word = ctx.get(dut.r_data)
+            if held is not None:
+                assert word == held     # r_data holds while en is low
+            i = j - 2                   # the word on r_data was read on enabled clock i
+            ctx.set(dut.en, en)
+            ctx.set(dut.addr, j % width)
+            ctx.set(dut.w_en, i >= 0)
+            ctx.set(dut.w_addr, max(i, 0) % width)
+            ctx.set(dut.w_data, 1 if i < width else (word + 1) % 256)
+            await ctx.tick()
+            if en:
+                if i >= 0:
+                    got.append(word)
+                j += 1
+                held = None
+            else:
+                held = word
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    # Row n >= 1 reads n (row 0 wrote 1, each row one more).
+    assert got[width:] == [i // width for i in range(width, len(got))]
