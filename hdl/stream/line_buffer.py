@@ -44,6 +44,19 @@ class LineBuffer(wiring.Component):
     address written on the same clock returns the old word; a read on a later
     clock returns the new one.
 
+    With ``collision_free=True`` (only with ``separate_w_addr``) the enclosing
+    block declares that it never uses the word of a read at the address
+    written on the same clock: the memories get Yosys' ``no_rw_check``
+    attribute, and such a read returns an undefined word in synthesised
+    hardware (simulation still returns the old one).  Without it, Yosys keeps
+    the old-word behaviour by emulation, as block RAMs leave a read-write
+    collision between their two ports undefined: on ECP5 (``synth_ecp5``
+    0.71) every write goes through registers one clock late (address, data,
+    enable) and a bypass multiplexer, with a register of the late write's
+    data, sits behind the RAM's output: a LUT between the RAM's 4.3 ns
+    clock-to-out and the next register, and about two registers per bit
+    (issue 15).
+
     With ``read_latency=2`` the word read is registered a second time, on the
     next clock with ``en`` high, with nothing between the block RAM's output
     and that register: the RAM's output register where the synthesiser maps
@@ -94,6 +107,10 @@ class LineBuffer(wiring.Component):
         1 (default): ``r_data`` is the RAM's read register; 2: ``r_data`` is
         that word registered once more (same enable ``en``), ``shape``-wide
         flip-flops outside the RAM where the synthesiser does not absorb them.
+    collision_free : bool
+        The word of a read at the address written on the same clock is not
+        used (default ``False``: it is the old word); requires
+        ``separate_w_addr``.
 
     Members
     -------
@@ -111,7 +128,8 @@ class LineBuffer(wiring.Component):
         Word read from ``addr`` (registered; twice with ``read_latency=2``).
     """
 
-    def __init__(self, shape, max_width, *, separate_w_addr=False, read_latency=1):
+    def __init__(self, shape, max_width, *, separate_w_addr=False, read_latency=1,
+                 collision_free=False):
         try:
             Shape.cast(shape)
         except TypeError as e:
@@ -123,10 +141,16 @@ class LineBuffer(wiring.Component):
             raise TypeError(f"read_latency must be an integer, not {read_latency!r}")
         if read_latency not in (1, 2):
             raise ValueError(f"read_latency must be 1 or 2, not {read_latency}")
+        if not isinstance(collision_free, bool):
+            raise TypeError(f"collision_free must be a bool, not {collision_free!r}")
+        if collision_free and not separate_w_addr:
+            raise ValueError("collision_free requires separate_w_addr (with one address "
+                             "every read collides with the write)")
         self._shape = shape
         self._max_width = max_width
         self._separate_w_addr = separate_w_addr
         self._read_latency = read_latency
+        self._collision_free = collision_free
         members = {
             "en": In(1),
             "w_en": In(1, init=1),
@@ -155,6 +179,10 @@ class LineBuffer(wiring.Component):
         """Clocks with ``en`` high from a read at ``addr`` to its word on ``r_data`` (1 or 2)."""
         return self._read_latency
 
+    @property
+    def collision_free(self):
+        return self._collision_free
+
     def elaborate(self, platform):
         m = Module()
         bits = Shape.cast(self._shape).width
@@ -166,7 +194,8 @@ class LineBuffer(wiring.Component):
             [(lo, min(lo + step, bits)) for lo in range(0, bits, step)]
         parts = []
         for k, (lo, hi) in enumerate(bounds):
-            mem = Memory(shape=hi - lo, depth=self._max_width, init=[])
+            mem = Memory(shape=hi - lo, depth=self._max_width, init=[],
+                         attrs={"no_rw_check": 1} if self._collision_free else None)
             m.submodules["mem" if len(bounds) == 1 else f"mem{k}"] = mem
             rd = mem.read_port(transparent_for=())
             wr = mem.write_port()
@@ -197,7 +226,8 @@ def slice_bits(depth) -> int:
     wider words in slices of this width, one memory each, so that each slice is
     one block RAM wide-and-deep enough for the whole row: no block RAMs cascaded in
     depth and no read multiplexer behind them (on ECP5 the block RAM's
-    unregistered output, 4.3 ns, then goes straight into a register)."""
+    unregistered output, 4.3 ns, then goes straight into a register, with
+    ``collision_free`` and ``read_latency=2``)."""
     for limit, width in ((512, 36), (1024, 18), (2048, 9), (4096, 4)):
         if depth <= limit:
             return width

@@ -252,12 +252,14 @@ def test_read_latency_2_timing():
 
 @pytest.mark.parametrize("width", [3, 4, 7, 16])
 @pytest.mark.parametrize("stall", [0.0, 0.3, 0.7])
-def test_read_latency_2_read_modify_write(width, stall):
+@pytest.mark.parametrize("collision_free", [False, True])
+def test_read_latency_2_read_modify_write(width, stall, collision_free):
     """The word read at a column on enabled clock i is on r_data after clock i + 1 and
     written back plus one on clock i + 2 (VerticalWindow's loop, row 0 writing 1): the
     read of the next row, on clock i + width, sees it for width >= 3, whatever clocks
     with ``en`` low come between; r_data holds on those."""
-    dut = LineBuffer(unsigned(8), 16, separate_w_addr=True, read_latency=2)
+    dut = LineBuffer(unsigned(8), 16, separate_w_addr=True, read_latency=2,
+                     collision_free=collision_free)
     rng = np.random.default_rng(width + int(10 * stall))
     rows = 6
     got = []                            # r_data at enabled clock i + 2: the word read at i
@@ -291,3 +293,21 @@ def test_read_latency_2_read_modify_write(width, stall):
     sim.run()
     # Row n >= 1 reads n (row 0 wrote 1, each row one more).
     assert got[width:] == [i // width for i in range(width, len(got))]
+
+
+def test_collision_free_option():
+    """``collision_free`` marks every memory ``no_rw_check`` (no read-before-write
+    emulation in Yosys); it needs ``separate_w_addr`` and changes nothing in simulation."""
+    from amaranth.back import rtlil
+    assert not LineBuffer(unsigned(8), 16, separate_w_addr=True).collision_free
+    dut = LineBuffer(unsigned(8), 16, separate_w_addr=True, collision_free=True)
+    assert dut.collision_free
+    # 20 bits at 2048 words: slices of 9, 9 and 2 bits, each marked.
+    wide = LineBuffer(unsigned(20), 2048, separate_w_addr=True, collision_free=True)
+    assert rtlil.convert(wide).count("attribute \\no_rw_check 1") == 3
+    assert "no_rw_check" not in rtlil.convert(LineBuffer(unsigned(20), 2048,
+                                                         separate_w_addr=True))
+    with pytest.raises(ValueError, match=r"^collision_free requires separate_w_addr"):
+        LineBuffer(unsigned(8), 16, collision_free=True)
+    with pytest.raises(TypeError, match=r"^collision_free must be a bool, not 1$"):
+        LineBuffer(unsigned(8), 16, separate_w_addr=True, collision_free=1)
