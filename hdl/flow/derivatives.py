@@ -18,7 +18,7 @@ rounding, its clamp: :func:`derivative_sum`, :func:`derivative_clamp`), so no
 path has more than one or two carry chains (issue 15: routed at 200 MHz on
 ECP5 needs it).
 
-Latency: ``r`` rows + about ``2 r + 18`` clocks (r = 2: 2 rows + 22 clocks,
+Latency: ``r`` rows + about ``2 r + 19`` clocks (r = 2: 2 rows + 23 clocks,
 ``ridgeflow sim --stage der``); the vertical window
 flushes its last ``r`` rows after each frame, in the vertical blanking.
 Throughput: one pixel per clock.  Memory: ``len(taps) - 1`` line buffers of

@@ -27,7 +27,7 @@ class SpatialMajority(wiring.Component):
     The windows replicate edges; the maps drop the replicated taps, by their
     position.  ``valid``, ``row_ok`` and ``floor`` are those of the centre pixel.
 
-    Latency: the vertical window's ``r = size // 2`` rows plus its 3
+    Latency: the vertical window's ``r = size // 2`` rows plus its 4
     clocks (2 for ``size = 1``), the horizontal window's ``r + 2`` clocks and
     two maps of 2 clocks.  Throughput: one pixel per clock, any gaps and
     back-pressure (every part is a stream block).  Memory: ``size - 1`` line

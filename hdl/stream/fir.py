@@ -86,19 +86,20 @@ class FIR1D(wiring.Component):
 
     Latency (transfer on ``i`` to transfer on ``o``): the window's
     (:attr:`HorizontalWindow.latency <ridgeflow.hdl.stream.window.HorizontalWindow.latency>` = 2,
-    :attr:`VerticalWindow.latency <ridgeflow.hdl.stream.window.VerticalWindow.latency>` = 3, 2 for
+    :attr:`VerticalWindow.latency <ridgeflow.hdl.stream.window.VerticalWindow.latency>` = 4, 2 for
     one tap) plus ``P + L + 1`` clocks, ``P`` = 1 for the multiply stage (0 if
     :attr:`shift_only`), ``L`` = :attr:`sum_levels` = ``ceil(log2(n))`` (at
     least 1) for ``n`` non-zero coefficients plus the rounding constant (e.g.
     3 for ``[3 3 4 3 3]`` with a shift, 4 for an 11-tap mask), i.e. ``r + 3 +
-    P + L`` clocks for ``"x"`` and ``r`` rows + ``4 + P + L`` clocks for
-    ``"y"`` (one less for one tap) at full rate (``r = (taps - 1) // 2``; see
-    :attr:`latency`): e.g. ``r + 7`` clocks and ``r`` rows + 8 clocks for the
+    P + L`` clocks for ``"x"`` and ``r`` rows + ``5 + P + L`` clocks for
+    ``"y"`` (two less for one tap) at full rate (``r = (taps - 1) // 2``; see
+    :attr:`latency`): e.g. ``r + 7`` clocks and ``r`` rows + 9 clocks for the
     11-tap tensor mask of ``improved`` (``[1 2 2 4 4 4 4 4 2 2 1]``, a shift,
     ``P`` = 0, ``L`` = 4).
-    Throughput: one pixel per clock, rows back to back (half rate for frames
-    of width 1 in ``"y"``); a ``"y"`` pass flushes ``r`` rows after each frame
-    by itself (see :class:`~ridgeflow.hdl.stream.window.VerticalWindow`).
+    Throughput: one pixel per clock, rows back to back (1/3 and 2/3 rate for
+    frames of width 1 and 2 in ``"y"``); a ``"y"`` pass flushes ``r`` rows
+    after each frame by itself (see
+    :class:`~ridgeflow.hdl.stream.window.VerticalWindow`).
 
     Parameters
     ----------

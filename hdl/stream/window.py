@@ -221,18 +221,26 @@ class VerticalWindow(wiring.Component):
     One :class:`~ridgeflow.hdl.stream.line_buffer.LineBuffer` holds, for every column, the
     ``taps - 1`` rows above the newest one in one word; when row ``y + r``
     comes in, the window of row ``y`` is complete.  The word of a column is
-    read when its pixel comes in and written back one clock later, shifted by
-    one row (the new pixel in, the oldest row out), at that column
-    (``separate_w_addr``): all older rows of the column at once, with no
-    pipeline skew to register.  Column ``x`` is read again ``width - 1``
-    clocks after that write, so the block runs frames of width 1 over 2
-    internal columns (below).  Bottom edge: in the flush rows the word's
-    newest row is kept, so it holds the frame's last row, and the newest row
-    is replaced by it; the older rows shift these copies on, so every row
-    below the frame reads as its last row.  Top edge: the tap ``j`` rows above
-    the centre takes the tap below it when row ``y - j`` is above the frame
-    (``r`` 2:1 multiplexers, registered selects from the row counter).  No
-    multiplexer picks among the ``taps`` rows.
+    read when its pixel comes in, registered twice (``read_latency=2``: the
+    block RAM's output goes straight into a register, no logic between) and
+    written back two clocks later, shifted by one row (the new pixel in, the
+    oldest row out), at that column (``separate_w_addr``): all older rows of
+    the column at once, with no pipeline skew to register.  Column ``x`` is
+    read again ``width - 2`` clocks after that write, so the block runs
+    frames of width 1 or 2 over 3 internal columns (below).  Bottom edge: in
+    the flush rows the word's newest row is kept, so it holds the frame's
+    last row, and the newest row is replaced by it; the older rows shift
+    these copies on, so every row below the frame reads as its last row.  Top
+    edge: in the frame's first row, the word's rows 1 .. ``r`` are written
+    with its pixel too, so every row above the frame reads as its first row
+    (``r`` 2:1 multiplexers on the write-back, select a registered flag).
+    The output taps are the word's rows and the newest pixel as they are (the
+    newest one through the bottom edge's 2:1 multiplexer): no multiplexer
+    picks among the ``taps`` rows, and none sits between the block RAM and a
+    register (issue 15: on ECP5 the DP16KD's clock-to-out alone is 4.3 ns).
+    No read whose word is used hits the column written on the same clock (3
+    or more internal columns), so the line buffer is ``collision_free``: no
+    read-before-write emulation behind the RAM.
 
     Geometry: the frame size comes from the ``width`` and ``height`` inputs
     (``1 <= width <= max_width``, ``1 <= height <= max_height``; the minimum
@@ -244,44 +252,47 @@ class VerticalWindow(wiring.Component):
     used (a well-formed input has them where the geometry says).
 
     Latency (from a transfer on ``i`` to the transfer on ``o`` with
-    ``o.ready`` high): output pixel ``(y, x)`` goes out :attr:`latency` = 3
+    ``o.ready`` high): output pixel ``(y, x)`` goes out :attr:`latency` = 4
     clocks (2 for ``taps = 1``) after input pixel ``(y + r, x)`` came in (1 of
-    them in the input skid buffer, 1 the line buffer read, 1 the output
-    register), i.e. ``r`` rows plus 3 clocks at full rate, whatever ``taps``
-    (width >= 2).
+    them in the input skid buffer, 2 the line buffer read, 1 the output
+    register), i.e. ``r`` rows plus 4 clocks at full rate, whatever ``taps``
+    (width >= 3).
     For the last ``r`` rows there is no input row ``y + r``: after the frame's
     last pixel, the block **flushes** by itself, stepping through ``r``
     phantom rows (``r * width`` clocks, starting 1 clock after the last pixel
     came in) with ``i.ready`` low once its 2-entry input skid buffer is full.
     The next frame's pixels wait meanwhile, so a source with at least ``r *
     width`` clocks (``r`` lines) of vertical blanking is never stalled.  A
-    frame is completely out ``r * width + 3`` clocks after its last pixel
+    frame is completely out ``r * width + 4`` clocks after its last pixel
     came in.
 
     Throughput: one pixel per clock, sustained, rows back to back; between
-    frames, ``r * width`` clocks of flush.  Frames of width 1 (``taps > 1``)
-    run at half rate: every row has a second, phantom column that takes no
-    input pixel (``i.ready`` low once the skid buffer is full), makes no line
-    buffer access and gives no output, so that the delayed write of column 0
-    comes before its next read; such a frame takes ``2 * height`` clocks plus
-    a flush of ``2 * r``, and a pixel may wait up to 2 more clocks in the
-    skid buffer than the latency above.  The output values do not change.
+    frames, ``r * width`` clocks of flush.  Frames of width 1 or 2 (``taps >
+    1``) run at 1/3 or 2/3 rate: every row has pad columns up to column 2
+    that take no input pixel (``i.ready`` low once the skid buffer is full),
+    write nothing and give no output, so that the delayed write of a column
+    comes before its next read; such a frame takes ``3 * height`` clocks plus
+    a flush of ``3 * r``, and a pixel may wait some clocks more in the skid
+    buffer than the latency above (behind a source at full rate: 1 at width 2,
+    up to 4 at width 1).  The output values do not change.
 
     Resources: one line buffer of ``max_width`` words of ``taps - 1`` pixels
     (block RAM, see :class:`~ridgeflow.hdl.stream.line_buffer.LineBuffer`; one wide memory
     fills the block RAMs better than ``taps - 1`` narrow ones: up to 1024
     columns, about ``ceil((taps - 1) * bits / 18)`` RAMB16 instead of ``(taps
     - 1) * ceil(bits / 18)``, e.g. 14 instead of 18 for the 7-tap spatial
-    window of ``improved``'s three 14-bit channels; its read register is
-    that of the RAM), ``taps + 1
+    window of ``improved``'s three 14-bit channels; its first read register
+    is that of the RAM, its second ``taps - 1`` pixel registers where the
+    RAM's output register is not used, e.g. on ECP5 with Yosys), ``taps + 2``
     pixel registers (the output register of ``taps`` pixels and the newest
-    row's pixel, which waits one clock for the line buffer outputs), one
-    register of the item's flags and column, ``r + 1`` 2:1 multiplexers of
+    row's pixel, which waits two clocks for the line buffer outputs), two
+    registers of the item's flags and column, ``r + 1`` 2:1 multiplexers of
     the pixel width, column/row counters and the input skid buffer (2 pixels
     with the geometry).  For six 18-bit channels and 11 taps, the tensor y
-    pass of ``improved``, on Virtex-4 (``ridgeflow synth --stage ofc``):
-    1,619 FFs and 1,141 LUTs with the skid buffer (260 FFs, 134 LUTs), 60
-    RAMB16.  The former chain of one pipeline stage per line buffer carried
+    pass of ``improved``, on Virtex-4 (``ridgeflow synth --stage ofc``), with
+    a 1-clock line buffer read and the top edge's multiplexers on the
+    output: 1,619 FFs and 1,141 LUTs with the skid buffer (260 FFs, 134
+    LUTs), 60 RAMB16.  The former chain of one pipeline stage per line buffer carried
     ``taps * (taps - 1) / 2`` pixel registers of skew: 7,611 FFs; one
     ``taps``-to-1 row multiplexer per tap took 7,670 LUTs.
 
@@ -331,8 +342,8 @@ class VerticalWindow(wiring.Component):
 
     @staticmethod
     def latency_of(taps):
-        """:attr:`latency` of a window of ``taps`` rows: 3 clocks (2 for one row)."""
-        return 3 if taps > 1 else 2
+        """:attr:`latency` of a window of ``taps`` rows: 4 clocks (2 for one row)."""
+        return 4 if taps > 1 else 2
 
     @property
     def latency(self):
@@ -366,16 +377,17 @@ class VerticalWindow(wiring.Component):
         m.d.comb += ce.eq(~self.o.valid | self.o.ready)
 
         # Source stage: real pixels, or phantom pixels while flushing the last r rows.
-        # With line buffers, a frame of width 1 runs over 2 internal columns: column 1
-        # (`pad`) takes no input pixel, makes no line buffer access and no output; it
-        # only separates the delayed writes of column 0 from its next read.
+        # With line buffers, a frame of width 1 or 2 runs over 3 internal columns: the
+        # columns past the frame (`pad`) take no input pixel, write nothing and give no
+        # output; they only separate the delayed write of a column from its next read.
         padded = K > 1
-        col = Signal(range(max(self._max_width, 2) if padded else self._max_width))
+        col = Signal(range(max(self._max_width, 3) if padded else self._max_width))
         row = Signal(range(self._max_height + r))   # pushed row; output row is row - r
         flushing = Signal()
         w_cur = Signal(W_shape)
         h_cur = Signal(H_shape)
-        narrow = Signal()                           # the frame is 1 pixel wide
+        short = Signal()                            # the frame is 1 or 2 pixels wide
+        single = Signal()                           # the frame is 1 pixel wide
         start = Signal()
         W = Signal(W_shape)
         H = Signal(H_shape)
@@ -394,12 +406,13 @@ class VerticalWindow(wiring.Component):
             last_col.eq(col + 1 == W),
         ]
         if padded:
-            # Column 1 exists only in 1-pixel-wide frames.  Column 0 never wraps (a frame
-            # of width 1 goes on to the pad column); at any other column the frame's
-            # first pixel is past, so w_cur and narrow are those of the frame.
+            # Column 2 exists in every frame; in a frame 1 or 2 pixels wide, columns 1 .. 2
+            # or 2 are pad columns and column 2 is the last.  Column 0 never wraps; at any
+            # other column the frame's first pixel is past, so w_cur, short and single
+            # are those of the frame.
             m.d.comb += [
-                pad.eq(narrow & col[0]),
-                wrap.eq((col != 0) & ((col + 1 == w_cur) | narrow)),
+                pad.eq(short & (col[1] | (single & col[0]))),
+                wrap.eq((col != 0) & Mux(short, col[1], col + 1 == w_cur)),
             ]
         else:
             m.d.comb += wrap.eq(last_col)
@@ -408,7 +421,8 @@ class VerticalWindow(wiring.Component):
                 m.d.sync += [
                     w_cur.eq(src.payload.width),
                     h_cur.eq(src.payload.height),
-                    narrow.eq(src.payload.width == 1),
+                    short.eq(src.payload.width < 3),
+                    single.eq(src.payload.width == 1),
                 ]
             with m.If(wrap):
                 m.d.sync += col.eq(0)
@@ -433,7 +447,7 @@ class VerticalWindow(wiring.Component):
             "phantom": 1,   # a flush row (below the frame's last row)
             "sof": 1, "eol": 1,
             "col": range(self._max_width),
-            "top": max(r, 1),   # top[j-1]: output row < j (tap j rows up is above row 0)
+            "first": 1,     # the frame's first row (pushed row 0)
         })
         meta0 = Signal(meta_layout)
         m.d.comb += [
@@ -443,53 +457,68 @@ class VerticalWindow(wiring.Component):
             meta0.sof.eq((row == r) & (col == 0)),
             meta0.eol.eq(last_col),
             meta0.col.eq(col),
+            meta0.first.eq(row == 0),
         ]
-        for j in range(1, r + 1):
-            m.d.comb += meta0.top[j - 1].eq(row < r + j)
 
         if K == 1:
             last_meta, lags = meta0, [Value.cast(src.payload.data)]
         else:
-            # Stage 1: the line buffer word of the item's column is read in stage 0; its
-            # row k - 1 is lag k.  One clock later (at the next clock with ce: every item
-            # leaves stage 1 then) the word is written back at the column of the item in
-            # stage 1, shifted by one row: row 0 the item's pixel (lag 0), row k its lag
-            # k.  Column x is read again W - 1 >= 1 clocks of ce later (the pad column if
-            # W = 1), so lag k of pushed row n is lag k - 1 of row n - 1.  Bottom edge: in
-            # the flush rows row 0 keeps its word's row 0, so it holds the frame's last
-            # row, and lag 0 is replaced by it; the other rows go on shifting these
-            # copies, so that lag k of pushed row n is row min(n - k, H - 1).  Top edge:
-            # the output multiplexers below.
+            # Stages 1 and 2: the line buffer word of the item's column is read in stage
+            # 0 and registered twice (read_latency=2: nothing between the block RAM and
+            # the second register); its row k - 1 is lag k.  At the next clock with ce
+            # (every item leaves stage 2 then) the word is written back at the column of
+            # the item in stage 2, shifted by one row: row 0 the item's pixel (lag 0),
+            # row k its lag k.  Column x is read again W - 2 >= 1 clocks of ce later
+            # (the pad columns if W < 3), so lag k of pushed row n is lag k - 1 of row
+            # n - 1.  Bottom edge: in the flush rows row 0 keeps its word's row 0, so it
+            # holds the frame's last row, and lag 0 is replaced by it; the other rows go
+            # on shifting these copies, so that lag k of pushed row n is row min(n - k,
+            # H - 1).  Top edge: in the frame's first row, rows 1 .. r of the word are
+            # its pixel too, so that lag k of pushed row n is row max(n - k, 0) wherever
+            # it is a tap (n >= r, k <= 2 * r: row p of row 0's word is lag p + n at row
+            # n, a tap only if p <= r; its older rows, of the previous frame, shift out
+            # unused).  The output taps are then lags, each a
+            # register, with no multiplexer between the block RAM and the output
+            # register: the block RAM's slow clock-to-out (4.3 ns on ECP5) goes straight
+            # into a register (issue 15).
             meta1 = Signal(meta_layout, name="meta1")
+            meta2 = Signal(meta_layout, name="meta2")
+            lag0_1 = Signal(self._shape, name="lag0_1")
             lag0 = Signal(self._shape, name="lag0")
             with m.If(ce):
-                m.d.sync += [meta1.eq(meta0), lag0.eq(src.payload.data)]
+                m.d.sync += [
+                    meta1.eq(meta0), meta2.eq(meta1),
+                    lag0_1.eq(src.payload.data), lag0.eq(lag0_1),
+                ]
             # One line buffer holds all K - 1 older rows of a column in one word (one
             # memory: its width fills the block RAMs better than K - 1 narrow ones),
-            # read at the item's column in stage 0 and written back one clock later,
-            # shifted by one row, at the column of the item in stage 1.
+            # read at the item's column in stage 0 and written back two clocks later,
+            # shifted by one row, at the column of the item in stage 2.  A valid item
+            # in stage 2 entered 1 or 2 clocks of ce before the one in stage 0, so its
+            # column differs (3 or more internal columns; the first column of a frame
+            # follows the last one, or pad columns, of the one before): no read of a
+            # valid item collides with a write (collision_free).
             rows = data.ArrayLayout(self._shape, K - 1)
-            m.submodules.lines = lb = LineBuffer(rows, self._max_width, separate_w_addr=True)
+            m.submodules.lines = lb = LineBuffer(rows, self._max_width, separate_w_addr=True,
+                                                 read_latency=2, collision_free=True)
             old = lb.r_data
             lag0_clamped = Signal(self._shape, name="lag0_clamped")
+            shifted = [Value.cast(lag0_clamped)]
+            for k in range(1, K - 1):
+                shifted.append(Mux(meta2.first, lag0, old[k - 1]) if k <= r
+                               else Value.cast(old[k - 1]))
             m.d.comb += [
-                lb.en.eq(ce & (meta0.valid | meta1.valid)),
-                lb.w_en.eq(meta1.valid),
+                lb.en.eq(ce & (meta0.valid | meta1.valid | meta2.valid)),
+                lb.w_en.eq(meta2.valid),
                 lb.addr.eq(meta0.col),
-                lb.w_addr.eq(meta1.col),
-                lag0_clamped.eq(Mux(meta1.phantom, old[0], lag0)),
-                lb.w_data.eq(Cat(lag0_clamped, *(old[k] for k in range(K - 2)))),
+                lb.w_addr.eq(meta2.col),
+                lag0_clamped.eq(Mux(meta2.phantom, old[0], lag0)),
+                lb.w_data.eq(Cat(*shifted)),
             ]
-            last_meta = meta1
+            last_meta = meta2
             lags = [Value.cast(lag0_clamped)] + [Value.cast(old[k]) for k in range(K - 1)]
 
-        # Output: taps r .. K-1 (the centre and below) are lags r .. 0; tap r - j above
-        # the centre is lag r + j, or the tap below it when row y - j is above the frame.
-        taps = [None] * K
-        for i in range(r, K):
-            taps[i] = lags[K - 1 - i]
-        for j in range(1, r + 1):
-            taps[r - j] = Mux(last_meta.top[j - 1], taps[r - j + 1], lags[r + j])
+        # Output: tap i is lag K - 1 - i (the centre, tap r, is lag r).
         with m.If(ce):
             m.d.sync += [
                 self.o.valid.eq(last_meta.valid & last_meta.out),
@@ -497,6 +526,6 @@ class VerticalWindow(wiring.Component):
                 self.o.payload.eol.eq(last_meta.eol),
             ]
             for i in range(K):
-                m.d.sync += self.o.payload.data[i].eq(taps[i])
+                m.d.sync += self.o.payload.data[i].eq(lags[K - 1 - i])
 
         return m

@@ -182,7 +182,7 @@ def test_ranges_and_ports():
     assert fir.can_saturate                       # 255 rounds to 255 > 127
     assert fir.sum_levels == 3                    # 5 products + rounding constant
     assert not fir.shift_only                     # 6 is not a power of two
-    assert fir.latency == 3 + 2 + 3 == 8 and fir.taps == 5
+    assert fir.latency == 4 + 2 + 3 == 9 and fir.taps == 5
     assert fir.o.payload.data.shape() == signed(8)
     assert len(fir.width) == 10 and len(fir.height) == 9
     fir = FIR1D([1, 2, 1], DERIV, 2, 9, "x")
@@ -190,9 +190,9 @@ def test_ranges_and_ports():
     assert fir.shift_only                         # no product registers
     assert fir.sum_levels == 2 and fir.latency == 2 + 1 + 2 == 5
     assert FIR1D([0, 4, 0], DERIV, 0, 9, "x").sum_levels == 1
-    assert FIR1D([1] * 11, DERIV, 5, 9, "y", 64, 48).latency == 3 + 1 + 4 == 8
+    assert FIR1D([1] * 11, DERIV, 5, 9, "y", 64, 48).latency == 4 + 1 + 4 == 9
     assert FIR1D([1] * 11, DERIV, 5, 9, "x", 64, 48).latency == 2 + 1 + 4 == 7
-    assert FIR1D([-1, 0, 1], DERIV, 0, 9, "y", 64, 48).latency == 3 + 2 + 1 == 6
+    assert FIR1D([-1, 0, 1], DERIV, 0, 9, "y", 64, 48).latency == 4 + 2 + 1 == 7
     assert FIR1D([3], DERIV, 1, 9, "y", 64, 48).latency == 2 + 2 + 1 == 5
     assert FIR1D([4], DERIV, 0, 11, "y", 64, 48).latency == 2 + 1 + 1 == 4
     assert [FIR1D(c, DERIV, 0, 16).shift_only for c in

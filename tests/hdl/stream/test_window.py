@@ -132,12 +132,13 @@ def transfer_cycles(dut, frames, direction, stall=(0.0, 0.0)):
     return rec
 
 
-def assert_frames_paced(outs, sizes, step=lambda w: 1):
-    """Within each frame the outputs come every ``step(width)`` clocks, without pauses."""
+def assert_frames_paced(outs, sizes, row_clocks=lambda w: w):
+    """Within each frame the outputs come one per clock, a row every ``row_clocks(width)``
+    clocks (``width``: rows back to back), without other pauses."""
     start = 0
     for w, h in sizes:
         frame = outs[start:start + w * h]
-        assert frame == list(range(frame[0], frame[0] + step(w) * w * h, step(w)))
+        assert frame == [frame[0] + y * row_clocks(w) + x for y in range(h) for x in range(w)]
         start += w * h
 
 
@@ -170,13 +171,13 @@ def test_vertical_timing(taps):
     # held only during the flush of r rows, once per frame.
     assert_frames_paced(rec["o"], sizes)
     assert len(rec["blocked"]) <= r * sizes[0][0] + 1
-    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == (3 if taps > 1 else 2)
+    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == (4 if taps > 1 else 2)
     w = sizes[-1][0]
     assert rec["o"][-1] - rec["i"][-1] == r * w + dut.latency
 
 
-# Frames 1 and 2 pixels wide (a 1-pixel-wide frame runs over 2 internal columns in
-# VerticalWindow) and 1 or 2 rows high, back to back in all orders with wider ones.
+# Frames 1 and 2 pixels wide (they run over 3 internal columns in VerticalWindow) and
+# 1 or 2 rows high, back to back in all orders with wider ones.
 NARROW = [(1, 1), (2, 1), (1, 2), (2, 2), (1, 7), (2, 5), (5, 1), (1, 12), (2, 12), (5, 2),
           (1, 3), (16, 2), (1, 1), (2, 1), (2, 9), (1, 1)]
 STALLS_MORE = [(0.0, 0.0), (0.3, 0.3), (0.6, 0.1), (0.1, 0.6)]
@@ -205,15 +206,17 @@ def test_vertical_random_sizes(taps, seed):
 
 @pytest.mark.parametrize("taps", [3, 5, 11])
 def test_vertical_narrow_timing(taps):
-    """Width 2: one pixel per clock; width 1: one every 2 clocks (the phantom column)."""
+    """Widths 1 and 2: a row every 3 clocks (the pad columns up to column 2), its pixels
+    one per clock; behind a source at full rate, a pixel of a 2-pixel-wide frame waits
+    1 clock in the skid buffer (the pad column), on top of the latency."""
     r = taps // 2
     sizes = [(2, taps + 1), (1, taps + 1), (2, 2)]
     frames = random_frames(sizes)
     dut = VerticalWindow(unsigned(8), taps, 16, 12)
     rec = transfer_cycles(dut, frames, "y")
-    assert_frames_paced(rec["o"], sizes, step=lambda w: 3 - w)
-    assert rec["o"][0] - rec["i"][r * 2] == dut.latency == 3
-    assert rec["o"][-1] - rec["i"][-1] == r * 2 + 3
+    assert_frames_paced(rec["o"], sizes, row_clocks=lambda w: max(w, 3))
+    assert rec["o"][0] - rec["i"][r * 2] == dut.latency + 1 == 5
+    assert rec["o"][-1] - rec["i"][-1] == r * 3 + dut.latency + 1
 
 
 def register_bits(dut):
@@ -224,11 +227,12 @@ def register_bits(dut):
 
 @pytest.mark.parametrize("taps", [1, 3, 5, 11, 15])
 def test_vertical_pixel_registers(taps):
-    """Pixel-wide registers: the output (taps pixels), the newest row's pixel (taps > 1)
-    and the input skid buffer (2); no pipeline skew (that was taps * (taps - 1) / 2)."""
+    """Pixel-wide registers: the output (taps pixels), the newest row's pixel twice and
+    the line buffer's second read register (taps - 1 pixels; taps > 1), and the input
+    skid buffer (2); no pipeline skew (that was taps * (taps - 1) / 2)."""
     narrow = register_bits(VerticalWindow(unsigned(8), taps, 16, 12))
     wide = register_bits(VerticalWindow(unsigned(16), taps, 16, 12))
-    assert wide - narrow == 8 * (taps + (3 if taps > 1 else 2))
+    assert wide - narrow == 8 * (taps + (2 + (taps - 1) + 2 if taps > 1 else 2))
 
 
 @pytest.mark.parametrize("direction", ["x", "y"])
