@@ -384,54 +384,60 @@ class VerticalWindow(wiring.Component):
         col = Signal(range(max(self._max_width, 3) if padded else self._max_width))
         row = Signal(range(self._max_height + r))   # pushed row; output row is row - r
         flushing = Signal()
-        w_cur = Signal(W_shape)
-        h_cur = Signal(H_shape)
+        # The frame's geometry as the last column and rows, from its first pixel: the
+        # counters compare with registers, no adder or multiplexer in front.
+        w_last = Signal(range(self._max_width), name="w_last")      # width - 1
+        h_last = Signal(range(self._max_height), name="h_last")     # height - 1
+        h_end = Signal(range(self._max_height + r), name="h_end")   # height - 1 + r
         short = Signal()                            # the frame is 1 or 2 pixels wide
         single = Signal()                           # the frame is 1 pixel wide
         start = Signal()
-        W = Signal(W_shape)
-        H = Signal(H_shape)
         pad = Signal()
         src_valid = Signal()
         advance = Signal()
         last_col = Signal()
+        last_row = Signal()                         # row is the frame's last (row + 1 == H)
         wrap = Signal()
         m.d.comb += [
             start.eq((col == 0) & (row == 0) & ~flushing),
-            W.eq(Mux(start, src.payload.width, w_cur)),
-            H.eq(Mux(start, src.payload.height, h_cur)),
             src_valid.eq((flushing | src.valid) & ~pad),
             src.ready.eq(ce & ~flushing & ~pad),
             advance.eq(ce & (src_valid | pad)),
-            last_col.eq(col + 1 == W),
+            # At the frame's first pixel (column 0) the geometry is that on the input.
+            last_col.eq(Mux(start, src.payload.width == 1, col == w_last)),
         ]
         if padded:
             # Column 2 exists in every frame; in a frame 1 or 2 pixels wide, columns 1 .. 2
             # or 2 are pad columns and column 2 is the last.  Column 0 never wraps; at any
-            # other column the frame's first pixel is past, so w_cur, short and single
-            # are those of the frame.
+            # other column the frame's first pixel is past, so w_last, short and single
+            # are those of the frame, and so are h_last and h_end at a wrap.
             m.d.comb += [
                 pad.eq(short & (col[1] | (single & col[0]))),
-                wrap.eq((col != 0) & Mux(short, col[1], col + 1 == w_cur)),
+                wrap.eq((col != 0) & Mux(short, col[1], col == w_last)),
+                last_row.eq(row == h_last),
             ]
         else:
-            m.d.comb += wrap.eq(last_col)
+            m.d.comb += [
+                wrap.eq(last_col),
+                last_row.eq(Mux(start, src.payload.height == 1, row == h_last)),
+            ]
         with m.If(advance):
             with m.If(start):
                 m.d.sync += [
-                    w_cur.eq(src.payload.width),
-                    h_cur.eq(src.payload.height),
+                    w_last.eq(src.payload.width - 1),
+                    h_last.eq(src.payload.height - 1),
+                    h_end.eq(src.payload.height - 1 + r),
                     short.eq(src.payload.width < 3),
                     single.eq(src.payload.width == 1),
                 ]
             with m.If(wrap):
                 m.d.sync += col.eq(0)
                 with m.If(flushing):
-                    with m.If(row + 1 == H + r):
+                    with m.If(row == h_end):
                         m.d.sync += [flushing.eq(0), row.eq(0)]
                     with m.Else():
                         m.d.sync += row.eq(row + 1)
-                with m.Elif(row + 1 == H):
+                with m.Elif(last_row):
                     if r > 0:
                         m.d.sync += [flushing.eq(1), row.eq(row + 1)]
                     else:
