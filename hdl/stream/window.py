@@ -292,9 +292,9 @@ class VerticalWindow(wiring.Component):
     pass of ``improved``, on Virtex-4 (``ridgeflow synth --stage ofc``), with
     a 1-clock line buffer read and the top edge's multiplexers on the
     output: 1,619 FFs and 1,141 LUTs with the skid buffer (260 FFs, 134
-    LUTs), 60 RAMB16.  The former chain of one pipeline stage per line buffer carried
-    ``taps * (taps - 1) / 2`` pixel registers of skew: 7,611 FFs; one
-    ``taps``-to-1 row multiplexer per tap took 7,670 LUTs.
+    LUTs), 60 RAMB16.  The former chain of one pipeline stage per line
+    buffer carried ``taps * (taps - 1) / 2`` pixel registers of skew: 7,611
+    FFs; one ``taps``-to-1 row multiplexer per tap took 7,670 LUTs.
 
     Parameters
     ----------
