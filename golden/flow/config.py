@@ -84,9 +84,10 @@ Named configurations
     invalid border 15 pixels; 6 lines of vertical blanking suffice (the
     harness gives 10; 5 are enough, with 4 the source stalls: ``ridgeflow sim
     yosemite --stage flow --backend verilator --config improved --crop 48x32
-    --vblank N``); the output lags the input by 15 rows plus 109 clocks
-    (``--stage flow`` at 64- and 128-pixel rows; the temporal mask does not
-    change it, [1 2 2 2 1] gives the same).  The hardware of ``hdl/``
+    --vblank N``); the output lags the input by 15 rows plus 113 clocks
+    (109 measured with ``--stage flow`` at 64- and 128-pixel rows, before
+    the four vertical windows' 2-clock line buffer reads of issue 15; the
+    temporal mask does not change it, [1 2 2 2 1] gives the same).  The hardware of ``hdl/``
     elaborates it unchanged and matches the integer model bit for bit
     (``ridgeflow sim yosemite --stage flow --backend verilator --config
     improved``: 9 flow fields, 0 mismatches, ``pixels_per_clock`` 1.0, also

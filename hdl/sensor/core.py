@@ -23,8 +23,8 @@ damaged frames, and :class:`~ridgeflow.hdl.sensor.frame_validity.FrameValidity` 
 valid flag of every output frame whose window includes one (and of the
 start-up frames); the core recovers at the next start of frame.
 
-Latency: the derivative pipeline's (2 rows + 22 clocks) and the flow pipeline's
-(``paper`` 6 rows + 88 clocks, ``improved`` 13 rows + 97; their docstrings) at full
+Latency: the derivative pipeline's (2 rows + 23 clocks) and the flow pipeline's
+(``paper`` 6 rows + 91 clocks, ``improved`` 13 rows + 100; their docstrings) at full
 rate, plus the stores' (a few clocks).  Throughput: one pixel per clock whenever the memory
 keeps up (see :mod:`ridgeflow.hdl.memory.axi_frame_store`).
 """
