@@ -1,6 +1,6 @@
 """One-row delay line on block RAM."""
 
-from amaranth.hdl import Cat, Module, Shape, Value
+from amaranth.hdl import Cat, Module, Shape, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
@@ -44,9 +44,37 @@ class LineBuffer(wiring.Component):
     address written on the same clock returns the old word; a read on a later
     clock returns the new one.
 
+    With ``collision_free=True`` (only with ``separate_w_addr``) the enclosing
+    block declares that it never uses the word of a read at the address
+    written on the same clock: the memories get Yosys' ``no_rw_check``
+    attribute, and such a read returns an undefined word in synthesised
+    hardware (simulation still returns the old one).  Without it, Yosys keeps
+    the old-word behaviour by emulation, as block RAMs leave a read-write
+    collision between their two ports undefined: on ECP5 (``synth_ecp5``
+    0.71) every write goes through registers one clock late (address, data,
+    enable) and a bypass multiplexer, with a register of the late write's
+    data, sits behind the RAM's output: a LUT between the RAM's 4.3 ns
+    clock-to-out and the next register, and about two registers per bit
+    (issue 15).
+
+    With ``read_latency=2`` the word read is registered a second time, on the
+    next clock with ``en`` high, with nothing between the block RAM's output
+    and that register: the RAM's output register where the synthesiser maps
+    it into the block RAM (Vivado: ``DOB_REG``), else a flip-flop next to it.
+    Yosys' ``synth_ecp5`` (0.71) maps the DP16KD with ``REGMODE NOREG`` only,
+    so on ECP5 it is a fabric flip-flop: the path out of the RAM is its
+    4.3 ns clock-to-out plus one net, no logic (issue 15).  A block that
+    modifies the words it reads (read-modify-write, as
+    :class:`~ridgeflow.hdl.stream.window.VerticalWindow`) gets a word read on
+    enabled clock ``t`` on ``r_data`` after clock ``t + 1``, so writes it back
+    on clock ``t + 2`` at the earliest, and may read it again from clock
+    ``t + 3`` on: a loop of 3 addresses (``width >= 3``) rather than 2.
+
     Words are stored unchanged (any shape, no fixed-point interpretation).
 
-    Latency: 1 clock (``r_data`` is valid after the clock edge with ``en``
+    Latency: :attr:`read_latency` clocks with ``en`` high, 1 (default) or 2
+    (``r_data`` is the word read at ``addr`` on the ``read_latency``-th clock
+    with ``en`` high before, i.e. valid after the clock edge with ``en``
     high, and holds while ``en`` is low; a write is visible to reads on later
     clocks).  Throughput: one read and one write
     per clock.  The memory starts uninitialised (``init=[]``, zero in
@@ -58,7 +86,9 @@ class LineBuffer(wiring.Component):
     18 Kbit of ``max_width * width`` (RAMB16 on Virtex-II Pro/Virtex-4, RAMB18
     on 7 series: 1024 x 18, 2048 x 9, 512 x 36), e.g. one per 8- or 9-bit
     line of up to 2048 pixels, two for 16-bit pixels at 1024 < width <= 2048.
-    Small buffers may be mapped to distributed RAM by the synthesiser.  Words
+    Small buffers may be mapped to distributed RAM by the synthesiser.  With
+    ``read_latency=2``, ``Shape.cast(shape).width`` more flip-flops where the
+    RAM's output register is not used (ECP5 with Yosys).  Words
     wider than one block RAM holds at ``max_width`` (:func:`slice_bits`: 18 bits
     up to 1024 words, 9 up to 2048) are stored in slices of that width, one
     memory each: the same number of block RAMs, none cascaded in depth, so no
@@ -73,6 +103,14 @@ class LineBuffer(wiring.Component):
     separate_w_addr : bool
         Write at ``w_addr`` rather than at ``addr`` (default ``False``: one
         address for the read and the write, and no ``w_addr`` member).
+    read_latency : int
+        1 (default): ``r_data`` is the RAM's read register; 2: ``r_data`` is
+        that word registered once more (same enable ``en``), ``shape``-wide
+        flip-flops outside the RAM where the synthesiser does not absorb them.
+    collision_free : bool
+        The word of a read at the address written on the same clock is not
+        used (default ``False``: it is the old word); requires
+        ``separate_w_addr``.
 
     Members
     -------
@@ -87,10 +125,11 @@ class LineBuffer(wiring.Component):
     w_data : ``In(shape)``
         Word to store at ``addr`` (or ``w_addr``).
     r_data : ``Out(shape)``
-        Word read from ``addr`` (registered).
+        Word read from ``addr`` (registered; twice with ``read_latency=2``).
     """
 
-    def __init__(self, shape, max_width, *, separate_w_addr=False):
+    def __init__(self, shape, max_width, *, separate_w_addr=False, read_latency=1,
+                 collision_free=False):
         try:
             Shape.cast(shape)
         except TypeError as e:
@@ -98,9 +137,20 @@ class LineBuffer(wiring.Component):
         check_dimension("max_width", max_width)
         if not isinstance(separate_w_addr, bool):
             raise TypeError(f"separate_w_addr must be a bool, not {separate_w_addr!r}")
+        if not isinstance(read_latency, int) or isinstance(read_latency, bool):
+            raise TypeError(f"read_latency must be an integer, not {read_latency!r}")
+        if read_latency not in (1, 2):
+            raise ValueError(f"read_latency must be 1 or 2, not {read_latency}")
+        if not isinstance(collision_free, bool):
+            raise TypeError(f"collision_free must be a bool, not {collision_free!r}")
+        if collision_free and not separate_w_addr:
+            raise ValueError("collision_free requires separate_w_addr (with one address "
+                             "every read collides with the write)")
         self._shape = shape
         self._max_width = max_width
         self._separate_w_addr = separate_w_addr
+        self._read_latency = read_latency
+        self._collision_free = collision_free
         members = {
             "en": In(1),
             "w_en": In(1, init=1),
@@ -124,6 +174,15 @@ class LineBuffer(wiring.Component):
     def separate_w_addr(self):
         return self._separate_w_addr
 
+    @property
+    def read_latency(self):
+        """Clocks with ``en`` high from a read at ``addr`` to its word on ``r_data`` (1 or 2)."""
+        return self._read_latency
+
+    @property
+    def collision_free(self):
+        return self._collision_free
+
     def elaborate(self, platform):
         m = Module()
         bits = Shape.cast(self._shape).width
@@ -135,7 +194,8 @@ class LineBuffer(wiring.Component):
             [(lo, min(lo + step, bits)) for lo in range(0, bits, step)]
         parts = []
         for k, (lo, hi) in enumerate(bounds):
-            mem = Memory(shape=hi - lo, depth=self._max_width, init=[])
+            mem = Memory(shape=hi - lo, depth=self._max_width, init=[],
+                         attrs={"no_rw_check": 1} if self._collision_free else None)
             m.submodules["mem" if len(bounds) == 1 else f"mem{k}"] = mem
             rd = mem.read_port(transparent_for=())
             wr = mem.write_port()
@@ -147,7 +207,15 @@ class LineBuffer(wiring.Component):
                 wr.data.eq(w_data[lo:hi]),
             ]
             parts.append(rd.data)
-        m.d.comb += Value.cast(self.r_data).eq(Cat(*parts))
+        if self._read_latency == 1:
+            m.d.comb += Value.cast(self.r_data).eq(Cat(*parts))
+        else:
+            # The second register: the RAM's data straight in, no logic (reset-less, as
+            # the RAM's own read register).
+            out = Signal(bits, name="r_data_reg", reset_less=True)
+            with m.If(self.en):
+                m.d.sync += out.eq(Cat(*parts))
+            m.d.comb += Value.cast(self.r_data).eq(out)
         return m
 
 
@@ -158,7 +226,8 @@ def slice_bits(depth) -> int:
     wider words in slices of this width, one memory each, so that each slice is
     one block RAM wide-and-deep enough for the whole row: no block RAMs cascaded in
     depth and no read multiplexer behind them (on ECP5 the block RAM's
-    unregistered output, 4.3 ns, then goes straight into a register)."""
+    unregistered output, 4.3 ns, then goes straight into a register, with
+    ``collision_free`` and ``read_latency=2``)."""
     for limit, width in ((512, 36), (1024, 18), (2048, 9), (4096, 4)):
         if depth <= limit:
             return width
