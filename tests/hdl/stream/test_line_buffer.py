@@ -139,17 +139,12 @@ def test_separate_write_address_ports():
         LineBuffer(unsigned(8), 16, separate_w_addr=1)
 
 
-def test_separate_write_address_timing():
-    """A write at ``w_addr`` is not seen by a read of that address on the same clock
-    (the old word), and is seen on the next one; ``w_en`` and ``en`` qualify it."""
-    dut = LineBuffer(unsigned(8), 4, separate_w_addr=True)
+def _drive_separate(dut, steps):
+    """Drive a ``separate_w_addr`` line buffer one clock per ``(en, w_en, addr, w_addr,
+    w_data)`` step; returns ``r_data`` after each clock."""
     got = []
 
     async def bench(ctx):
-        # (en, w_en, addr, w_addr, w_data)
-        steps = [(1, 1, 0, 0, 11), (1, 1, 0, 1, 22), (1, 1, 1, 2, 33), (1, 1, 0, 0, 44),
-                 (1, 0, 0, 1, 55), (0, 1, 0, 1, 66), (1, 1, 1, 3, 77), (1, 1, 0, 2, 88),
-                 (1, 1, 2, 0, 99), (1, 1, 3, 3, 0)]
         for en, w_en, addr, w_addr, w_data in steps:
             ctx.set(dut.en, en)
             ctx.set(dut.w_en, w_en)
@@ -163,6 +158,18 @@ def test_separate_write_address_timing():
     sim.add_clock(1e-8)
     sim.add_testbench(bench)
     sim.run()
+    return got
+
+
+def test_separate_write_address_timing():
+    """A write at ``w_addr`` is not seen by a read of that address on the same clock
+    (the old word), and is seen on the next one; ``w_en`` and ``en`` qualify it."""
+    dut = LineBuffer(unsigned(8), 4, separate_w_addr=True)
+    # (en, w_en, addr, w_addr, w_data)
+    got = _drive_separate(dut, [
+        (1, 1, 0, 0, 11), (1, 1, 0, 1, 22), (1, 1, 1, 2, 33), (1, 1, 0, 0, 44),
+        (1, 0, 0, 1, 55), (0, 1, 0, 1, 66), (1, 1, 1, 3, 77), (1, 1, 0, 2, 88),
+        (1, 1, 2, 0, 99), (1, 1, 3, 3, 0)])
     # Reads: 0 (empty), 11, 22, 11 (44 is written on that clock), 44, held, 22 (55 and 66
     # were not written), 44, 88, 77.
     assert got == [0, 11, 22, 11, 44, 44, 22, 44, 88, 77]
@@ -224,27 +231,12 @@ def test_read_latency_2_timing():
     last one (the write-before-read order of ``test_separate_write_address_timing``),
     held while ``en`` is low, one enabled clock later than with ``read_latency=1``."""
     dut = LineBuffer(unsigned(8), 4, separate_w_addr=True, read_latency=2)
-    got = []
-
-    async def bench(ctx):
-        # (en, w_en, addr, w_addr, w_data), as in test_separate_write_address_timing,
-        # with a second clock of en low and a last read.
-        steps = [(1, 1, 0, 0, 11), (1, 1, 0, 1, 22), (1, 1, 1, 2, 33), (1, 1, 0, 0, 44),
-                 (1, 0, 0, 1, 55), (0, 1, 0, 1, 66), (0, 1, 3, 1, 67), (1, 1, 1, 3, 77),
-                 (1, 1, 0, 2, 88), (1, 1, 2, 0, 99), (1, 1, 3, 3, 0), (1, 0, 0, 0, 0)]
-        for en, w_en, addr, w_addr, w_data in steps:
-            ctx.set(dut.en, en)
-            ctx.set(dut.w_en, w_en)
-            ctx.set(dut.addr, addr)
-            ctx.set(dut.w_addr, w_addr)
-            ctx.set(dut.w_data, w_data)
-            await ctx.tick()
-            got.append(ctx.get(dut.r_data))
-
-    sim = Simulator(dut)
-    sim.add_clock(1e-8)
-    sim.add_testbench(bench)
-    sim.run()
+    # As in test_separate_write_address_timing, with a second clock of en low and a
+    # last read.
+    got = _drive_separate(dut, [
+        (1, 1, 0, 0, 11), (1, 1, 0, 1, 22), (1, 1, 1, 2, 33), (1, 1, 0, 0, 44),
+        (1, 0, 0, 1, 55), (0, 1, 0, 1, 66), (0, 1, 3, 1, 67), (1, 1, 1, 3, 77),
+        (1, 1, 0, 2, 88), (1, 1, 2, 0, 99), (1, 1, 3, 3, 0), (1, 0, 0, 0, 0)])
     # Reads as with read_latency=1 (0, 11, 22, 11, 44, -, -, 22, 44, 88, 77), each one
     # enabled clock later; the first r_data is the register's initial 0.
     assert got == [0, 0, 11, 22, 11, 11, 11, 44, 22, 44, 88, 77]
