@@ -28,28 +28,41 @@ class ObstacleTop(wiring.Component):
     the spatial majority), and the next frame's cannot come before it (the
     input side runs at most the pixel FIFO, two rows, ahead of the output):
     so the last pixel of each output frame carries that frame's estimates.
-    Same parameters, latency and throughput as the pipeline.
+    Same parameters, latency and throughput as the pipeline.  With
+    ``history="external"`` the temporal vote's history is outside, behind the
+    pipeline's ``hist_o`` / ``hist_i`` streams, which the top passes through
+    (for synthesis and place and route of the pipeline as the sensor holds it;
+    the simulators run the on-chip history).
 
     Members
     -------
     i : In(pixel_signature(obstacle_input_layout()))
     o : Out(pixel_signature(obstacle_output_layout(k_bits)))
     error : Out(1)
+    hist_o, hist_i : with ``history="external"``, as
+        :class:`~ridgeflow.hdl.obstacle.pipeline.ObstaclePipeline`'s.
     """
 
-    def __init__(self, camera, width, height, params=None):
-        self.pipeline = ObstaclePipeline(camera, width, height, params)
+    def __init__(self, camera, width, height, params=None, history="onchip"):
+        self.pipeline = ObstaclePipeline(camera, width, height, params, history=history)
         self.k_bits = self.pipeline.widths["K"]
-        super().__init__({
+        members = {
             "i": In(pixel_signature(obstacle_input_layout())),
             "o": Out(pixel_signature(obstacle_output_layout(self.k_bits))),
             "error": Out(1),
-        })
+        }
+        if history == "external":
+            members["hist_o"] = self.pipeline.signature.members["hist_o"]
+            members["hist_i"] = self.pipeline.signature.members["hist_i"]
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
         m.submodules.pipeline = p = self.pipeline
         wiring.connect(m, wiring.flipped(self.i), p.i)
+        if p.history == "external":
+            wiring.connect(m, p.hist_o, wiring.flipped(self.hist_o))
+            wiring.connect(m, wiring.flipped(self.hist_i), p.hist_i)
         d = self.o.payload.data
         m.d.comb += [
             self.o.valid.eq(p.o.valid), p.o.ready.eq(self.o.ready),

@@ -49,7 +49,9 @@ def add_parser(sub):
                    help="frame stores: 'external' exposes the store's lockstep stream as "
                         "the input port (default for der and ofc); 'onchip' puts them in "
                         "block RAM (default for flow: for small frames; a 640x480 flow "
-                        "export then holds 2 x 307,200-word memories)")
+                        "export then holds 2 x 307,200-word memories); obstacles: "
+                        "'external' puts the temporal vote's history outside, behind "
+                        "hist_o / hist_i (default onchip)")
     p.add_argument("--data-width", type=int, default=None,
                    help="sensor: AXI4 data width of the external frame store (default 256)")
     p.add_argument("--lint", action="store_true",
@@ -70,7 +72,7 @@ def run_export(args):
     if args.stage != "sensor" and args.data_width is not None:
         raise InputError("--data-width applies to --stage sensor only")
     try:
-        store = args.store or ("onchip" if args.stage == "flow" else "external")
+        store = args.store or ("onchip" if args.stage in ("flow", "obstacles") else "external")
         if args.stage == "sensor":
             from ridgeflow.sim.toolchain.export_sensor import export_sensor
             files = export_sensor(name, args.out, CONFIGS[args.config], args.width,

@@ -55,7 +55,9 @@ def add_parser(sub):
     p.add_argument("--data-width", type=int, default=128,
                    help="sensor: AXI4 data width of the frame stores (default 128)")
     p.add_argument("--store", choices=("onchip", "external"),
-                   help="frame stores of der / ofc (default external; flow: onchip)")
+                   help="frame stores of der / ofc (default external; flow: onchip); "
+                        "obstacles: its temporal vote's history (default onchip; external: "
+                        "outside, as in the sensor)")
     p.add_argument("--yosys", default="auto", choices=("auto", "yowasp", "native"),
                    help="Yosys: yowasp (PyPI), native (yosys on PATH) or auto (yowasp first; default)")
     p.add_argument("--nextpnr", default="auto", choices=("auto", "yowasp", "native"),

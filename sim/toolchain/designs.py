@@ -6,7 +6,10 @@
   with its frame store on chip or (``der``, ``ofc``) outside it;
 - ``sensor``: the whole sensor (:func:`ridgeflow.hdl.sensor.core.build_sensor`: both
   pipelines, the obstacle pipeline unless left out, the AXI4 frame stores, the registers);
-- ``obstacles``: the obstacle pipeline alone (:class:`ridgeflow.hdl.obstacle.top.ObstacleTop`);
+- ``obstacles``: the obstacle pipeline alone (:class:`ridgeflow.hdl.obstacle.top.ObstacleTop`),
+  its temporal vote's history on chip (the default) or, with store ``external``, outside it
+  behind the ``hist_o`` / ``hist_i`` streams, as the sensor has it (its history frames in
+  the AXI4 store): what fits a large frame;
 - ``der+ofc``: ``der`` and ``ofc`` built separately with their stores outside, what a
   640x480 system needs (its frames live in external memory); their reports are added.
 
@@ -33,14 +36,17 @@ STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
 
 def design_parts(stage, store=None) -> list[tuple[str, str, str | None]]:
     """``[(part name, stage, store)]`` to build for ``stage`` (``store`` None: the
-    stage's default, external for der / ofc, on chip for flow)."""
+    stage's default, external for der / ofc, on chip for flow and for the obstacle
+    pipeline's history)."""
     if stage not in STAGES:
         raise InputError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
-    if stage in ("sensor", "obstacles"):
+    if stage == "sensor":
         if store is not None:
-            what = "the sensor" if stage == "sensor" else "the obstacle pipeline"
-            raise InputError(f"--store applies to der / ofc / flow, not to {what}")
+            raise InputError("--store applies to der / ofc / flow / obstacles, not to the "
+                             "sensor (its stores are external)")
         return [(stage, stage, None)]
+    if stage == "obstacles":
+        return [(stage, stage, None if store == "onchip" else store)]
     if stage == "flow":
         if store == "external":
             raise InputError("the flow stage has its derivative store inside; use "
@@ -81,7 +87,8 @@ def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,
     """The elaboratable of one part (a ``stage`` of :func:`design_parts`, not der+ofc).
 
     ``camera`` is a path or None (see :func:`load_camera`); ``obstacles`` and
-    ``data_width`` apply to the sensor.
+    ``data_width`` apply to the sensor; ``store`` ``"external"`` gives the obstacle
+    pipeline its history outside (any other value: on chip).
     """
     if width < 1 or height < 1:
         raise InputError(f"frame size must be positive, not {width}x{height}")
@@ -91,7 +98,8 @@ def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,
                 else None
             if stage == "obstacles":
                 from ridgeflow.hdl.obstacle.top import ObstacleTop
-                return ObstacleTop(cam, width, height)
+                return ObstacleTop(cam, width, height,
+                                   history="external" if store == "external" else "onchip")
             from ridgeflow.hdl.sensor.core import build_sensor
             return build_sensor(cfg, width, height, data_width=data_width, camera=cam)
         from ridgeflow.hdl.flow.stage_tops import build_stage
@@ -130,8 +138,9 @@ def build_parts(stage, store, cfg, width, height, out_dir, camera=None, obstacle
                 "max_width": width, "max_height": height}
         if pstage == "sensor":
             info.update(data_width=data_width, obstacles=obstacles)
+        what = "history" if pstage == "obstacles" else "store"
         built.append(Part(name, pstore, top, info,
-                          f"{name} ({pstore} store)" if pstore else name,
+                          f"{name} ({pstore} {what})" if pstore else name,
                           out / name if len(parts) > 1 else out))
     return built
 

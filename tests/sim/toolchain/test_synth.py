@@ -10,6 +10,7 @@ from synth_xilinx's statistics to the end, the two ``stat -json`` files and
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -317,6 +318,34 @@ def test_build_parts_and_combine_parts(tmp_path):
     assert one.info["data_width"] == 128 and one.info["obstacles"] is True
     alone = {"a": 1}
     assert combine_parts("sensor", [one], [alone], None) is alone and alone["label"] == "sensor"
+
+
+def test_obstacle_parts_keep_their_history_on_chip_or_outside(tmp_path):
+    from amaranth.back import rtlil
+    from ridgeflow.sim.flow_source import config_or_error
+    from ridgeflow.sim.toolchain.designs import build_parts
+    assert design_parts("obstacles", None) == [("obstacles", "obstacles", None)]
+    assert design_parts("obstacles", "onchip") == [("obstacles", "obstacles", None)]
+    assert design_parts("obstacles", "external") == [("obstacles", "obstacles", "external")]
+    with pytest.raises(InputError, match="not to the sensor"):
+        design_parts("sensor", "external")
+    cfg = config_or_error("paper")
+    (onchip,) = build_parts("obstacles", None, cfg, 64, 48, tmp_path)
+    (outside,) = build_parts("obstacles", "external", cfg, 64, 48, tmp_path)
+    assert onchip.label == "obstacles" and outside.label == "obstacles (external history)"
+    assert onchip.top.pipeline.history == "onchip"
+    assert "hist_o" not in onchip.top.signature.members
+    assert outside.top.pipeline.history == "external"
+    members = outside.top.signature.members
+    assert members["hist_i"].signature.members["payload"].shape.size > \
+        members["hist_o"].signature.members["payload"].shape.size
+    # The external-history top elaborates, its history streams are its ports and
+    # the on-chip history memory (one memory of the pipeline's) is gone.
+    inside, text = rtlil.convert(onchip.top), rtlil.convert(outside.top)
+    assert "hist_o__valid" in text and "hist_i__ready" in text
+    assert "hist_o__valid" not in inside
+    memories = lambda t: len(re.findall(r"^\s*memory ", t, re.M))
+    assert memories(text) == memories(inside) - 1 >= 1
 
 
 def test_cli_rejects_an_unknown_stage_in_one_line(capsys):
