@@ -468,7 +468,7 @@ def pnr_stage(stage, cfg, width, height, out_dir, *, store=None, camera=None,
     reports = []
     for part in parts:
         if log is not None:
-            log(f"pnr: {part.name}{f' ({part.store} store)' if part.store else ''} {cfg.name} "
+            log(f"pnr: {part.label} {cfg.name} "
                 f"{width}x{height} for {dev.name} ...")
         reports.append(place_and_route(part.top, f"{part.name}_top", part.out_dir, device=dev,
                                        target_mhz=target, seed=seed, yosys=ytool,

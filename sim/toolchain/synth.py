@@ -766,7 +766,7 @@ def synthesise_stage(stage, family, device, cfg, width, height, out_dir, *, stor
     reports = []
     for part in parts:
         if log is not None:
-            log(f"synth: {part.name}{f' ({part.store} store)' if part.store else ''} for "
+            log(f"synth: {part.label} for "
                 f"{dev.family} {dev.name} with {tool.kind} {tool.version} in {part.out_dir} ...")
         reports.append(synthesise(part.top, dev.family, dev.name, f"{part.name}_top",
                                   part.out_dir, yosys=tool, timeout=timeout, edif=edif,
