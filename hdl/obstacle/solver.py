@@ -1,6 +1,7 @@
 """Obstacle pipeline, row solver: slopes, rho, offsets, the next gates and the frame estimates.
 
-A small sequencer with one shared multiplier and one
+A small one-hot sequencer (one register per state, no state to decode) with one shared
+multiplier and one
 :class:`~ridgeflow.hdl.arith.round_divider.RoundDivider`; it processes the rows of a frame in
 order, one at a time, exactly as :class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel`
 does (see that class for the formulas and formats).
@@ -217,15 +218,19 @@ class RowSolver(wiring.Component):
         m.submodules.div = div = RoundDivider(w["div_n"], w["div_d"], w["div_q"],
                                                (B_BITS, RHO_BITS, OFF_BITS, w["K"] - 1, N_DIV))
 
-        # The operands of the multiplier and the divider are selected by one register
-        # per state, ``sel[X]``, high exactly while the sequencer is in state X (set by
-        # every transition into X, :func:`go`, cleared in X), not by decoding the
-        # state: an AND-OR of registered selects before a_r, b_r and the divider's
-        # operand registers.
+        # The sequencer is one-hot: one register per state, ``sel[X]``, high exactly
+        # while it is in state X (set by every transition into X, :func:`go`, which
+        # clears the state it leaves; FRAME_START's is 1 at reset, the others 0), and a
+        # state's statements are those of ``m.If(sel[X])``: no state register to
+        # decode (a binary one, 7 bits for about 100 states, took two LUT levels and a wide
+        # fan-out before every enable: issue 15).  The operands of the multiplier and
+        # the divider are an AND-OR of the same selects before a_r, b_r and the
+        # divider's operand registers.
         sel = {}
         mul_ops = {}                           # state -> (a, b)
         div_ops = {}                           # state -> (n, d, qbits)
         current = []
+        defined = []
 
         def sel_of(name):
             if name not in sel:
@@ -234,15 +239,21 @@ class RowSolver(wiring.Component):
 
         @contextmanager
         def state(name):
-            with m.State(name):
+            assert name not in defined, name
+            defined.append(name)
+            with m.If(sel_of(name)):
                 current.append(name)
-                m.d.sync += sel_of(name).eq(0)
                 yield
                 current.pop()
 
+        @contextmanager
+        def sequencer():
+            yield
+            missing = set(sel) - set(defined)
+            assert not missing, f"transitions into undefined states {sorted(missing)}"
+
         def go(target):
-            m.next = target
-            m.d.sync += sel_of(target).eq(1)
+            m.d.sync += [sel_of(current[-1]).eq(0), sel_of(target).eq(1)]
 
         def mul(a, b):
             assert current[-1] not in mul_ops, current[-1]
@@ -394,7 +405,7 @@ class RowSolver(wiring.Component):
             m.d.sync += [cons_thr.eq(_times(model, c["CONS"])),
                          consistent.eq(~k_known | (off16 >= cons_thr))]
 
-        with m.FSM(init="FRAME_START"):
+        with sequencer():
             # -- frame start: the slope seed, then the gates of rows 0 and 1
             with state("FRAME_START"):
                 m.d.sync += [jj.eq(-2), jj2.eq(0), jj_neg.eq(1), jj_end.eq(H == -2),
