@@ -302,6 +302,8 @@ _PNR_RUNS = {
     "pnr_sensor_1080p": (["--stage", "sensor", "--router", "router2"], 100),
     "pnr_sensor_improved_1080p": (["--stage", "sensor", "--config", "improved", "--router",
                                    "router2"], 100),
+    "pnr_obstacles_1080p": (["--stage", "obstacles", "--store", "external", "--router",
+                             "router2"], 40),
 }
 #: The obstacle detector on the held-out seeds of every scene family (docs/obstacles.md);
 #: every design choice was measured on the tuning seeds only.
@@ -476,7 +478,8 @@ def _render_timing(results_dir):
         x = r["result"]
         t = timing_row(x)
         cp = x.get("critical_path") or {}
-        stage = {"der+ofc": "flow core (der + ofc)"}.get(t["stage"], t["stage"])
+        stage = {"der+ofc": "flow core (der + ofc)",
+                 "obstacles": "obstacle pipeline (history outside)"}.get(t["stage"], t["stage"])
         rows.append([stage, t["config"], t["frame"],
                      f"{t['fmax_mhz']:.1f}" + ("" if t["meets_target"]
                                                else f" (target {t['target_mhz']:g})"),
