@@ -45,9 +45,15 @@ class TemporalVote(wiring.Component):
     what the memory held; the vote counts a stored frame only once it has
     been seen (as on chip), so the output is the same.
 
-    Pipeline: input skid buffer, the memory read (or a register), the output
-    register; clock enable ``ce = ~o.valid | o.ready``.  Latency: 3 clocks.
-    Throughput: one pixel per clock.
+    Pipeline: input skid buffer; on chip the memory read, registered once more
+    (the block RAM's output goes straight into a register: issue 15), the vote
+    and the history's write-back behind that register; external: a register
+    holding the stored bits; then the output register.  Clock enable ``ce =
+    ~o.valid | o.ready``.  Latency: 4 clocks on chip, 3 external.  Throughput:
+    one pixel per clock.  On chip a pixel's history word is written back two
+    clocks of ``ce`` after it was read, so the next read of the same word must
+    come later: frames of at least 3 pixels (the obstacle pipeline's are at
+    least 8 x 3).
 
     Members
     -------
@@ -68,6 +74,9 @@ class TemporalVote(wiring.Component):
             raise ValueError(f"history must be 'onchip' or 'external', not {history!r}")
         if history == "external" and frames < 2:
             raise ValueError("an external history needs at least 2 temporal frames")
+        if history == "onchip" and frames > 1 and max_width * max_height < 3:
+            raise ValueError(f"an on-chip history needs frames of at least 3 pixels, not "
+                             f"{max_width}x{max_height}")
         self.frames, self.k, self.history = frames, k, history
         self.max_width, self.max_height = max_width, max_height
         super().__init__({
@@ -103,29 +112,51 @@ class TemporalVote(wiring.Component):
 
         s1 = Signal()
         s1_pay = Signal(majority_layout())
+        s1_sof = Signal(); s1_eol = Signal()
+        with m.If(ce):
+            m.d.sync += s1.eq(skid.o.valid)
+        with m.If(take):
+            m.d.sync += [s1_pay.eq(cur), s1_sof.eq(sof), s1_eol.eq(eol)]
         if external:
             # The stored frames' bits come with the pixel: old[s] is frame f-1-s.
             old = Signal(max(held, 1))
             with m.If(take):
                 m.d.sync += old.eq(Cat(*(skid.o.payload.data[N - 2 - s].maj
                                          for s in range(held))))
+            v, v_pay, v_sof, v_eol = s1, s1_pay, s1_sof, s1_eol
+            v_seen, v_rk = seen, rk
         elif held:
+            # Stage 1: the word read; stage 2: registered, the vote, and the word
+            # shifted by one frame written back at the pixel's address.  The next read
+            # of that address is a frame later (>= 3 pixels), after the write.
             cnt = Signal(range(depth))
             addr = Mux(sof, 0, cnt)
             s1_addr = Signal.like(cnt)
-            m.submodules.mem = mem = Memory(shape=held, depth=depth, init=[])
+            s2_addr = Signal.like(cnt)
+            # No read of a word comes on the clock of its write (above): Yosys need not
+            # emulate a read-write collision behind the block RAM (no_rw_check).
+            m.submodules.mem = mem = Memory(shape=held, depth=depth, init=[],
+                                            attrs={"no_rw_check": 1})
             rd = mem.read_port(transparent_for=())
             wr = mem.write_port()
             m.d.comb += [rd.en.eq(ce), rd.addr.eq(addr)]
-            old = rd.data
+            old = Signal(held)
+            v = Signal(); v_pay = Signal(majority_layout())
+            v_sof = Signal(); v_eol = Signal()
+            # The frames' flags as they were when the pixel left stage 1 (a next
+            # frame's first pixel updates them while this one is in stage 2).
+            v_seen = Signal.like(seen); v_rk = Signal.like(rk)
             with m.If(take):
                 m.d.sync += [cnt.eq(addr + 1), s1_addr.eq(addr)]
-            m.d.comb += [wr.en.eq(ce & s1), wr.addr.eq(s1_addr),
-                         wr.data.eq(Cat(s1_pay.maj, old[:held - 1]) if held > 1 else s1_pay.maj)]
-        with m.If(ce):
-            m.d.sync += s1.eq(skid.o.valid)
+            with m.If(ce):
+                m.d.sync += [v.eq(s1), v_pay.eq(s1_pay), v_sof.eq(s1_sof), v_eol.eq(s1_eol),
+                             s2_addr.eq(s1_addr), old.eq(rd.data), v_seen.eq(seen),
+                             v_rk.eq(rk)]
+            m.d.comb += [wr.en.eq(ce & v), wr.addr.eq(s2_addr),
+                         wr.data.eq(Cat(v_pay.maj, old[:held - 1]) if held > 1 else v_pay.maj)]
+        else:
+            v, v_pay, v_sof, v_eol = s1, s1_pay, s1_sof, s1_eol
         with m.If(take):
-            m.d.sync += s1_pay.eq(cur)
             with m.If(sof):
                 m.d.sync += [started.eq(1), rk_frame.eq(~cur.floor & cur.row_ok)]
                 if held:
@@ -134,26 +165,23 @@ class TemporalVote(wiring.Component):
                                      rk.eq(Cat(rk_frame, rk[:held - 1]))]
             with m.Elif(~cur.floor):
                 m.d.sync += rk_frame.eq(cur.row_ok)
-        # Stage 1: the vote.
-        s1_sof = Signal(); s1_eol = Signal()
-        with m.If(take):
-            m.d.sync += [s1_sof.eq(sof), s1_eol.eq(eol)]
+        # The vote (stage 1 external, stage 2 on chip).
         if held:
-            votes = s1_pay.maj + sum(old[s] & seen[s] for s in range(held))
-            ok_floor = 1 + sum(seen[s] for s in range(held))
-            ok_sky = s1_pay.row_ok + sum(seen[s] & rk[s] for s in range(held))
+            votes = v_pay.maj + sum(old[s] & v_seen[s] for s in range(held))
+            ok_floor = 1 + sum(v_seen[s] for s in range(held))
+            ok_sky = v_pay.row_ok + sum(v_seen[s] & v_rk[s] for s in range(held))
         else:
-            votes = s1_pay.maj
+            votes = v_pay.maj
             ok_floor = Const(1)
-            ok_sky = s1_pay.row_ok
-        n_ok = Mux(s1_pay.floor, ok_floor, ok_sky)
+            ok_sky = v_pay.row_ok
+        n_ok = Mux(v_pay.floor, ok_floor, ok_sky)
         need = Mux(n_ok < k, n_ok, k)
-        obstacle = (votes >= Mux(need > 0, need, 1)) & (need > 0) & s1_pay.valid
+        obstacle = (votes >= Mux(need > 0, need, 1)) & (need > 0) & v_pay.valid
         with m.If(ce):
             m.d.sync += [
-                self.o.valid.eq(s1),
+                self.o.valid.eq(v),
                 self.o.payload.data.obstacle.eq(obstacle),
-                self.o.payload.data.valid.eq(s1_pay.valid),
-                self.o.payload.sof.eq(s1_sof), self.o.payload.eol.eq(s1_eol),
+                self.o.payload.data.valid.eq(v_pay.valid),
+                self.o.payload.sof.eq(v_sof), self.o.payload.eol.eq(v_eol),
             ]
         return m

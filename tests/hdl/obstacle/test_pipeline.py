@@ -205,3 +205,8 @@ def test_round_divider_parameters_are_checked():
 def test_temporal_vote_parameters_are_checked():
     with pytest.raises(ValueError, match="temporal k must be in 1..3, not 4"):
         TemporalVote(3, 4, 8, 8)
+    with pytest.raises(ValueError, match="an on-chip history needs frames of at least 3 "
+                                         "pixels, not 2x1"):
+        TemporalVote(3, 2, 2, 1)
+    assert TemporalVote(1, 1, 2, 1).frames == 1          # no history, no memory
+    assert TemporalVote(3, 2, 2, 1, history="external").history == "external"
