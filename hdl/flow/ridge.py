@@ -3,17 +3,20 @@
 Implements :func:`ridgeflow.golden.flow.ridge.ridge_flow_fixed` bit for bit, one pixel per
 clock: for each tensor pixel T = (t1..t6) it gates on ``T1*T2 - T4^2``,
 computes the residual sum of squares at thetaN (the raw flow of the pixel
-directly above, fed back through a one-row FIFO; the preset on row 0), the
+directly above, fed back through a one-row line buffer; the preset on row 0), the
 ridge term K, the regularised determinant and numerators, and divides them
 with :class:`~ridgeflow.hdl.arith.divider.FlowDivider`.
 
 Row feedback loop: the raw flow of pixel (y, x) leaves the loop
-``loop_latency`` clock-enabled steps after (y, x) read thetaN, and pixel
-(y+1, x) reads it ``width`` pixels later, so the loop works under any input
-gaps and back-pressure as long as ``width >= min_width`` (= loop latency plus
-the FIFO's write-to-read latency; 25 for the ``paper`` configuration).
-Narrower frames raise :attr:`error` (sticky until the next start of frame is
-accepted after a reset).
+``loop_latency`` clock-enabled steps after (y, x) read thetaN, and is written
+at column x of a :class:`~ridgeflow.hdl.stream.line_buffer.LineBuffer`
+(``read_latency=2``, ``collision_free``: the block RAM's output goes straight
+into a register), which pixel (y+1, x) reads ``width`` pixels later, so the
+loop works under any input gaps and back-pressure as long as ``width >=
+min_width`` (= loop latency plus the buffer's write-to-read latency,
+:data:`ROW_BUFFER_LATENCY`; 25 for the ``paper`` configuration).  Rows
+narrower than that, longer than ``max_width`` or of another length than the
+row above raise :attr:`error` (sticky until a reset).
 
 Latency: :attr:`latency` clocks at full rate (2 pre-loop stages, the loop,
 the output register, and the input skid buffer).  Throughput: one pixel per
@@ -27,19 +30,22 @@ flow s4.6 (:attr:`raw_layout`).
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
-from amaranth.lib import data, fifo, wiring
+from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.hdl.arith.divider import FlowDivider
 from ridgeflow.hdl.arith.fixed import const_multiply
+from ridgeflow.hdl.stream.line_buffer import LineBuffer
 from ridgeflow.hdl.stream.pixel import pixel_signature
 from ridgeflow.hdl.stream.skid_buffer import SkidBuffer
 
 __all__ = ["RidgeFlow", "tensor_layout", "raw_flow_layout", "loop_latency", "min_width",
            "ridge_k"]
 
-#: Write-to-read latency of the feedback FIFO (lib.fifo.SyncFIFOBuffered), in clocks.
-FIFO_LATENCY = 3
+#: Write-to-read latency of the row feedback, in clock-enabled steps: thetaN is read
+#: from the line buffer two steps before the loop uses it (``read_latency=2``), and a
+#: write is visible to the reads of later clocks.
+ROW_BUFFER_LATENCY = 3
 
 
 def loop_latency(cfg) -> int:
@@ -50,7 +56,7 @@ def loop_latency(cfg) -> int:
 
 def min_width(cfg) -> int:
     """Narrowest frame the row feedback loop supports."""
-    return loop_latency(cfg) + FIFO_LATENCY
+    return loop_latency(cfg) + ROW_BUFFER_LATENCY
 
 
 def ridge_k(rss, cfg):
@@ -113,10 +119,12 @@ class RidgeFlow(wiring.Component):
     height : In(range(max_height + 1))
         Run-time frame height (the last row feeds nothing back).
     width : In(range(max_width + 1))
-        Run-time frame width, checked against :attr:`min_width`.
+        Run-time frame width (not used: the row feedback checks the rows'
+        own lengths, see :attr:`error`).
     error : Out(1)
-        Sticky: the feedback FIFO was read empty or written full (frame too
-        narrow, or rows of inconsistent length).
+        Sticky: a row narrower than :attr:`min_width`, longer than
+        ``max_width``, or of another length than the row above (the row
+        feedback would pair the wrong pixels).
     """
 
     def __init__(self, config, max_width, max_height):
@@ -202,12 +210,26 @@ class RidgeFlow(wiring.Component):
         # it for its next frame while this one is still in the skid buffer.
         frame_h = Signal.like(self.height)
         height = Mux(p.sof, self.height, frame_h)
+        # Column: the address of the pixel's thetaN in the row buffer.  A row longer
+        # than max_width, shorter than min_width, or of another length than the row
+        # above raises the error flag (the feedback would pair the wrong pixels).
+        next_col = Signal(range(self.max_width))
+        col = Mux(p.sof, 0, next_col)
+        row_len = Signal(range(self.max_width + 1))
+        length = col + 1
         with m.If(take):
             m.d.sync += next_row.eq(Mux(p.eol, row + 1, row))
+            m.d.sync += next_col.eq(Mux(p.eol, 0, col + 1))
             with m.If(p.sof):
                 m.d.sync += frame_h.eq(self.height)
+            with m.If(p.eol):
+                m.d.sync += row_len.eq(length)
+            with m.If((~p.eol & (col == self.max_width - 1)) |
+                      (p.eol & ((length < self.min_width) | ((row != 0) & (length != row_len))))):
+                m.d.sync += self.error.eq(1)
         v0 = reg(skid.o.valid, "v0")
         t0 = [reg(p.data[j], f"t{j + 1}_0") for j in range(6)]
+        col0 = reg(col, "col0")
         flags0 = group({"first": row == 0, "last": row == height - 1,
                         "sof": p.sof, "eol": p.eol}, "flags0")
 
@@ -232,11 +254,18 @@ class RidgeFlow(wiring.Component):
         flags2 = group(flags1, "flags2")
         first2, last2, sof2, eol2 = (flags2[k] for k in ("first", "last", "sof", "eol"))
 
-        # -- loop entry: thetaN from the row FIFO ---------------------------------
-        m.submodules.rows = rows = fifo.SyncFIFOBuffered(width=2 * flow_bits,
-                                                         depth=self.max_width)
-        pop = ce & v2 & ~first2
-        m.d.comb += rows.r_en.eq(pop)
+        # -- loop entry: thetaN from the row buffer -------------------------------
+        # Read at the pixel's column in stage 0, registered twice (read_latency=2: the
+        # block RAM's output goes straight into a register), so the word is here in
+        # stage 2.  The raw flow of (y, x) is written at column x when it leaves the
+        # loop, loop_latency + 2 steps after (y, x) was in stage 0, and (y + 1, x)
+        # reaches stage 0 at least width >= min_width steps after (y, x): its read
+        # comes on a later clock than the write, so it returns the new word, and no
+        # read whose word is used meets a write to its address (collision_free).
+        m.submodules.rows = rows = LineBuffer(2 * flow_bits, self.max_width,
+                                              separate_w_addr=True, read_latency=2,
+                                              collision_free=True)
+        m.d.comb += [rows.en.eq(ce), rows.addr.eq(col0)]
         above_u = Mux(first2, 0, rows.r_data[:flow_bits].as_signed())
         above_v = Mux(first2, 0, rows.r_data[flow_bits:].as_signed())
         un_e = Mux(first2, cfg.neighbour_preset[0] << fn, above_u >> (f - fn))
@@ -315,11 +344,16 @@ class RidgeFlow(wiring.Component):
         for n in range(div_u.latency):
             keep = group(keep, f"keep_d{n}")
 
-        # exit: raw flow, push into the row FIFO, output register.
+        # exit: raw flow, written into the row buffer, output register.
         raw_u = Mux(keep["ok"], div_u.q, keep["au"])
         raw_v = Mux(keep["ok"], div_v.q, keep["av"])
-        push = ce & keep["v"] & ~keep["last"]
-        m.d.comb += [rows.w_en.eq(push),
+        # The write column: a second column counter, over the pixels leaving the loop.
+        next_wcol = Signal(range(self.max_width))
+        wcol = Mux(keep["sof"], 0, next_wcol)
+        with m.If(ce & keep["v"]):
+            m.d.sync += next_wcol.eq(Mux(keep["eol"], 0, wcol + 1))
+        m.d.comb += [rows.w_en.eq(keep["v"] & ~keep["last"]),
+                     rows.w_addr.eq(wcol),
                      rows.w_data.eq(Cat(raw_u[:flow_bits], raw_v[:flow_bits]))]
         with m.If(ce):
             m.d.sync += [
@@ -330,7 +364,5 @@ class RidgeFlow(wiring.Component):
                 self.o.payload.sof.eq(keep["sof"]),
                 self.o.payload.eol.eq(keep["eol"]),
             ]
-        with m.If((pop & ~rows.r_rdy) | (push & ~rows.w_rdy)):
-            m.d.sync += self.error.eq(1)
         return m
 

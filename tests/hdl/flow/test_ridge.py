@@ -39,13 +39,22 @@ def ref_ridge(frames, cfg):
     return out
 
 
-def rtl_ridge(frames, cfg, stall, seed=0):
-    w = max(f.shape[1] for f in frames)
+def rtl_ridge(frames, cfg, stall, seed=0, errors=None, max_width=None):
+    """The RTL's output frames; ``errors`` (a list) collects every clock's ``error``."""
+    w = max_width or max(f.shape[1] for f in frames)
     h = max(f.shape[0] for f in frames)
     dut = RidgeFlow(cfg, max_width=w, max_height=h)
     payloads, side = frames_to_payloads([f.tolist() for f in frames],
                                         width=dut.width, height=dut.height)
-    out = run_stream(dut, payloads, len(payloads), stall, stall, seed, sideband=side)
+
+    def watch(sim, dut):
+        async def error_monitor(ctx):
+            async for *_, e in ctx.tick().sample(dut.error):
+                errors.append(e)
+        sim.add_testbench(error_monitor, background=True)
+
+    out = run_stream(dut, payloads, len(payloads), stall, stall, seed, sideband=side,
+                     extra_setup=watch if errors is not None else None)
     return payloads_to_frames(out), dut
 
 
@@ -55,8 +64,19 @@ def test_ridge_matches_golden(cfg_name, stall):
     cfg = CONFIGS[cfg_name]
     rng = np.random.default_rng(4)
     frames = [random_tensor(rng, 5, 26, cfg), random_tensor(rng, 4, 25, cfg)]
-    got, _ = rtl_ridge(frames, cfg, stall, seed=3)
+    errors = []
+    got, _ = rtl_ridge(frames, cfg, stall, seed=3, errors=errors)
     assert got == ref_ridge(frames, cfg)
+    assert errors and not any(errors)
+
+
+def test_ridge_error_on_a_narrow_frame():
+    """A frame one pixel narrower than min_width raises the sticky error flag."""
+    cfg = CONFIGS["paper"]
+    rng = np.random.default_rng(5)
+    errors = []
+    rtl_ridge([random_tensor(rng, 3, 24, cfg)], cfg, 0.0, errors=errors, max_width=32)
+    assert errors[0] == 0 and errors[-1] == 1
 
 
 def test_ridge_exercises_gate_k_saturation_and_clamps():
