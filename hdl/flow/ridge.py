@@ -34,7 +34,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.hdl.arith.divider import FlowDivider
-from ridgeflow.hdl.arith.fixed import const_multiply
+from ridgeflow.hdl.arith.fixed import const_multiply, csd_digits
 from ridgeflow.hdl.stream.line_buffer import LineBuffer
 from ridgeflow.hdl.stream.pixel import pixel_signature
 from ridgeflow.hdl.stream.skid_buffer import SkidBuffer
@@ -49,9 +49,9 @@ ROW_BUFFER_LATENCY = 3
 
 
 def loop_latency(cfg) -> int:
-    """Steps from reading thetaN to writing the raw flow back: 9 stages before
+    """Steps from reading thetaN to writing the raw flow back: 11 stages before
     the divider, and the divider (``FlowDivider.latency``)."""
-    return 9 + cfg.quotient_bits + 2
+    return 11 + cfg.quotient_bits + 2
 
 
 def min_width(cfg) -> int:
@@ -59,7 +59,7 @@ def min_width(cfg) -> int:
     return loop_latency(cfg) + ROW_BUFFER_LATENCY
 
 
-def ridge_k(rss, cfg):
+def ridge_k(rss, cfg, stage=None, gate=None):
     """The ridge term ``K = min((max(rss, 0) * mul) >> shift, k_max)``, ``(mul, shift) =
     cfg.k_scale``, exactly as :func:`ridgeflow.golden.flow.ridge.ridge_flow_fixed` computes it.
 
@@ -70,26 +70,51 @@ def ridge_k(rss, cfg):
     2**shift / mul)`` (``K > k_max`` exactly when ``max(rss, 0)`` reaches it), in
     parallel with the adders instead of after them.
 
+    With ``stage``, the product is split at its lowest signed digit (paper:
+    ``72 r`` = ``(8 r + r) << 3``, then ``+ r``) and ``stage`` registers the
+    first part, ``max(rss, 0)``, the clamp's compare and ``gate`` in between:
+    one carry chain per clock (and the compare's in parallel) for constants
+    of up to three signed digits.
+
     Parameters
     ----------
     rss : value-like
         The residual sum of squares, a signed (or unsigned) integer.
     cfg : ridgeflow.golden.flow.config.FlowConfig
+    stage : callable or None
+        ``stage(fields)`` registers a dict of values (name -> value) and returns
+        the registered ones; ``None`` (default): combinational.
+    gate : value-like or None
+        K is 0 where ``gate`` is 0 (``None``: no gate).
 
     Returns
     -------
     :class:`~amaranth.hdl.Value`
-        K, ``unsigned(max(k_max.bit_length(), 1))``.  Combinational, latency 0.
+        K, ``unsigned(max(k_max.bit_length(), 1))``.  Combinational (latency 0)
+        without ``stage``, one register stage (latency 1) with it.
     """
     mul, shift = cfg.k_scale
     kmax = cfg.k_max
     kbits = max(kmax.bit_length(), 1)
+    width = shift + kbits
     rss = Value.cast(rss)
     # max(rss, 0), unsigned: the sign bit clears the others (no comparator).
     r = Mux(rss[-1], 0, rss[:-1]) if rss.shape().signed else rss
     limit = -(-((kmax + 1) << shift) // mul)
-    kraw = const_multiply(r, mul, width=shift + kbits)[shift:]
-    return Mux(r >= limit, Const(kmax, kbits), kraw)
+    gate = Const(1, 1) if gate is None else Value.cast(gate)
+    if stage is None:
+        kraw = const_multiply(r, mul, width=width)[shift:]
+        clamp = r >= limit
+    else:
+        (low, sign), *_ = csd_digits(mul)
+        rest = mul - (sign << low)
+        fields = stage({"r": r, "hi": const_multiply(r, rest, width=width) if rest else
+                        Const(0, width), "clamp": r >= limit, "gate": gate})
+        r, gate, clamp = fields["r"], fields["gate"], fields["clamp"]
+        lo_term = Cat(Const(0, low), r)[:width]
+        total = fields["hi"] + lo_term if sign > 0 else fields["hi"] - lo_term
+        kraw = total[:width][shift:]
+    return Mux(gate, Mux(clamp, Const(kmax, kbits), kraw), 0)
 
 
 def tensor_layout(cfg):
@@ -243,11 +268,12 @@ class RidgeFlow(wiring.Component):
         t5t4 = reg(T5 * T4, "t5t4_1")
         flags1 = group(flags0, "flags1")
 
-        # -- P2: determinant gate ---------------------------------------------
+        # -- P2: the tensor's determinant (its gate is compared in L1) -----------
         v2 = reg(v1, "v2")
         t2 = group_list(t1, "t_2")
         if cfg.ridge:
-            gate2 = reg((t1t2 - t4sq) < cfg.det_threshold_int, "gate2")
+            det_t2 = reg(t1t2 - t4sq, "det_t2")
+            gate2 = det_t2 < cfg.det_threshold_int
         else:
             gate2 = Const(0)
         side = group({"t4sq": t4sq, "t6t4": t6t4, "t5t4": t5t4}, "side_2")
@@ -293,28 +319,40 @@ class RidgeFlow(wiring.Component):
         uu = reg(un * un, "unun")
         vv = reg(vn * vn, "vnvn")
         uv = reg(un * vn, "unvn")
-        # L3: second products and the linear part
+        # L3: second products and the neighbour products' sum
         st3 = carry(st2, 3)
-        T_3 = group_list(T_2, "t_l3", live=(0, 1, 4, 5))
+        T_3 = group_list(T_2, "t_l3", live=(0, 1, 2, 4, 5))
         q1 = reg(T_2[0] * uu, "t1uu")
         q2 = reg(T_2[1] * vv, "t2vv")
         q4 = reg(T_2[3] * uv, "t4uv")
-        s1 = reg((T_2[2] << (2 * fn)) + ((p5 + p6) << (fn + 1)), "rss_lin")
-        # L4: RSS, two additions a clock (a four-operand sum is a carry-save tree
-        # and a carry chain in one clock: the slowest path of the loop on ECP5)
+        p56 = reg(p5 + p6, "t5un_t6vn")
+        # L4: RSS, one addition in series a clock (two carry chains in series, or a
+        # carry-save tree and a carry chain, were the slowest paths of the loop on ECP5)
         st4a = carry(st3, "4a")
         T_4a = group_list(T_3, "t_l4a", live=(0, 1, 4, 5))
-        rss_a = reg(s1 + q1, "rss_a")
+        s1 = reg((T_3[2] << (2 * fn)) + (p56 << (fn + 1)), "rss_lin")
         rss_b = reg(q2 + (q4 << 1), "rss_b")
-        st4 = carry(st4a, 4)
-        T_4 = group_list(T_4a, "t_l4", live=(0, 1, 4, 5))
-        rss = reg(rss_a + rss_b, "rss", signed(self._bits["rss"]))
-        # L5: K
+        q1_4a = reg(q1, "t1uu_4a")
+        st4b = carry(st4a, "4b")
+        T_4b = group_list(T_4a, "t_l4b", live=(0, 1, 4, 5))
+        rss_a = reg(s1 + q1_4a, "rss_a")
+        rss_b_4b = reg(rss_b, "rss_b_4b")
+        st4 = carry(st4b, 4, drop=() if cfg.ridge else ("gate",))
+        T_4 = group_list(T_4b, "t_l4", live=(0, 1, 4, 5))
+        rss = reg(rss_a + rss_b_4b, "rss", signed(self._bits["rss"]))
+        # L5, L5b: K (two clocks: the constant multiply's adders, then the clamp)
         st5 = carry(st4, 5, drop=("gate",))
         T_5 = group_list(T_4, "t_l5", live=(0, 1, 4, 5))
-        k = reg(Mux(st4["gate"], ridge_k(rss, cfg), 0) if cfg.ridge else Const(0, 1), "k",
-                unsigned(max(cfg.k_max.bit_length(), 1)))
+        st5b = carry(st5, "5b")
+        T_5b = group_list(T_5, "t_l5b", live=(0, 1, 4, 5))
+        kb = unsigned(max(cfg.k_max.bit_length(), 1))
+        if cfg.ridge:
+            k = reg(ridge_k(rss, cfg, stage=lambda fields: group(fields, "k_5"),
+                            gate=st4["gate"]), "k", kb)
+        else:
+            k = Const(0, 1)
         # L6: A1, A2
+        st5, T_5 = st5b, T_5b
         st6 = carry(st5, 6)
         T_6 = group_list(T_5, "t_l6", live=(4, 5))
         ab = signed(self._bits["a"])

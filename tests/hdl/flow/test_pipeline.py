@@ -32,7 +32,7 @@ def test_ofc_matches_golden(cfg, stall):
 
 
 def test_ofc_with_numpy_derivative_store():
-    frames = moving_texture(7, 10, 26, seed=3)
+    frames = moving_texture(7, 10, 27, seed=3)
     r, _ = run_stage("ofc", frames, CONFIGS["paper"], stall=0.3, seed=4, store="external")
     assert r["mismatches"] == 0 and r["frames"] == 1
 

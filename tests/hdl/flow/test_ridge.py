@@ -10,7 +10,7 @@ from amaranth.sim import Simulator
 
 from ridgeflow.golden.flow.config import CONFIGS
 from ridgeflow.golden.flow.ridge import ridge_flow_fixed
-from ridgeflow.hdl.flow.ridge import RidgeFlow, ridge_k
+from ridgeflow.hdl.flow.ridge import RidgeFlow, min_width, ridge_k
 from ridgeflow.sim.harness.pysim_stream import frames_to_payloads, payloads_to_frames, run_stream
 
 
@@ -63,7 +63,9 @@ def rtl_ridge(frames, cfg, stall, seed=0, errors=None, max_width=None):
 def test_ridge_matches_golden(cfg_name, stall):
     cfg = CONFIGS[cfg_name]
     rng = np.random.default_rng(4)
-    frames = [random_tensor(rng, 5, 26, cfg), random_tensor(rng, 4, 25, cfg)]
+    # one pixel wider than the row feedback's narrowest frame, and the narrowest
+    w = min_width(cfg)
+    frames = [random_tensor(rng, 5, w + 1, cfg), random_tensor(rng, 4, w, cfg)]
     errors = []
     got, _ = rtl_ridge(frames, cfg, stall, seed=3, errors=errors)
     assert got == ref_ridge(frames, cfg)
@@ -75,7 +77,8 @@ def test_ridge_error_on_a_narrow_frame():
     cfg = CONFIGS["paper"]
     rng = np.random.default_rng(5)
     errors = []
-    rtl_ridge([random_tensor(rng, 3, 24, cfg)], cfg, 0.0, errors=errors, max_width=32)
+    rtl_ridge([random_tensor(rng, 3, min_width(cfg) - 1, cfg)], cfg, 0.0, errors=errors,
+              max_width=32)
     assert errors[0] == 0 and errors[-1] == 1
 
 
@@ -92,8 +95,8 @@ def test_ridge_exercises_gate_k_saturation_and_clamps():
 def test_min_width_is_checked():
     cfg = CONFIGS["paper"]
     dut = RidgeFlow(cfg, 64, 8)
-    assert dut.min_width == 25
-    with pytest.raises(ValueError, match="max_width must be at least 25"):
+    assert dut.min_width == 27
+    with pytest.raises(ValueError, match="max_width must be at least 27"):
         RidgeFlow(cfg, 16, 8)
 
 
