@@ -21,7 +21,10 @@ class SkidBuffer(wiring.Component):
     pattern of input gaps and output back-pressure; the payload order is
     preserved and no payload is lost or duplicated.
 
-    Resources: two payload-wide registers, two flags.
+    Resources: two payload-wide registers, two flags.  The spare entry's enable
+    is ``~spare_valid`` alone (it loads the input on every clock while it is
+    empty), so ``o.ready`` drives only the output register's enable and the
+    flags.
 
     Parameters
     ----------
@@ -75,9 +78,13 @@ class SkidBuffer(wiring.Component):
                 ]
         with m.Elif(self.i.valid & ~spare_valid):
             # The output is held: park the incoming payload in the spare entry.
-            m.d.sync += [
-                spare.eq(self.i.payload),
-                spare_valid.eq(1),
-            ]
+            m.d.sync += spare_valid.eq(1)
+        # The spare entry takes the input on every clock while it is empty (its word is
+        # not used then): the same word as loading it only when parked, but its enable
+        # is a register's, not behind o.ready and the owner's clock enable (whose net
+        # reaches every register of the owner: on ECP5 that path ended at the spare
+        # entry's enables, the flow core's slowest).
+        with m.If(~spare_valid):
+            m.d.sync += spare.eq(self.i.payload)
 
         return m
