@@ -70,9 +70,9 @@ class FIR1D(wiring.Component):
     ``saturate=False`` it *must* fit, or the constructor raises.
 
     Pipeline (all stages share one clock enable, ``ce = ~o.valid | o.ready``):
-    the window, a registered multiply stage (one product per non-zero
-    coefficient and channel, shifts and adds of the coefficient's signed
-    digits, :func:`~ridgeflow.hdl.arith.fixed.const_multiply`: no DSP block), an adder tree of
+    the window (``lockstep``: under the same clock enable), a registered
+    multiply stage (one product per non-zero coefficient and channel, shifts
+    and adds of the coefficient's signed digits, :func:`~ridgeflow.hdl.arith.fixed.const_multiply`: no DSP block), an adder tree of
     :attr:`sum_levels` registered levels (:func:`~ridgeflow.hdl.arith.adder_tree.pipelined_sum`:
     the products and the rounding constant added in pairs, every adder a carry
     chain; one flat sum of many terms would become a carry-save tree that
@@ -275,10 +275,13 @@ class FIR1D(wiring.Component):
         m = Module()
         K = self.taps
 
+        # lockstep: the window is the first stage under this block's clock enable (one
+        # logic level from o.ready to every enable, the window's included).
         if self._direction == "x":
-            win = HorizontalWindow(self._in_shape, K, self._max_width)
+            win = HorizontalWindow(self._in_shape, K, self._max_width, lockstep=True)
         else:
-            win = VerticalWindow(self._in_shape, K, self._max_width, self._max_height)
+            win = VerticalWindow(self._in_shape, K, self._max_width, self._max_height,
+                                 lockstep=True)
             m.d.comb += [win.width.eq(self.width), win.height.eq(self.height)]
         m.submodules.window = win
         wiring.connect(m, wiring.flipped(self.i), win.i)

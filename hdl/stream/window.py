@@ -20,8 +20,8 @@ into the taps.
 Both blocks run at one pixel per clock with rows back to back (no horizontal
 blanking needed), have a :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` on their input
 (so ``i.ready`` is a register) and use a global clock enable, ``ce = ~o.valid
-| o.ready``: the output sequence does not depend on input gaps or output
-back-pressure.
+| o.ready`` (``o.ready`` alone with ``lockstep``): the output sequence does
+not depend on input gaps or output back-pressure.
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value
@@ -36,6 +36,11 @@ __all__ = ["HorizontalWindow", "VerticalWindow", "MAX_TAPS"]
 
 #: Largest window accepted.
 MAX_TAPS = 15
+
+
+def _check_lockstep(lockstep):
+    if not isinstance(lockstep, bool):
+        raise TypeError(f"lockstep must be a bool, not {lockstep!r}")
 
 
 def _check_window(shape, taps):
@@ -93,6 +98,15 @@ class HorizontalWindow(wiring.Component):
         Window size, odd, ``1 <= taps <= 15``.
     max_width : int
         Largest row width, ``1 <= max_width <= 4096``.
+    lockstep : bool
+        Clock enable ``o.ready`` alone, not ``~o.valid | o.ready`` (default
+        ``False``): for an owner that drives ``o.ready`` with its own clock
+        enable and takes the window as its first pipeline stage (:class:`~ridgeflow.hdl.stream.fir.FIR1D`).
+        The window then does not refill an empty output register while the owner
+        stalls (the same output sequence, and one pixel per clock); the owner's
+        stages, the window's and its skid buffer's enables are one logic level
+        from the owner's enable instead of three (a path of the flow core's
+        tensor pass on ECP5).
 
     Members
     -------
@@ -103,9 +117,11 @@ class HorizontalWindow(wiring.Component):
         (clamped), ``sof``/``eol`` those of the centre pixel.
     """
 
-    def __init__(self, shape, taps, max_width):
+    def __init__(self, shape, taps, max_width, *, lockstep=False):
         _check_window(shape, taps)
         check_dimension("max_width", max_width)
+        _check_lockstep(lockstep)
+        self._lockstep = lockstep
         self._shape = shape
         self._taps = taps
         self._max_width = max_width
@@ -115,6 +131,7 @@ class HorizontalWindow(wiring.Component):
         })
 
     shape = property(lambda self: self._shape)
+    lockstep = property(lambda self: self._lockstep)
     taps = property(lambda self: self._taps)
     max_width = property(lambda self: self._max_width)
 
@@ -139,7 +156,7 @@ class HorizontalWindow(wiring.Component):
         bubble = Signal()
         advance = Signal()
         m.d.comb += [
-            ce.eq(~self.o.valid | self.o.ready),
+            ce.eq(self.o.ready if self._lockstep else ~self.o.valid | self.o.ready),
             src.ready.eq(ce),
             push.eq(ce & src.valid),
             advance.eq(push | bubble),
@@ -306,6 +323,15 @@ class VerticalWindow(wiring.Component):
         Largest frame width (line buffer depth), ``1 <= max_width <= 4096``.
     max_height : int
         Largest frame height, ``1 <= max_height <= 4096``.
+    lockstep : bool
+        Clock enable ``o.ready`` alone, not ``~o.valid | o.ready`` (default
+        ``False``): for an owner that drives ``o.ready`` with its own clock
+        enable and takes the window as its first pipeline stage (:class:`~ridgeflow.hdl.stream.fir.FIR1D`).
+        The window then does not refill an empty output register while the owner
+        stalls (the same output sequence, and one pixel per clock); the owner's
+        stages, the window's and its skid buffer's enables are one logic level
+        from the owner's enable instead of three (a path of the flow core's
+        tensor pass on ECP5).
 
     Members
     -------
@@ -320,10 +346,12 @@ class VerticalWindow(wiring.Component):
         Frame height (sideband, sampled with the frame's first pixel).
     """
 
-    def __init__(self, shape, taps, max_width, max_height):
+    def __init__(self, shape, taps, max_width, max_height, *, lockstep=False):
         _check_window(shape, taps)
         check_dimension("max_width", max_width)
         check_dimension("max_height", max_height)
+        _check_lockstep(lockstep)
+        self._lockstep = lockstep
         self._shape = shape
         self._taps = taps
         self._max_width = max_width
@@ -336,6 +364,7 @@ class VerticalWindow(wiring.Component):
         })
 
     shape = property(lambda self: self._shape)
+    lockstep = property(lambda self: self._lockstep)
     taps = property(lambda self: self._taps)
     max_width = property(lambda self: self._max_width)
     max_height = property(lambda self: self._max_height)
@@ -374,7 +403,7 @@ class VerticalWindow(wiring.Component):
         src = skid.o
 
         ce = Signal()
-        m.d.comb += ce.eq(~self.o.valid | self.o.ready)
+        m.d.comb += ce.eq(self.o.ready if self._lockstep else ~self.o.valid | self.o.ready)
 
         # Source stage: real pixels, or phantom pixels while flushing the last r rows.
         # With line buffers, a frame of width 1 or 2 runs over 3 internal columns: the

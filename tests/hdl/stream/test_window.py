@@ -33,15 +33,15 @@ def ref_window(frames, taps, direction):
     return out
 
 
-def make_dut(direction, shape, taps, max_width=16, max_height=12):
+def make_dut(direction, shape, taps, max_width=16, max_height=12, lockstep=False):
     if direction == "x":
-        return HorizontalWindow(shape, taps, max_width)
-    return VerticalWindow(shape, taps, max_width, max_height)
+        return HorizontalWindow(shape, taps, max_width, lockstep=lockstep)
+    return VerticalWindow(shape, taps, max_width, max_height, lockstep=lockstep)
 
 
 def rtl_window(frames, taps, direction, shape=unsigned(8), stall=(0.0, 0.0), seed=0,
-               max_width=16, max_height=12, **kwargs):
-    dut = make_dut(direction, shape, taps, max_width, max_height)
+               max_width=16, max_height=12, lockstep=False, **kwargs):
+    dut = make_dut(direction, shape, taps, max_width, max_height, lockstep)
     geo = {} if direction == "x" else {"width": dut.width, "height": dut.height}
     payloads, sideband = frames_to_payloads(frames, **geo)
     return run_stream(dut, payloads, len(payloads), *stall, seed=seed, sideband=sideband,
@@ -104,11 +104,13 @@ def test_signed_struct_data(direction, stall, seed):
     assert got == ref_window(frames, 3, direction)
 
 
+@pytest.mark.parametrize("lockstep", [False, True])
 @pytest.mark.parametrize("direction", ["x", "y"])
 @pytest.mark.parametrize("stall", [(0.5, 0.0), (0.0, 0.5), (0.8, 0.8)])
-def test_heavy_stalls(direction, stall):
+def test_heavy_stalls(direction, stall, lockstep):
     frames = random_frames([(6, 4), (1, 2), (4, 3)], signed(8), 9)
-    got = rtl_window(frames, 5, direction, shape=signed(8), stall=stall, seed=4)
+    got = rtl_window(frames, 5, direction, shape=signed(8), stall=stall, seed=4,
+                     lockstep=lockstep)
     assert got == ref_window(frames, 5, direction)
 
 
@@ -272,6 +274,8 @@ def test_errors(cls, extra):
         cls(unsigned(8), 3, 0, *extra)
     with pytest.raises(ValueError, match=r"^max_width must be between 1 and 4096, not 4097$"):
         cls(unsigned(8), 3, 4097, *extra)
+    with pytest.raises(TypeError, match=r"^lockstep must be a bool, not 1$"):
+        cls(unsigned(8), 3, 16, *extra, lockstep=1)
 
 
 def test_vertical_height_errors():
