@@ -49,7 +49,8 @@ Resources: one simple dual-port memory of ``channels * fifo_beats`` words of
 ``width`` bits (block RAM: ``ceil(width / 36)`` RAMB16 per 512 words on
 Virtex-4, e.g. 8 for 8 x 64 beats of 256 bits; 4 for 6 x 64 of 128 bits),
 ``stages`` ``width``-bit registers per channel, and per channel two pointers
-and a counter.
+and a counter, with its "not full" (``room``) and "not empty" as flags
+updated beside it, so the read choice and ``room`` start at flip-flops.
 """
 
 from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
@@ -135,14 +136,18 @@ class SharedFIFOs(wiring.Component):
         wptr = [Signal(range(F), name=f"wptr{c}") for c in range(C)]
         rptr = [Signal(range(F), name=f"rptr{c}") for c in range(C)]
         stored = [Signal(range(F + 1), name=f"stored{c}") for c in range(C)]
+        # stored != F and stored != 0 as flags, updated with `stored` (from
+        # its old value, not through its adder).
+        room = [Signal(init=1, name=f"room{c}") for c in range(C)]
+        nonempty = [Signal(name=f"nonempty{c}") for c in range(C)]
         for c in range(C):
-            m.d.comb += self.room[c].eq(stored[c] != F)
+            m.d.comb += self.room[c].eq(room[c])
 
         # Write side.
         ch = self.w.payload.channel
         incoming = [Signal(name=f"incoming{c}") for c in range(C)]
         for c in range(C):
-            m.d.comb += incoming[c].eq(self.w.valid & (ch == c) & (stored[c] != F))
+            m.d.comb += incoming[c].eq(self.w.valid & (ch == c) & room[c])
         m.d.comb += [wr.data.eq(self.w.payload.data), wr.en.eq(Cat(*incoming).any())]
         with m.Switch(ch):
             for c in range(C):
@@ -178,7 +183,7 @@ class SharedFIFOs(wiring.Component):
             in_flight = flight & (flight_ch == c)
             occupied = sum(full[c][j] for j in range(S)) + in_flight
             w_ = Signal(name=f"want{c}")
-            m.d.comb += w_.eq((stored[c] != 0) & (occupied < S))
+            m.d.comb += w_.eq(nonempty[c] & (occupied < S))
             want.append(w_)
         grant = Signal(range(C))
         any_ = Signal()
@@ -200,6 +205,10 @@ class SharedFIFOs(wiring.Component):
             with m.If(reading):
                 m.d.sync += rptr[c].eq(advance(rptr[c]))
             m.d.sync += stored[c].eq(stored[c] + incoming[c] - reading)
+            with m.If(incoming[c] & ~reading):
+                m.d.sync += [room[c].eq(stored[c] != F - 1), nonempty[c].eq(1)]
+            with m.Elif(reading & ~incoming[c]):
+                m.d.sync += [room[c].eq(1), nonempty[c].eq(stored[c] != 1)]
 
             landing = flight & (flight_ch == c)
             if S == 1:
