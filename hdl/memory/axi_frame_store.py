@@ -51,14 +51,15 @@ The pixel side of a store is lockstep: a pixel passes (from ``*_i`` to
 the stored pixel of every read channel and room in the write buffer are all
 there; otherwise the output waits (``valid`` low).  It never outputs wrong
 data, and gives the same output under any input gaps, output back-pressure
-or memory stalls.  The decision is a gate on flip-flops: the input, the
-output and the completed beats into the write buffer each pass a
+or memory stalls.  The decision is a gate on flip-flops: the input and
+the completed beats into the write buffer each pass a
 :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` (their ``ready`` is a
-register), the read channels' ``valid`` are their output stages' flags, and
-the frame's end and a beat's last lane are flags set one pixel ahead.
-Latency: a pixel on ``*_i`` is on ``*_o`` 2 clocks later at the earliest
-(the input and the output skid buffers).  Throughput: one pixel per clock
-while the memory keeps up (see *Bandwidth*).
+register), the output's ``ready`` is the consumer's input skid buffer's, the
+read channels' ``valid`` are their output stages' flags, and the frame's end
+and a beat's last lane are flags set one pixel ahead.  Latency: a pixel on
+``*_i`` is on ``*_o`` 2 clocks later at the earliest (the input skid buffer
+and the output register).  Throughput: one pixel per clock while the memory
+keeps up (see *Bandwidth*).
 
 Hazards: the read channel of frame t-1 starts fetching frame ``n - 1`` (for
 output frame ``n``, from the slot just written) only when frame ``n - 1`` is
@@ -165,8 +166,9 @@ at 128 bits, 8 at 256 on Virtex-4, with two staged beats per channel in
 registers), and the write buffers, ``write_bursts * burst_beats`` beats
 (plus ``data_width / 8`` strobe bits per beat) per store, in one more such
 memory (4 RAMB16 at 128 bits, 8 at 256; two staged beats per store);
-registers: per store an input and an output skid buffer (two pixels each)
-and a write skid buffer of two beats (data, strobes and a last-beat flag);
+registers: per store an input skid buffer (two pixels), the output
+register and a write skid buffer of two beats (data, strobes and a
+last-beat flag);
 logic: the burst
 counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
 lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *
@@ -374,10 +376,11 @@ class AxiFrameStore(wiring.Component):
                 m.d.sync += [epochs.eq(epochs + 1), rslot.eq(Mux(rslot == N - 1, 0, rslot + 1))]
 
         # --- The lockstep pixel side.  Whether a pixel passes (`go`) is a gate
-        # on flip-flops: the output and the write beats leave through skid
-        # buffers (their `ready` is a register), the read channels' `valid`
-        # are their output stages' flags, and the frame's end and a beat's
-        # last lane are flags computed one pixel ahead.
+        # on flip-flops: the completed beats leave through a skid buffer (its
+        # `ready` is a register), the output's `ready` is the downstream
+        # stage's skid buffer's, the read channels' `valid` are their output
+        # stages' flags, and the frame's end and a beat's last lane are flags
+        # computed one pixel ahead.
         lane = Signal(range(P))
         count = Signal(range(self.max_pixels))
         acc = Signal(self.data_width)
@@ -385,18 +388,17 @@ class AxiFrameStore(wiring.Component):
         pop = Signal()                  # == (lane == P - 1) | frame_end: a beat is complete
         # The flags after a pixel passes, from registers only (`go` merely
         # enables them), and after `advance` (which never comes in a clock
-        # of `go`: a run completes only after its frame's last pixel passed).
+        # of `go`: a run completes only after its frame's last pixel passed,
+        # and then count and lane are 0: count == npix - 1 iff npix == 1).
         count_inc = Signal.like(count)
         end_next = Signal()
         end_start = Signal()
         m.d.comb += [
             count_inc.eq(count + 1),
             end_next.eq(Mux(frame_end, npix_m1 == 0, count_inc == npix_m1)),
-            end_start.eq(count == (self.npix - 1)[:len(npix_m1)]),
+            end_start.eq(self.npix == 1),
         ]
 
-        m.submodules.out = out = SkidBuffer(pixel_layout(stored_layout(self._shape, D)))
-        wiring.connect(m, out.o, wiring.flipped(self.o))
         # A beat, its strobes and whether it is the frame's last one.
         beat_bits = self.data_width + self.data_width // 8
         m.submodules.wskid = wskid = SkidBuffer(unsigned(beat_bits + 1))
@@ -406,7 +408,9 @@ class AxiFrameStore(wiring.Component):
         base = Signal()                 # the pixel may pass, as far as all else goes
         have = Cat(b.valid for b in self.beats).all()
         m.d.comb += [
-            ce.eq(out.i.ready),
+            # The output register is free (the downstream stage's input skid
+            # buffer's ready is a register).
+            ce.eq(~self.o.valid | self.o.ready),
             base.eq(ce & running & skid.o.valid & have),
             # A completed beat goes into the write skid buffer in the same clock.
             go.eq(base & (~pop | wskid.i.ready)),
@@ -439,17 +443,16 @@ class AxiFrameStore(wiring.Component):
             with m.If(frame_end):
                 m.d.sync += running.eq(0)
         with m.Elif(advance):
-            m.d.sync += [frame_end.eq(end_start), pop.eq((lane == P - 1) | end_start)]
+            m.d.sync += [frame_end.eq(end_start), pop.eq((P == 1) | end_start)]
 
         # Output: stored pixels (oldest first) and the current one.
         stored = [self.beats[k - 1].payload.word_select(lane, lane_bits)[:bits]
                   for k in range(D, 0, -1)]
-        m.d.comb += [
-            out.i.valid.eq(go),
-            out.i.payload.data.as_value().eq(Cat(*stored, cur)),
-            out.i.payload.sof.eq(p.sof),
-            out.i.payload.eol.eq(p.eol),
-        ]
+        with m.If(ce):
+            m.d.sync += self.o.valid.eq(go)
+            with m.If(go):
+                m.d.sync += [self.o.payload.data.as_value().eq(Cat(*stored, cur)),
+                             self.o.payload.sof.eq(p.sof), self.o.payload.eol.eq(p.eol)]
 
         # --- Status.
         waiting = armed & skid.o.valid & ce
