@@ -19,6 +19,12 @@ A reader keeps up to ``fifo_beats - burst_beats`` beats requested ahead of
 the consumer, which covers a round trip (request, memory latency, data) of
 that many beats at one beat per clock, proportionally more at lower
 consumption rates.
+
+Timing: ``ar.valid`` and ``busy`` are gates on flip-flops (the "bursts
+left" and "credit for a burst" flags, kept beside their counters), so the
+arbiter's choice starts at registers.  Latency: a burst is requested the
+clock after ``start`` at the earliest; a ``pop`` frees its credit for the
+next clock's request.
 """
 
 from amaranth.hdl import Module, Mux, Signal
@@ -94,17 +100,36 @@ class BurstReader(wiring.Component):
         # Beats requested and not yet taken from the FIFO (in flight + stored).
         reserved = Signal(range(self.fifo_beats + 1))
         length = Signal(range(B + 1))
+        # remaining != 0 and reserved <= fifo_beats - B as flags, set from the
+        # registers' old values beside them: ar.valid is a gate on two
+        # flip-flops (the arbiter's choice starts there).
+        busy = Signal()
+        credit = Signal(init=1)
         m.d.comb += [
             length.eq(Mux(remaining >= B, B, remaining)),
-            self.busy.eq(remaining != 0),
-            self.ar.valid.eq((remaining != 0) & (reserved <= self.fifo_beats - B)),
+            self.busy.eq(busy),
+            self.ar.valid.eq(busy & credit),
             self.ar.payload.addr.eq(cursor),
             self.ar.payload.len.eq(length - 1),
         ]
         issued = self.ar.valid & self.ar.ready
-        m.d.sync += reserved.eq(reserved + Mux(issued, length, 0) - self.pop)
+        # reserved after this clock for each of (issued, pop), each compared
+        # ahead of the two late selects.
+        after = {}
+        for i in (0, 1):
+            for p in (0, 1):
+                v = Signal.like(reserved, name=f"reserved_{i}{p}")
+                m.d.comb += v.eq(reserved + (length if i else 0) - p)
+                after[i, p] = v <= self.fifo_beats - B
+        m.d.sync += [
+            reserved.eq(reserved + Mux(issued, length, 0) - self.pop),
+            credit.eq(Mux(issued, Mux(self.pop, after[1, 1], after[1, 0]),
+                          Mux(self.pop, after[0, 1], after[0, 0]))),
+        ]
         with m.If(self.start):
-            m.d.sync += [cursor.eq(self.addr), remaining.eq(self.beats)]
+            m.d.sync += [cursor.eq(self.addr), remaining.eq(self.beats),
+                         busy.eq(self.beats != 0)]
         with m.Elif(issued):
-            m.d.sync += [cursor.eq(cursor + burst_bytes), remaining.eq(remaining - length)]
+            m.d.sync += [cursor.eq(cursor + burst_bytes), remaining.eq(remaining - length),
+                         busy.eq(remaining > B)]
         return m

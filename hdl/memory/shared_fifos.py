@@ -175,31 +175,28 @@ class SharedFIFOs(wiring.Component):
 
         # Read side: one read per clock, for the lowest-numbered channel that
         # has a stored word and a free place in its stage (a read in flight
-        # counts as taken).
-        flight = Signal()                   # a read issued last clock ...
-        flight_ch = Signal(range(C))        # ... for this channel
+        # counts as taken).  The choice is one-hot (`sel`), straight into an
+        # AND-OR of the read addresses.
+        flight = Signal(C)                  # bit c: a read for channel c issued last clock
         want = []
         for c in range(C):
-            in_flight = flight & (flight_ch == c)
-            occupied = sum(full[c][j] for j in range(S)) + in_flight
+            occupied = sum(full[c][j] for j in range(S)) + flight[c]
             w_ = Signal(name=f"want{c}")
             m.d.comb += w_.eq(nonempty[c] & (occupied < S))
             want.append(w_)
-        grant = Signal(range(C))
-        any_ = Signal()
-        m.d.comb += any_.eq(Cat(*want).any())
-        for c in reversed(range(C)):
-            with m.If(want[c]):
-                m.d.comb += grant.eq(c)
-        with m.Switch(grant):
-            for c in range(C):
-                with m.Case(c):
-                    m.d.comb += rd.addr.eq(address(c, rptr[c]))
-        m.d.comb += rd.en.eq(any_)
-        m.d.sync += [flight.eq(any_), flight_ch.eq(grant)]
+        sel = []
+        for c in range(C):
+            s_ = Signal(name=f"sel{c}")
+            m.d.comb += s_.eq(want[c] & ~Cat(*want[:c]).any() if c else want[0])
+            sel.append(s_)
+        addr = 0
+        for c in range(C):
+            addr = addr | Mux(sel[c], address(c, rptr[c]), 0)
+        m.d.comb += [rd.addr.eq(addr), rd.en.eq(Cat(*want).any())]
+        m.d.sync += flight.eq(Cat(*sel))
 
         for c in range(C):
-            reading = any_ & (grant == c)
+            reading = sel[c]
             with m.If(incoming[c]):
                 m.d.sync += wptr[c].eq(advance(wptr[c]))
             with m.If(reading):
@@ -210,7 +207,7 @@ class SharedFIFOs(wiring.Component):
             with m.Elif(reading & ~incoming[c]):
                 m.d.sync += [room[c].eq(1), nonempty[c].eq(stored[c] != 1)]
 
-            landing = flight & (flight_ch == c)
+            landing = flight[c]
             if S == 1:
                 with m.If(landing):
                     m.d.sync += [buf[c][0].eq(rd.data), full[c].eq(1)]
