@@ -5,8 +5,12 @@
 (:class:`~ridgeflow.hdl.memory.burst_writer.BurstWriter`) on one full AXI4 port:
 
 - AR: round robin among the channels that request, chosen one clock ahead
-  (a registered pick, taken if its channel still requests), one request per
-  clock into a register (``ARVALID`` and the payload are registered); read channel
+  (a registered pick, computed both for the slot taken and not taken and
+  selected late), one request per clock into a register (``ARVALID`` and the
+  payload are registered); a channel's request, once valid, must stay valid
+  until taken (the stream rule, as :class:`~ridgeflow.hdl.memory.burst_reader.BurstReader`
+  and :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` keep it), so
+  a pick is taken without looking at its ``valid`` again; read channel
   ``k`` sends ``ARID = k``; the R beats come out on ``r`` tagged with their
   channel, ``RID`` (``RREADY`` is always high: the readers reserve FIFO room
   for every burst they request, in :class:`~ridgeflow.hdl.memory.shared_fifos.SharedFIFOs`,
@@ -122,11 +126,12 @@ class AXI4Arbiter(wiring.Component):
         ar_last = Signal(range(n))
         ar_pick = Signal(range(n))
         ar_pick_ok = Signal()
-        valids = Cat(*[p.valid for p in self.ar])
         ar_free = Signal()                                 # the slot is empty or taken
         ar_take = Signal()
+        # The pick's channel still requests: it requested when picked, was not
+        # taken then, and a request stays valid until taken (the stream rule).
         m.d.comb += [ar_free.eq(~axi.arvalid | axi.arready),
-                     ar_take.eq(ar_free & ar_pick_ok & valids.bit_select(ar_pick, 1))]
+                     ar_take.eq(ar_free & ar_pick_ok)]
         with m.If(ar_free):
             m.d.sync += axi.arvalid.eq(ar_take)
         with m.If(ar_take):
@@ -138,13 +143,15 @@ class AXI4Arbiter(wiring.Component):
                     with m.If(ar_take):
                         m.d.sync += [axi.araddr.eq(self.ar[k].payload.addr),
                                      axi.arlen.eq(self.ar[k].payload.len)]
-        last_now = Signal(range(n))
-        next_pick = Signal(range(n))
-        next_any = Signal()
-        m.d.comb += last_now.eq(Mux(ar_take, ar_pick, ar_last))
-        round_robin(m, [p.valid & ~(ar_take & (ar_pick == k)) for k, p in enumerate(self.ar)],
-                    last_now, next_pick, next_any)
-        m.d.sync += [ar_pick.eq(next_pick), ar_pick_ok.eq(next_any)]
+        # The next pick both ways, from registers (the requests, the last grant,
+        # the pick), selected by ar_take.
+        pick_kept, pick_taken = Signal(range(n)), Signal(range(n))
+        any_kept, any_taken = Signal(), Signal()
+        round_robin(m, [p.valid for p in self.ar], ar_last, pick_kept, any_kept)
+        round_robin(m, [p.valid & (ar_pick != k) for k, p in enumerate(self.ar)],
+                    ar_pick, pick_taken, any_taken)
+        m.d.sync += [ar_pick.eq(Mux(ar_take, pick_taken, pick_kept)),
+                     ar_pick_ok.eq(Mux(ar_take, any_taken, any_kept))]
         # R: by RID; always ready.
         m.d.comb += [self.r.valid.eq(axi.rvalid & (axi.rid < n)),
                      self.r.payload.channel.eq(axi.rid),
