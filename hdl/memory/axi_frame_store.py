@@ -406,7 +406,12 @@ class AxiFrameStore(wiring.Component):
         ce = Signal()
         go = Signal()
         base = Signal()                 # the pixel may pass, as far as all else goes
-        have = Cat(b.valid for b in self.beats).all()
+        # Each read channel's current beat, taken from its FIFO as the previous
+        # one is used up and shifted down a lane per pixel: the stored pixel is
+        # always its low lane (no lane multiplexer on the FIFO's output stage).
+        cbeat = [Signal(self.data_width, name=f"beat_t{k}") for k in range(1, D + 1)]
+        cvalid = [Signal(name=f"beat_valid_t{k}") for k in range(1, D + 1)]
+        have = Cat(*cvalid).all()
         m.d.comb += [
             # The output register is free (the downstream stage's input skid
             # buffer's ready is a register).
@@ -416,8 +421,13 @@ class AxiFrameStore(wiring.Component):
             go.eq(base & (~pop | wskid.i.ready)),
             skid.o.ready.eq(go),
         ]
-        for b in self.beats:
-            m.d.comb += b.ready.eq(go & pop)
+        for k, b in enumerate(self.beats):
+            fill = Signal(name=f"fill_t{k + 1}")     # the current beat is empty or used up
+            m.d.comb += [fill.eq(~cvalid[k] | (go & pop)), b.ready.eq(fill)]
+            with m.If(fill):
+                m.d.sync += [cvalid[k].eq(b.valid), cbeat[k].eq(b.payload)]
+            with m.Elif(go):
+                m.d.sync += cbeat[k].eq(cbeat[k] >> lane_bits)
 
         # Write side: the current pixel into its lane of the beat being packed.
         pixel_lane = Cat(cur, Const(0, lane_bits - bits)) if lane_bits > bits else cur
@@ -446,8 +456,7 @@ class AxiFrameStore(wiring.Component):
             m.d.sync += [frame_end.eq(end_start), pop.eq((P == 1) | end_start)]
 
         # Output: stored pixels (oldest first) and the current one.
-        stored = [self.beats[k - 1].payload.word_select(lane, lane_bits)[:bits]
-                  for k in range(D, 0, -1)]
+        stored = [cbeat[k - 1][:bits] for k in range(D, 0, -1)]
         with m.If(ce):
             m.d.sync += self.o.valid.eq(go)
             with m.If(go):
@@ -460,7 +469,7 @@ class AxiFrameStore(wiring.Component):
             m.d.sync += [self.underrun.eq(0), self.write_stall.eq(0), self.sync_error.eq(0)]
         with m.Else():
             for k, b in enumerate(self.beats):
-                with m.If(waiting & running & ~b.valid):
+                with m.If(waiting & running & ~cvalid[k]):
                     m.d.sync += self.underrun[k].eq(1)
             with m.If(waiting & (~running | ~self.wq_room)):
                 m.d.sync += self.write_stall.eq(1)
