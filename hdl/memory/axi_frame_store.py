@@ -54,9 +54,11 @@ data, and gives the same output under any input gaps, output back-pressure
 or memory stalls.  The decision is a gate on flip-flops: the input and
 the completed beats into the write buffer each pass a
 :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` (their ``ready`` is a
-register), the output's ``ready`` is the consumer's input skid buffer's, the
-read channels' ``valid`` are their output stages' flags, and the frame's end
-and a beat's last lane are flags set one pixel ahead.  Latency: a pixel on
+register), the output's ``ready`` is the consumer's input skid buffer's,
+each read channel's current beat is a register of its own (taken from its
+FIFO when the previous one is used up, shifted down a lane per pixel, so
+the stored pixel is its low lane and "there" is a flip-flop), and the
+frame's end and a beat's last lane are flags set one pixel ahead.  Latency: a pixel on
 ``*_i`` is on ``*_o`` 2 clocks later at the earliest (the input skid buffer
 and the output register).  Throughput: one pixel per clock while the memory
 keeps up (see *Bandwidth*).
@@ -167,8 +169,8 @@ registers), and the write buffers, ``write_bursts * burst_beats`` beats
 (plus ``data_width / 8`` strobe bits per beat) per store, in one more such
 memory (4 RAMB16 at 128 bits, 8 at 256; two staged beats per store);
 registers: per store an input skid buffer (two pixels), the output
-register and a write skid buffer of two beats (data, strobes and a
-last-beat flag);
+register, a write skid buffer of two beats (data, strobes and a last-beat
+flag) and the current beat of each read channel (``data_width`` bits);
 logic: the burst
 counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
 lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *
@@ -378,8 +380,8 @@ class AxiFrameStore(wiring.Component):
         # --- The lockstep pixel side.  Whether a pixel passes (`go`) is a gate
         # on flip-flops: the completed beats leave through a skid buffer (its
         # `ready` is a register), the output's `ready` is the downstream
-        # stage's skid buffer's, the read channels' `valid` are their output
-        # stages' flags, and the frame's end and a beat's last lane are flags
+        # stage's skid buffer's, the read channels' current beats are
+        # registers here, and the frame's end and a beat's last lane are flags
         # computed one pixel ahead.
         lane = Signal(range(P))
         count = Signal(range(self.max_pixels))
