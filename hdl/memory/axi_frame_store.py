@@ -135,7 +135,7 @@ the slower store, frames after the first)::
     256          1.000       1.000        1.000
 
     64x16, 12 lines (Amaranth's simulator, the Python model):
-    64           0.734       0.725        0.692
+    64           0.640       0.638        0.615
     128          1.000       1.000        1.000
     256          1.000       1.000        1.000
 
