@@ -49,7 +49,8 @@ Resources: one simple dual-port memory of ``channels * fifo_beats`` words of
 ``width`` bits (block RAM: ``ceil(width / 36)`` RAMB16 per 512 words on
 Virtex-4, e.g. 8 for 8 x 64 beats of 256 bits; 4 for 6 x 64 of 128 bits),
 ``stages`` ``width``-bit registers per channel, and per channel two pointers
-and a counter.
+and a counter, with its "not full" (``room``) and "not empty" as flags
+updated beside it, so the read choice and ``room`` start at flip-flops.
 """
 
 from amaranth.hdl import Cat, Module, Mux, Signal, unsigned
@@ -135,14 +136,18 @@ class SharedFIFOs(wiring.Component):
         wptr = [Signal(range(F), name=f"wptr{c}") for c in range(C)]
         rptr = [Signal(range(F), name=f"rptr{c}") for c in range(C)]
         stored = [Signal(range(F + 1), name=f"stored{c}") for c in range(C)]
+        # stored != F and stored != 0 as flags, updated with `stored` (from
+        # its old value, not through its adder).
+        room = [Signal(init=1, name=f"room{c}") for c in range(C)]
+        nonempty = [Signal(name=f"nonempty{c}") for c in range(C)]
         for c in range(C):
-            m.d.comb += self.room[c].eq(stored[c] != F)
+            m.d.comb += self.room[c].eq(room[c])
 
         # Write side.
         ch = self.w.payload.channel
         incoming = [Signal(name=f"incoming{c}") for c in range(C)]
         for c in range(C):
-            m.d.comb += incoming[c].eq(self.w.valid & (ch == c) & (stored[c] != F))
+            m.d.comb += incoming[c].eq(self.w.valid & (ch == c) & room[c])
         m.d.comb += [wr.data.eq(self.w.payload.data), wr.en.eq(Cat(*incoming).any())]
         with m.Switch(ch):
             for c in range(C):
@@ -170,38 +175,39 @@ class SharedFIFOs(wiring.Component):
 
         # Read side: one read per clock, for the lowest-numbered channel that
         # has a stored word and a free place in its stage (a read in flight
-        # counts as taken).
-        flight = Signal()                   # a read issued last clock ...
-        flight_ch = Signal(range(C))        # ... for this channel
+        # counts as taken).  The choice is one-hot (`sel`), straight into an
+        # AND-OR of the read addresses.
+        flight = Signal(C)                  # bit c: a read for channel c issued last clock
         want = []
         for c in range(C):
-            in_flight = flight & (flight_ch == c)
-            occupied = sum(full[c][j] for j in range(S)) + in_flight
+            occupied = sum(full[c][j] for j in range(S)) + flight[c]
             w_ = Signal(name=f"want{c}")
-            m.d.comb += w_.eq((stored[c] != 0) & (occupied < S))
+            m.d.comb += w_.eq(nonempty[c] & (occupied < S))
             want.append(w_)
-        grant = Signal(range(C))
-        any_ = Signal()
-        m.d.comb += any_.eq(Cat(*want).any())
-        for c in reversed(range(C)):
-            with m.If(want[c]):
-                m.d.comb += grant.eq(c)
-        with m.Switch(grant):
-            for c in range(C):
-                with m.Case(c):
-                    m.d.comb += rd.addr.eq(address(c, rptr[c]))
-        m.d.comb += rd.en.eq(any_)
-        m.d.sync += [flight.eq(any_), flight_ch.eq(grant)]
+        sel = []
+        for c in range(C):
+            s_ = Signal(name=f"sel{c}")
+            m.d.comb += s_.eq(want[c] & ~Cat(*want[:c]).any() if c else want[0])
+            sel.append(s_)
+        addr = 0
+        for c in range(C):
+            addr = addr | Mux(sel[c], address(c, rptr[c]), 0)
+        m.d.comb += [rd.addr.eq(addr), rd.en.eq(Cat(*want).any())]
+        m.d.sync += flight.eq(Cat(*sel))
 
         for c in range(C):
-            reading = any_ & (grant == c)
+            reading = sel[c]
             with m.If(incoming[c]):
                 m.d.sync += wptr[c].eq(advance(wptr[c]))
             with m.If(reading):
                 m.d.sync += rptr[c].eq(advance(rptr[c]))
             m.d.sync += stored[c].eq(stored[c] + incoming[c] - reading)
+            with m.If(incoming[c] & ~reading):
+                m.d.sync += [room[c].eq(stored[c] != F - 1), nonempty[c].eq(1)]
+            with m.Elif(reading & ~incoming[c]):
+                m.d.sync += [room[c].eq(1), nonempty[c].eq(stored[c] != 1)]
 
-            landing = flight & (flight_ch == c)
+            landing = flight[c]
             if S == 1:
                 with m.If(landing):
                     m.d.sync += [buf[c][0].eq(rd.data), full[c].eq(1)]
