@@ -14,7 +14,7 @@ at column x of a :class:`~ridgeflow.hdl.stream.line_buffer.LineBuffer`
 into a register), which pixel (y+1, x) reads ``width`` pixels later, so the
 loop works under any input gaps and back-pressure as long as ``width >=
 min_width`` (= loop latency plus the buffer's write-to-read latency,
-:data:`ROW_BUFFER_LATENCY`; 25 for the ``paper`` configuration).  Rows
+:data:`ROW_BUFFER_LATENCY`; 27 for every configuration).  Rows
 narrower than that, longer than ``max_width`` or of another length than the
 row above raise :attr:`error` (sticky until a reset).
 

@@ -218,13 +218,14 @@ def test_improved_ridge_hardware_matches_golden():
     """ridgeflow.hdl.flow.ridge.RidgeFlow elaborated from ``improved`` (no ridge, k_max 0, 18-bit
     tensors) against ridgeflow.golden.flow.ridge.ridge_flow_fixed, bit for bit, with stalls."""
     from ridgeflow.golden.flow.ridge import ridge_flow_fixed
-    from ridgeflow.hdl.flow.ridge import RidgeFlow
+    from ridgeflow.hdl.flow.ridge import RidgeFlow, min_width
     from ridgeflow.sim.harness.pysim_stream import frames_to_payloads, payloads_to_frames, run_stream
 
+    narrowest = min_width(IMPROVED)
     rng = np.random.default_rng(11)
     hi = (1 << (IMPROVED.tensor_bits_y - 1)) - 1
     frames = []
-    for h, w in ((4, 26), (3, 24)):
+    for h, w in ((4, narrowest + 1), (3, narrowest)):   # two sizes, the narrowest one
         t = 0
         for _ in range(3):                                  # rank 3: a real tensor
             g = rng.integers(-200, 200, (h, w, 3))
@@ -234,7 +235,7 @@ def test_improved_ridge_hardware_matches_golden():
         small = rng.random((h, w)) < 0.3
         t[small] //= 3000                                   # weak texture
         frames.append(np.clip(t, -hi - 1, hi))
-    dut = RidgeFlow(IMPROVED, max_width=26, max_height=4)
+    dut = RidgeFlow(IMPROVED, max_width=narrowest + 1, max_height=4)
     payloads, side = frames_to_payloads([f.tolist() for f in frames],
                                         width=dut.width, height=dut.height)
     got = payloads_to_frames(run_stream(dut, payloads, len(payloads), 0.3, 0.3, 2,

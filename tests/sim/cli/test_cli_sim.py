@@ -45,8 +45,8 @@ def test_der_yosemite_crop_with_stalls(capsys, tmp_path):
 
 @pytest.mark.slow
 def test_flow_core_yosemite_crop(capsys):
-    # the narrowest frame the row feedback takes (24) and a few rows: Amaranth's
-    # simulator runs the whole flow core at a few hundred cycles per second
+    # a frame a little wider than the narrowest one the row feedback takes (27), a few
+    # rows: Amaranth's simulator runs the whole flow core at a few hundred cycles per second
     rc, r = sim_json(capsys, "yosemite", "--stage", "flow", "--crop", "32x20",
                      "--frames", "4:11")
     assert rc == 0 and r["mismatches"] == 0 and r["frames"] == 1
