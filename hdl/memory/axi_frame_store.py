@@ -169,8 +169,8 @@ registers), and the write buffers, ``write_bursts * burst_beats`` beats
 (plus ``data_width / 8`` strobe bits per beat) per store, in one more such
 memory (4 RAMB16 at 128 bits, 8 at 256; two staged beats per store);
 registers: per store an input skid buffer (two pixels), the output
-register, a write skid buffer of two beats (data, strobes and a last-beat
-flag) and the current beat of each read channel (``data_width`` bits);
+register, a write skid buffer of two beats (data, the beat's last lane, from
+which its strobes are made behind it, and a last-beat flag) and the current beat of each read channel (``data_width`` bits);
 logic: the burst
 counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
 lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *
@@ -401,9 +401,11 @@ class AxiFrameStore(wiring.Component):
             end_start.eq(self.npix == 1),
         ]
 
-        # A beat, its strobes and whether it is the frame's last one.
-        beat_bits = self.data_width + self.data_width // 8
-        m.submodules.wskid = wskid = SkidBuffer(unsigned(beat_bits + 1))
+        # A beat, its last lane (the strobes are made from it behind the skid
+        # buffer: log2 P bits per entry instead of data_width / 8) and whether it
+        # is the frame's last one.
+        lane_w = max(1, (P - 1).bit_length())
+        m.submodules.wskid = wskid = SkidBuffer(unsigned(self.data_width + lane_w + 1))
 
         ce = Signal()
         go = Signal()
@@ -435,16 +437,18 @@ class AxiFrameStore(wiring.Component):
         pixel_lane = Cat(cur, Const(0, lane_bits - bits)) if lane_bits > bits else cur
         beat = [Mux(lane == j, pixel_lane, acc.word_select(j, lane_bits)) for j in range(P)]
         ones = Const((1 << self.lane_bytes) - 1, self.lane_bytes)
-        strb = [ones] + [Mux(j <= lane, ones, 0) for j in range(1, P)]
+        w_data = wskid.o.payload[:self.data_width]
+        w_lane = wskid.o.payload[self.data_width:self.data_width + lane_w]
+        strb = [ones] + [Mux(j <= w_lane, ones, 0) for j in range(1, P)]
         m.d.comb += [
             wskid.i.valid.eq(base & pop),
-            wskid.i.payload.eq(Cat(*beat, *strb, frame_end)),
+            wskid.i.payload.eq(Cat(*beat, Const(0, lane_w) if P == 1 else lane, frame_end)),
             # The write buffer (through the write front) takes the skid's beats.
             self.wq.valid.eq(wskid.o.valid),
-            self.wq.payload.eq(wskid.o.payload[:beat_bits]),
+            self.wq.payload.eq(Cat(w_data, *strb)),
             wskid.o.ready.eq(self.wq.ready),
             wr.pushed.eq(self.wq.valid & self.wq.ready),
-            wr.pushed_last.eq(wskid.o.payload[beat_bits]),
+            wr.pushed_last.eq(wskid.o.payload[-1]),
         ]
         with m.If(go):
             m.d.sync += [acc.word_select(lane, lane_bits).eq(pixel_lane),
