@@ -324,14 +324,7 @@ class VerticalWindow(wiring.Component):
     max_height : int
         Largest frame height, ``1 <= max_height <= 4096``.
     lockstep : bool
-        Clock enable ``o.ready`` alone, not ``~o.valid | o.ready`` (default
-        ``False``): for an owner that drives ``o.ready`` with its own clock
-        enable and takes the window as its first pipeline stage (:class:`~ridgeflow.hdl.stream.fir.FIR1D`).
-        The window then does not refill an empty output register while the owner
-        stalls (the same output sequence, and one pixel per clock); the owner's
-        stages, the window's and its skid buffer's enables are one logic level
-        from the owner's enable instead of three (a path of the flow core's
-        tensor pass on ECP5).
+        As :class:`HorizontalWindow`'s (default ``False``).
 
     Members
     -------
