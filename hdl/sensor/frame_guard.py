@@ -87,17 +87,23 @@ class FrameGuard(wiring.Component):
         ce = Signal()
         m.d.comb += ce.eq(~self.o.valid | self.o.ready)
 
-        x = Signal(range(self.max_width + 1))
-        y = Signal(range(self.max_height + 1))
-        fw = Signal.like(self.width)
-        fh = Signal.like(self.height)
+        # Where the next output pixel is in its frame, as registered flags (no compare
+        # of a counter against the frame size between the registers and the outputs):
+        # ``at_start``: it is a frame's first pixel (its size is sampled with it);
+        # otherwise ``last_col_r`` / ``last_row_r`` tell whether it ends its row / is in
+        # the frame's last row, and ``cols_left`` / ``rows_left`` count the pixels after
+        # it in its row and the rows after its row.
+        at_start = Signal(init=1)
+        last_col_r = Signal()
+        last_row_r = Signal()
+        cols_left = Signal(range(self.max_width + 1))
+        rows_left = Signal(range(self.max_height + 1))
+        fw_m1 = Signal(range(self.max_width + 1))     # the frame's width - 1
+        fw_is_1 = Signal()
         pending_bad = Signal()
-        at_start = (x == 0) & (y == 0)       # expecting a frame's first pixel
-        # The frame's size: sampled with its first pixel, used from then on.
-        cw = Mux(at_start, self.width, fw)
-        ch = Mux(at_start, self.height, fh)
-        last_col = x == cw - 1
-        last_pix = last_col & (y == ch - 1)
+        last_col = Mux(at_start, self.width == 1, last_col_r)
+        last_row = Mux(at_start, self.height == 1, last_row_r)
+        last_pix = last_col & last_row
         number = Mux(at_start, (self.frame_number + 1) % FRAME_NUMBERS, self.frame_number)
 
         emit = Signal()          # a pixel goes into the output register this cycle
@@ -113,12 +119,27 @@ class FrameGuard(wiring.Component):
                 self.o.payload.data.eq(emit_data),
                 self.o.payload.sof.eq(at_start),
                 self.o.payload.eol.eq(last_col),
-                x.eq(Mux(last_col, 0, x + 1)),
-                y.eq(Mux(last_pix, 0, Mux(last_col, y + 1, y))),
+                at_start.eq(last_pix),
             ]
+            with m.If(last_col):
+                # The next row's first pixel (unless the frame ends here).
+                m.d.sync += [
+                    cols_left.eq(Mux(at_start, self.width - 1, fw_m1)),
+                    last_col_r.eq(Mux(at_start, self.width == 1, fw_is_1)),
+                    rows_left.eq(Mux(at_start, self.height - 2, rows_left - 1)),
+                    last_row_r.eq(Mux(at_start, self.height == 2, rows_left == 1)),
+                ]
+            with m.Else():
+                m.d.sync += [
+                    cols_left.eq(Mux(at_start, self.width - 2, cols_left - 1)),
+                    last_col_r.eq(Mux(at_start, self.width == 2, cols_left == 1)),
+                ]
+                with m.If(at_start):
+                    m.d.sync += [rows_left.eq(self.height - 1),
+                                 last_row_r.eq(self.height == 1)]
             with m.If(at_start):
                 # A new frame: its size, its number, its bad flag (a gap before it).
-                m.d.sync += [fw.eq(self.width), fh.eq(self.height),
+                m.d.sync += [fw_m1.eq(self.width - 1), fw_is_1.eq(self.width == 1),
                              self.frame_number.eq(number), pending_bad.eq(0),
                              self.bad_frames.bit_select(number, 1).eq(pending_bad | mark_bad)]
         with m.If(mark_bad & ~(emit & at_start)):

@@ -25,7 +25,7 @@ def frame(w, h, base):
 W, H = 6, 4
 
 
-def damaged_streams():
+def damaged_streams(W=W, H=H):
     good = [frame(W, H, 10 * k) for k in range(3)]
     s = stream(good)
     cases = {"clean": s}
@@ -50,7 +50,7 @@ def damaged_streams():
     return cases
 
 
-def rtl_guard(pixels, stall, seed):
+def rtl_guard(pixels, stall, seed, W=W, H=H):
     dut = FrameGuard(unsigned(8), 16, 16)
     pat = StallPattern(stall, stall, seed)
     out, bad = [], []
@@ -100,3 +100,21 @@ def test_guard_matches_reference(case, stall):
     assert rtl_guard(pixels, stall, seed=3) == ref
     assert any(ref[1]) == (case != "clean")
     assert len(ref[0]) >= 3
+
+
+# Frames of one and two rows or columns: the guard's end-of-row and end-of-frame flags
+# are registered one pixel ahead, and the first pixel of a frame decides them from the
+# size it samples.
+@pytest.mark.parametrize("size", [(1, 1), (1, 2), (1, 3), (2, 1), (3, 1), (2, 2), (2, 5), (5, 2)])
+@pytest.mark.parametrize("stall", [0.0, 0.3])
+def test_guard_on_small_frames(size, stall):
+    w, h = size
+    good = [frame(w, h, 10 * k) for k in range(3)]
+    cases = {"clean": stream(good),
+             "missing_sof": stream(good[:1]) + [(d, 0, e) for d, _, e in stream(good[1:2])]
+             + stream(good[1:]),
+             "early_end": stream(good[:1]) + stream(good[1:2])[:w * h - 1] + stream(good[1:])}
+    for name, pixels in cases.items():
+        ref = guard_frames(pixels, w, h)
+        assert rtl_guard(pixels, stall, seed=5, W=w, H=h) == ref, name
+        assert any(ref[1]) == (name != "clean") or w * h == 1, name
