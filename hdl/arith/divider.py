@@ -142,11 +142,15 @@ class FlowDivider(wiring.Component):
             part, work, side = n_part, n_work, n_side
         q = work
         neg, ok, ovf = side[neg_at], side[neg_at + 1], side[neg_at + 2]
-        # Final stage: saturate, round half up, sign, clamp.
+        # Final stage: saturate, round half up, sign, clamp, with one carry chain deep:
+        # the rounded magnitude r = (qs + 1) >> 1 and its negation -r = (-qs) >> 1
+        # (floor division: -((q + 1) >> 1) == (-q) >> 1 for every q >= 0) are formed side
+        # by side, and the clamp tests r > m as qs > 2 m (a compare with a constant).
         qs = Mux(ovf, Const((1 << Q) - 1, Q), q)
         r = (qs + 1) >> 1
-        pos = Mux(r > self.hi_mag, self.hi_mag, r)
-        negv = Mux(r > self.lo_mag, self.lo_mag, r)
+        neg_r = (-qs) >> 1
+        pos = Mux(qs > 2 * self.hi_mag, self.hi_mag, r)
+        negv = Mux(qs > 2 * self.lo_mag, -self.lo_mag, neg_r)
         with m.If(self.ce):
-            m.d.sync += self.q.eq(Mux(~ok, 0, Mux(neg, -negv, pos)))
+            m.d.sync += self.q.eq(Mux(~ok, 0, Mux(neg, negv, pos)))
         return m
