@@ -92,7 +92,7 @@ def _run_board(args, cfg):
     spec = BOARDS[args.board]
     if spec.flow == "open" and not args.plan_only:
         print(f"build: {spec.title}: Yosys, nextpnr-ecp5 and ecppack in {out} "
-              f"(a few minutes) ...", file=sys.stderr, flush=True)
+              f"(tens of minutes) ...", file=sys.stderr, flush=True)
     try:
         result = build_board(args.board, out, cfg, width, height,
                              obstacles=not args.no_obstacles, run=not args.plan_only,
@@ -112,4 +112,8 @@ def _run_board(args, cfg):
         print(f)
     if result["bitstream"]:
         print(f"bitstream: {result['bitstream']}")
+    if result.get("routed"):
+        r = result["routed"]
+        print(f"routed: {r['fmax_mhz']:.2f} MHz on {r['clock']} "
+              f"({'meets' if r['meets_target'] else 'misses'} the board's {r['target_mhz']:g} MHz)")
     return 0

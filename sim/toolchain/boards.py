@@ -29,8 +29,10 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 import shutil
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +45,7 @@ from amaranth.lib.wiring import Out
 from ridgeflow.hdl.stream.pixel import pixel_signature
 
 __all__ = ["Board", "BOARDS", "TestPattern", "BoardTop", "board_platform", "build_board",
-           "open_tools_env"]
+           "open_tools_env", "routed_fmax"]
 
 
 @dataclass(frozen=True)
@@ -225,12 +227,30 @@ def open_tools_env(which="auto") -> dict:
     return env
 
 
+_MAX_FREQUENCY = re.compile(r"Max frequency for clock '([^']+)': ([0-9.]+) MHz "
+                            r"\((PASS|FAIL) at ([0-9.]+) MHz\)")
+
+
+def routed_fmax(log_text) -> dict | None:
+    """The routed clock of a nextpnr log (the last "Max frequency" line: the one after
+    routing; nextpnr prints one after placement too): ``{"clock", "fmax_mhz",
+    "target_mhz", "meets_target"}``, or None when the log has none."""
+    found = _MAX_FREQUENCY.findall(log_text)
+    if not found:
+        return None
+    clock, fmax, verdict, target = found[-1]
+    return {"clock": clock, "fmax_mhz": float(fmax), "target_mhz": float(target),
+            "meets_target": verdict == "PASS"}
+
+
 def build_board(board, out_dir, config="paper", width=64, height=48, obstacles=True,
                 run=True, tools="auto", name="ridgeflow_board", seed=1) -> dict:
     """Build files for ``board`` under ``out_dir``; ``{"board", "flow", "files",
-    "bitstream"}`` (``bitstream`` None for a plan).  ECP5 boards with ``run``
+    "bitstream", ...}`` (``bitstream`` None for a plan).  ECP5 boards with ``run``
     go through Yosys, nextpnr-ecp5 and ecppack (``nextpnr``'s log in
-    ``<name>.tim``); Xilinx boards only get their Vivado plan."""
+    ``<name>.tim``) and the result adds ``routed`` (:func:`routed_fmax` of that log),
+    ``bitstream_bytes`` and ``seconds`` (the build's wall time); Xilinx boards only
+    get their Vivado plan."""
     spec = BOARDS.get(board)
     if spec is None:
         raise ValueError(f"unknown board {board!r} (known: {', '.join(BOARDS)})")
@@ -246,19 +266,27 @@ def build_board(board, out_dir, config="paper", width=64, height=48, obstacles=T
     else:
         overrides = {}
     plan = platform.build(top, name=name, do_build=False, **overrides)
-    bitstream = None
+    bitstream = routed = None
+    start = time.monotonic()
     if spec.flow == "open" and run:
         env = open_tools_env(tools)
+        for stale in (f"{name}.bit", f"{name}.tim"):
+            (out_dir / stale).unlink(missing_ok=True)
         plan.execute_local(str(out_dir), env=env)
         bitstream = out_dir / f"{name}.bit"
         if not bitstream.exists():
             raise RuntimeError(f"the build left no bitstream {bitstream}")
+        tim = out_dir / f"{name}.tim"
+        routed = routed_fmax(tim.read_text(errors="replace")) if tim.exists() else None
     else:
         plan.extract(str(out_dir))
+    seconds = round(time.monotonic() - start, 1)
     files = sorted(p for p in out_dir.iterdir() if p.is_file())
     return {"board": board, "title": spec.title, "flow": spec.flow, "device": platform.device,
             "package": platform.package, "speed": platform.speed,
             "clock_hz": platform.default_clk_frequency, "width": width, "height": height,
             "config": getattr(top.sensor.config, "name", str(config)),
             "obstacles": obstacles, "files": [str(p) for p in files],
-            "bitstream": str(bitstream) if bitstream else None}
+            "bitstream": str(bitstream) if bitstream else None,
+            "bitstream_bytes": bitstream.stat().st_size if bitstream else None,
+            "routed": routed, "seconds": seconds}

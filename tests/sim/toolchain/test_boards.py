@@ -6,6 +6,7 @@ import json
 import pytest
 
 from ridgeflow.sim.cli.main import main
+from ridgeflow.sim.toolchain.boards import routed_fmax
 
 pytest.importorskip("amaranth_boards")
 
@@ -16,6 +17,7 @@ def test_vivado_plan_arty(tmp_path, capsys):
                  "--no-obstacles", "--out", str(out), "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["flow"] == "vivado" and rep["bitstream"] is None
+    assert rep["routed"] is None and rep["bitstream_bytes"] is None
     assert rep["device"] == "xc7a100ti" and rep["clock_hz"] == 100e6
     xdc = (out / "ridgeflow_board.xdc").read_text()
     assert "create_clock -name clk100_0__io -period 10.0" in xdc
@@ -53,3 +55,12 @@ def test_board_or_device(capsys):
         main(["build", "--board", "ulx3s-85f", "--device", "xc4vfx60"])
     assert exc.value.code == 2
     assert "not allowed with argument" in capsys.readouterr().err
+
+
+def test_routed_fmax_is_the_last_report_of_the_log():
+    log = ("Info: Max frequency for clock '$glbnet$clk': 44.99 MHz (PASS at 25.00 MHz)\n"
+           "Info: Routing..\n"
+           "Info: Max frequency for clock '$glbnet$clk': 21.50 MHz (FAIL at 25.00 MHz)\n")
+    assert routed_fmax(log) == {"clock": "$glbnet$clk", "fmax_mhz": 21.5, "target_mhz": 25.0,
+                                "meets_target": False}
+    assert routed_fmax("Info: Program finished normally.\n") is None
