@@ -515,7 +515,7 @@ def _render_boards(results_dir):
             continue
         x = r["result"]
         routed = x.get("routed") or {}
-        rows.append([x["title"], f"{x['device']}-{x['speed']} {x['package']}",
+        rows.append([f"`{x['board']}`", f"{x['device']}-{x['speed']} {x['package']}",
                      f"`{x['config']}`" + ("" if x["obstacles"] else ", no obstacles"),
                      f"{x['width']}x{x['height']}, frame stores on chip",
                      (f"{routed['fmax_mhz']:.1f} MHz ({'meets' if routed['meets_target'] else 'misses'}"
