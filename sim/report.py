@@ -492,6 +492,7 @@ def _render_timing(results_dir):
                      f"{t['ff']:,} ({t['ff_percent']:.1f} %)",
                      f"{t['dsp']} ({t['dsp_percent']:.1f} %)",
                      f"{t['bram']} ({t['bram_percent']:.1f} %)",
+                     f"{t['frame_rates']['640x480']['blanked']:.0f}",
                      f"{t['frame_rates']['1920x1080']['blanked']:.1f}",
                      (f"{cp['delay_ns']:.2f} ns, `{t['critical_start']}` -> "
                       f"`{t['critical_end']}`" if cp.get("start") else "")])
@@ -499,7 +500,16 @@ def _render_timing(results_dir):
     if not rows:
         return _missing(names)
     text = _table(["design", "config", "frame", "fmax (MHz)", "LUT4", "FF", "MULT18X18D",
-                   "DP16KD", "fps 1080p (CEA blanking)", "critical path"], rows)
+                   "DP16KD", "fps 640x480", "fps 1080p", "critical path"], rows)
+    from ridgeflow.sim.toolchain.pnr import frame_rates
+    wei, vendor = frame_rates(100.0), frame_rates(300.0)
+    text += ("\n\nFrames per second at one pixel per clock and the clock measured for "
+             "1920x1080 frames, with CEA-861 blanking (800 x 525 and 2200 x 1125 clocks a "
+             f"frame). On record: Wei's sensor at 100 MHz on the Virtex-4 FX60 "
+             f"({wei['640x480']['blanked']:.0f} fps at 640x480, "
+             f"{wei['1920x1080']['blanked']:.1f} at 1080p); the vendor's optical-flow core "
+             f"at 300 MHz on UltraScale+ ({vendor['640x480']['blanked']:.0f} and "
+             f"{vendor['1920x1080']['blanked']:.1f} fps).")
     if missing:
         text += "\n\n" + _missing(missing)
     return text + _footer([r for r in recs.values() if r is not None])
