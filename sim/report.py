@@ -238,6 +238,11 @@ def _records(names, results_dir):
     return {n: load_record(n, results_dir) for n in names}
 
 
+def _results(recs):
+    """``(name, result)`` of every record of ``recs`` that exists, in order."""
+    return [(n, r["result"]) for n, r in recs.items() if r is not None]
+
+
 # -- the measurements and tables ----------------------------------------------------------
 
 _FLOW_TOOLS = ("ridgeflow", "python", "numpy")
@@ -359,11 +364,7 @@ def _render_sim_stages(results_dir):
              "sim_flow_verilator_vblank3"]
     recs = _records(names, results_dir)
     rows = []
-    for n in names:
-        r = recs[n]
-        if r is None:
-            continue
-        x = r["result"]
+    for n, x in _results(recs):
         rows.append([f"`{x['stage']}`", x["config"], x["backend"],
                      f"{x['width']}x{x['height']}", x["frames"], x["stall"], x["vblank"],
                      _num(x["mismatches"]), f"{x['pixels_per_clock']:.4f}",
@@ -382,11 +383,7 @@ def _render_sim_sensor(results_dir):
     names = list(_SENSOR_RUNS)
     recs = _records(names, results_dir)
     rows = []
-    for n in names:
-        r = recs[n]
-        if r is None:
-            continue
-        x = r["result"]
+    for n, x in _results(recs):
         rows.append([x["config"], x["data_width"], x["mem_latency"], x["stall"],
                      f"{x['pixels_per_clock']:.5f}",
                      f"{_num(x['flow_mismatches'])} / {_num(x['mask_mismatches'])}",
@@ -409,11 +406,7 @@ def _render_synth(results_dir):
     names = list(_SYNTH_RUNS)
     recs = _records(names, results_dir)
     rows = []
-    for n in names:
-        r = recs[n]
-        if r is None:
-            continue
-        x = r["result"]
+    for n, x in _results(recs):
         u = x["utilisation"]
         rows.append([f"whole sensor, `{x['config']}`", f"{x['width']}x{x['height']}",
                      x["device"], _res(u["luts"]),
@@ -476,11 +469,7 @@ def _render_timing(results_dir):
     names = list(_PNR_RUNS)
     recs = _records(names, results_dir)
     rows = []
-    for n in names:
-        r = recs[n]
-        if r is None:
-            continue
-        x = r["result"]
+    for n, x in _results(recs):
         t = timing_row(x)
         cp = x.get("critical_path") or {}
         stage = {"der+ofc": "flow core (der + ofc)",
@@ -519,11 +508,7 @@ def _render_boards(results_dir):
     names = list(_BOARD_RUNS)
     recs = _records(names, results_dir)
     rows = []
-    for n in names:
-        r = recs[n]
-        if r is None:
-            continue
-        x = r["result"]
+    for n, x in _results(recs):
         routed = x.get("routed") or {}
         rows.append([f"`{x['board']}`", f"{x['device']}-{x['speed']} {x['package']}",
                      f"`{x['config']}`" + ("" if x["obstacles"] else ", no obstacles"),
