@@ -170,7 +170,8 @@ registers), and the write buffers, ``write_bursts * burst_beats`` beats
 memory (4 RAMB16 at 128 bits, 8 at 256; two staged beats per store);
 registers: per store an input skid buffer (two pixels), the output
 register, a write skid buffer of two beats (data, the beat's last lane, from
-which its strobes are made behind it, and a last-beat flag) and the current beat of each read channel (``data_width`` bits);
+which its strobes are made behind it, and a last-beat flag) and the current
+beat of each read channel (``data_width`` bits);
 logic: the burst
 counters, the lane multiplexers of the stores (``data_width / 8`` 8-bit
 lanes, ``data_width / 32`` 32-bit lanes), one 12x12 multiplier (``width *

@@ -592,6 +592,24 @@ def measure(data_width, latency, h=16, w=64, n=4):
     return ppc, turn
 
 
+def test_last_beat_writes_only_the_frames_bytes():
+    """A frame that ends inside a beat: its last beat's strobes cover only its pixels,
+    so the bytes after them in the slot keep what the memory held (the fill)."""
+    raw, der = random_frames(2, 3, 3, 5)                    # 3 frames of 5x3: a partial beat
+    r = rtl_stores(raw, der, data_width=128, latency=2, fill=0xA5)
+    from ridgeflow.hdl.memory.axi_frame_store import slot_bytes
+    slot_raw, slot_der = slot_bytes(5, 3, 1), slot_bytes(5, 3, 4)
+    base_der = 5 * slot_raw                                # after the 4 + 1 raw slots
+    mem = r["mem"]
+    for n in range(2):                                     # frame n is in slot n
+        raw_slot = mem.read(n * slot_raw, 16)
+        assert list(raw_slot[:15]) == [int(v) for v in np.ravel(raw[n])]
+        assert raw_slot[15] == 0xA5
+        der_slot = mem.read(base_der + n * slot_der, 64)
+        assert der_slot[60:] == bytes([0xA5]) * 4          # pixel 15 of the last beat
+        assert der_slot[:60] != bytes([0xA5]) * 60
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args and args[0] == "--verilator":       # 640x480, 10 lines of blanking
@@ -609,21 +627,3 @@ if __name__ == "__main__":
             ppc, turn = measure(dw, lat)
             print(f"data_width {dw:3d} latency {lat:3d}: {ppc:.3f} pixels/clock, "
                   f"turnaround raw {turn[0]} der {turn[1]} clocks", flush=True)
-
-
-def test_last_beat_writes_only_the_frames_bytes():
-    """A frame that ends inside a beat: its last beat's strobes cover only its pixels,
-    so the bytes after them in the slot keep what the memory held (the fill)."""
-    raw, der = random_frames(2, 3, 3, 5)                    # 3 frames of 5x3: a partial beat
-    r = rtl_stores(raw, der, data_width=128, latency=2, fill=0xA5)
-    from ridgeflow.hdl.memory.axi_frame_store import slot_bytes
-    slot_raw, slot_der = slot_bytes(5, 3, 1), slot_bytes(5, 3, 4)
-    base_der = 5 * slot_raw                                # after the 4 + 1 raw slots
-    mem = r["mem"]
-    for n in range(2):                                     # frame n is in slot n
-        raw_slot = mem.read(n * slot_raw, 16)
-        assert list(raw_slot[:15]) == [int(v) for v in np.ravel(raw[n])]
-        assert raw_slot[15] == 0xA5
-        der_slot = mem.read(base_der + n * slot_der, 64)
-        assert der_slot[60:] == bytes([0xA5]) * 4          # pixel 15 of the last beat
-        assert der_slot[:60] != bytes([0xA5]) * 60

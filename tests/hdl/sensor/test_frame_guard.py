@@ -25,7 +25,7 @@ def frame(w, h, base):
 W, H = 6, 4
 
 
-def damaged_streams(W=W, H=H):
+def damaged_streams():
     good = [frame(W, H, 10 * k) for k in range(3)]
     s = stream(good)
     cases = {"clean": s}
