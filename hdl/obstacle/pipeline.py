@@ -59,6 +59,14 @@ from ridgeflow.hdl.memory.frame_store import stored_layout
 from ridgeflow.hdl.obstacle.spatial_majority import SpatialMajority, majority_layout
 from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote, mask_layout
 
+#: Entries of each FIFO between the gate, the solver and the threshold (sums, 200 bits;
+#: params, 110; results, 87 at 320x240).  They carry one item per row, and the producer
+#: of the next item is at least a row time behind, so one register each is enough:
+#: Verilator throughput on near_obstacle is the same with 1 and 4 entries (64x48: 0.448
+#: pixels/clock, rows shorter than the solver's step; 208x156: 1.0; 208x156 with 30 %
+#: input stalls: 0.699), and 4 entries cost about 1,600 flip-flops on Virtex-4.
+ROW_FIFO_DEPTH = 1
+
 __all__ = ["ObstaclePipeline", "obstacle_widths", "obstacle_constants"]
 
 
@@ -228,11 +236,11 @@ class ObstaclePipeline(wiring.Component):
             pix_fifo.r_en.eq(thr.pix.ready),
         ]
         fifos = {}
-        for name, src, dst, depth in (("sums", gate.sums, solver.sums, 4),
-                                      ("params", solver.params, gate.params, 4),
-                                      ("results", solver.results, thr.results, 4)):
+        for name, src, dst in (("sums", gate.sums, solver.sums),
+                               ("params", solver.params, gate.params),
+                               ("results", solver.results, thr.results)):
             layout = src.payload.shape()
-            fifos[name] = f = SyncFIFOBuffered(width=layout.size, depth=depth)
+            fifos[name] = f = SyncFIFOBuffered(width=layout.size, depth=ROW_FIFO_DEPTH)
             m.submodules[f"{name}_fifo"] = f
             m.d.comb += [
                 f.w_data.eq(src.payload.as_value()), f.w_en.eq(src.valid),
