@@ -33,11 +33,13 @@ core of this machine), later runs only detect (about a minute per configuration)
 ``candidate_ceiling``: for each ratio, the scores of the *candidates* (before
 the spatial and temporal smoothing) that a threshold ``r / D > ratio`` would
 give (:meth:`~ridgeflow.golden.obstacle.model.ObstacleFrame.candidates_at`;
-0.5 is the design's threshold).  No smoothing adds an obstacle pixel the
-candidates lack, so the candidates' object recall at a ratio bounds what any
-smoothing after that threshold can reach, and their floor false positives say
-what it would have to remove: a diagnostic of what the flow core's output
-gives the detector, not a detector.
+0.5 is the design's threshold).  A smoothing that only removes candidates (an
+erosion) finds no obstacle pixel they lack, so their object recall at a ratio
+bounds what it can reach, and their floor false positives say what it would
+have to remove; the design's majority (at least half of a 17x33 window) also
+fills gaps between candidates, so for it the bound is a guide, not a limit.
+A diagnostic of what the flow core's output gives the detector, not a
+detector.
 """
 
 from __future__ import annotations

@@ -63,20 +63,22 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    re-acquires (the same formula over all valid pixels, confidence 0: used
    for nothing but the offset), otherwise ``off_j = P_j``.
 6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
-   rows: ``D_j = max(off_j, 0) + sigma + 3 N_j``, candidate when
+   rows: ``D_j = max(off_j, 0) / 2 + sigma + 3 N_j``, candidate when
    ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
    floor: ``D_j = sigma + 3 N_j``, candidate when ``r' / D_j > 0.5``.
    ``sigma = 2/256`` px/frame (the quantisation of ``v``).  So a candidate
-   always needs a residual of 1.5 measured noise levels, plus half the
-   floor's own parallax below the horizon.
+   always needs a residual of 1.5 measured noise levels, plus a quarter of
+   the floor's own parallax below the horizon (the flow core's window
+   spreads an obstacle's flow into the floor around it, so its residual is
+   about half the exact one: see the design choices).
 7. **Rows that cannot detect**: a floor row has no candidates when its
    expected parallax is below the measured noise, ``off_j <= N_j``, or when
    the flow core does not follow the floor there: ``off_j < 0.8 K s_j^2``
    with ``K`` the last frame's ground-plane estimate (step 9; the flow core
    underestimates large flows, by half at the bottom of scenes with 4
    px/frame there, where its errors reach 1 px/frame).
-8. **Smoothing**: 5x5 spatial majority (``>= 21`` of 25 candidates), then a
-   2-of-3 temporal vote over the last three majority frames (at the start
+8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 280``
+   of 561 candidates, zero outside the frame), then a 2-of-3 temporal vote over the last three majority frames (at the start
    ``min(2, frames seen)``); the result is ANDed with ``valid``.
 9. **Frame estimates**: ``rho`` from the trusted floor rows with
    ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
@@ -161,7 +163,29 @@ the final values; the integer model's final figures are at the end.
   P 0.76 there during design), and the temporal vote does not count that
   frame for them (OR on tall_obstacle 0.857 -> 0.929).
 
-Final figures (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
+* Issue 14, on the scene families' **tuning** seeds (``ridgeflow
+  obstacle-bench --seed-set tuning --config paper``; P / OR / floor FP /
+  floor FP of the scenes without obstacles).  Before: ``D`` with the whole
+  parallax and a 5x5 majority (>= 21): 0.897 / 0.312 / 0.062 % / 0.143 %.
+  The instances it missed are not small (median 2,468 detectable pixels)
+  and their pixels' ``r / D`` has a median of 0.24, half the threshold:
+  the flow core's window spreads their flow into the floor.  A larger
+  window of the same binary candidates (at half of it: 13x25 0.921 / 0.365 /
+  0.035 %, 17x33 0.934 / 0.358 / 0.018 %, 21x41 0.943 / 0.337 / 0.009 %) cuts the floor's
+  false positives by three, which pays for a lower threshold: half the
+  parallax in ``D`` with 17x33 >= 280 **0.927 / 0.407 / 0.060 % / 0.165 %**
+  (13x25 0.897 / 0.411 / 0.13 %; 21x41 >= 430 0.943 / 0.389 / 0.034 %; a
+  quarter of the parallax, 17x33: 0.888 / 0.442 / 0.19 %); ``>= 260``
+  0.908 / 0.411 / 0.097 %, ``>= 300`` 0.944 / 0.382 / 0.040 %;
+  ``noise_scale`` 2.5: 0.913 / 0.414 / 0.104 %; ``sky_noise_scale`` 2: 0.922
+  / 0.418 / 0.063 %; a 2-of-4 vote 0.925 / 0.432 / 0.071 % (a third
+  history frame); without the consistency rule 0.891 / 0.418 / 0.152 %.
+  The ``improved`` core: 0.888 / 0.404 / 0.070 % before, 0.913 / 0.463 /
+  0.100 % after.  A box mean of the quantised ``r / D`` (up to 1, in
+  quarter steps) instead of binary candidates gave no better trade-off
+  (17x33 at 0.25 with a leaky average over frames: 0.833 / 0.463 / 0.18 %).
+
+Final figures before issue 14 (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
 error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /
 0.0000, 0.00008 (OR 0.95 on tall_obstacle: its first frame); fixed-point flow
 (``--model fixed``): 0.906 / 0.986 / 0.0019, 0.00043; per scene P: straight
@@ -175,7 +199,8 @@ px/frame) are not detectable at all (far_obstacle has no detectable instance).
 Hardware state (integer model, 320x240)
 ---------------------------------------
 Line buffers: 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
-times for its fit); 4 rows of 2 bits (candidate, valid) for the 5x5 majority.
+times for its fit); 16 rows of 4 bits (candidate, valid, row_ok, floor) for the
+17x33 majority.
 Per-row accumulators, gated and all-valid (:meth:`IntegerObstacleModel.widths`):
 ``n`` u9, ``SX`` s18, ``SXX`` s26, ``SV`` s21, ``SXV`` s29; per-row
 sequential divisions (up to W cycles each): ``b_j`` (51-bit dividend, 35-bit
@@ -302,11 +327,13 @@ class ObstacleParams:
     slope_decay: float = 0.75       # running slope average, per row
     trust_max_offset_px: float = 1.0  # rows used for the yaw / speed estimates
     no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
-    spatial_size: int = 5           # spatial majority window (odd)
-    spatial_min: int = 21           # ... candidates needed in it
+    spatial_size: int = 17          # spatial majority window: rows (odd)
+    spatial_width: int = 33         # ... and columns (odd)
+    spatial_min: int = 280          # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
-    noise_scale: float = 3.0        # D = max(off, 0) + sigma + noise_scale * N_j
+    noise_scale: float = 3.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
+    parallax_scale: float = 0.5     # ... 1, 1/2 or 1/4 (a shift in hardware)
     sky_noise_scale: float = 3.0    # rows without floor: 2 r' > sigma + this * N_j
     gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
@@ -316,10 +343,14 @@ class ObstacleParams:
     sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
 
     def __post_init__(self):
-        if self.spatial_size < 1 or self.spatial_size % 2 != 1:
-            raise ValueError("spatial_size must be a positive odd integer")
-        if not 0 <= self.spatial_min <= self.spatial_size ** 2:
-            raise ValueError("spatial_min must be in 0..spatial_size**2")
+        for name in ("spatial_size", "spatial_width"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1 or v % 2 != 1:
+                raise ValueError(f"{name} must be a positive odd integer, not {v!r}")
+        if not 0 <= self.spatial_min <= self.spatial_size * self.spatial_width:
+            raise ValueError("spatial_min must be in 0..spatial_size*spatial_width")
+        if self.parallax_scale not in (1, 0.5, 0.25):
+            raise ValueError(f"parallax_scale must be 1, 1/2 or 1/4, not {self.parallax_scale!r}")
         if self.no_floor_rows not in ("motion", "never"):
             raise ValueError("no_floor_rows must be 'motion' or 'never'")
         if not 1 <= self.temporal_min <= self.temporal_frames:
@@ -337,7 +368,8 @@ class ObstacleParams:
         """The detector before issue 14: ``sigma = 15/256`` px/frame, no measured noise,
         rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
-                    parallax_min=0.0, consistency=0.0, sky_fit=False)
+                    parallax_min=0.0, consistency=0.0, sky_fit=False, parallax_scale=1.0,
+                    spatial_size=5, spatial_width=5, spatial_min=21)
         return cls(**{**base, **changes})
 
 
@@ -397,18 +429,20 @@ def round_div(n: int, d: int) -> int:
     return -q if n < 0 else q
 
 
-def majority(bits: np.ndarray, size: int, need: int) -> np.ndarray:
-    """Spatial majority: True where ``>= need`` of the ``size x size``
-    neighbourhood (zero outside the image) are True."""
+def majority(bits: np.ndarray, size: int, need: int, width: int | None = None) -> np.ndarray:
+    """Spatial majority: True where ``>= need`` of the ``size`` rows x ``width``
+    columns neighbourhood (``width`` defaults to ``size``; zero outside the
+    image) are True."""
     if need <= 0:
         return np.ones(bits.shape, bool)
-    r = size // 2
+    width = size if width is None else width
+    ry, rx = size // 2, width // 2
     h, w = bits.shape
-    pad = np.pad(bits.astype(np.int16), r)
-    cnt = np.zeros((h, w), np.int16)
-    for dy in range(size):
-        for dx in range(size):
-            cnt += pad[dy:dy + h, dx:dx + w]
+    # a box sum by running sums along each axis (exact integers)
+    pad = np.pad(bits.astype(np.int32), ((ry + 1, ry), (rx + 1, rx)))
+    c = pad.cumsum(0).cumsum(1)
+    cnt = (c[size:size + h, width:width + w] - c[:h, width:width + w]
+           - c[size:size + h, :w] + c[:h, :w])
     return cnt >= need
 
 
@@ -434,7 +468,7 @@ class _Smoother:
         self.ok: deque = deque(maxlen=params.temporal_frames)
 
     def __call__(self, cand: np.ndarray, valid: np.ndarray, row_ok: np.ndarray):
-        maj = majority(cand, self.p.spatial_size, self.p.spatial_min)
+        maj = majority(cand, self.p.spatial_size, self.p.spatial_min, self.p.spatial_width)
         self.history.append(maj)
         self.ok.append(np.asarray(row_ok, bool))
         need = np.minimum(self.p.temporal_min, np.sum(self.ok, axis=0))   # per row
@@ -579,7 +613,7 @@ class FloatObstacleModel:
             r = sg * (vj - off - beta * x)
             res[j] = r
             if fl:
-                D = max(off, 0.0) + sig + p.noise_scale * noise
+                D = p.parallax_scale * max(off, 0.0) + sig + p.noise_scale * noise
                 enabled = (p.parallax_min == 0 or off > p.parallax_min * noise) and \
                     (p.consistency == 0 or k_model is None
                      or off >= p.consistency * k_model * s[j] ** 2)
@@ -650,7 +684,8 @@ class IntegerObstacleModel:
       ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
       over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``.
-    * ``D = max(off, 0) + SIG + round_shift(NK N, 4)``; ``r = V - off -
+    * ``D = round_shift(max(off, 0), PS) + SIG + round_shift(NK N, 4)`` (``PS`` = 1:
+      ``parallax_scale`` 1/2); ``r = V - off -
       round_shift(beta X, 13)``; candidate: ``en and valid and 2 r > D`` with
       ``en = 16 off > PK N and (K_prev unknown or 16 off >= CONS
       round_shift(K_prev Sq_j^2, 20))``.
@@ -727,6 +762,7 @@ class IntegerObstacleModel:
         self.NOISE_K, self.SKY_K, self.PARALLAX_K = q4(p.noise_scale), q4(p.sky_noise_scale), \
             q4(p.parallax_min)
         self.CONS = int(math.floor(16 * p.consistency + 0.5))
+        self.PAR_SHIFT = {1: 0, 0.5: 1, 0.25: 2}[p.parallax_scale]
         self.NOISE_SEED = int(math.floor(p.noise_seed_px * (1 << (8 + self.N_F)) + 0.5))
         self.NOISE_SHIFT = {0.0: 0, 0.5: 1, 0.75: 2, 0.875: 3}[p.noise_decay]
         self.reset()
@@ -868,7 +904,8 @@ class IntegerObstacleModel:
                 kd += n * sp2 * sp2
             r = Vj - off - round_shift(beta * X, 13)
             if fl:
-                D = max(off, 0) + SIG + int(round_shift(self.NOISE_K * noise, 4))
+                D = int(round_shift(max(off, 0), self.PAR_SHIFT)) + SIG + \
+                    int(round_shift(self.NOISE_K * noise, 4))
                 enabled = (self.PARALLAX_K == 0 or 16 * off > self.PARALLAX_K * noise) and \
                     (self.CONS == 0 or K_model is None
                      or 16 * off >= self.CONS * self.model_offset(K_model, j))

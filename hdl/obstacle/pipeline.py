@@ -20,7 +20,7 @@ its docstring gives every formula, format and design choice)::
 * the row waits in a FIFO (``2 * width + 64`` pixels of 15 bits) until its
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
   de-rotates, de-translates, normalises and thresholds it;
-* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (5 x 5, >= 21) and
+* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 280) and
   :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (2 of 3, two bits per pixel on
   chip, or the last two majority frames from an external store) smooth the
   candidates.
@@ -87,7 +87,7 @@ def obstacle_constants(model: IntegerObstacleModel) -> dict:
         "DECAY_SHIFT": model.DECAY_SHIFT, "OFF_MAX": model.OFF_MAX,
         "GATE_LO": model.GATE_LO, "GATE_HI": model.GATE_HI, "Q_F": model.Q_F,
         "GATE_N": model.GATE_N, "NOISE_K": model.NOISE_K, "SKY_K": model.SKY_K,
-        "PARALLAX_K": model.PARALLAX_K, "CONS": model.CONS, "NOISE_SEED": model.NOISE_SEED,
+        "PARALLAX_K": model.PARALLAX_K, "PAR_SHIFT": model.PAR_SHIFT, "CONS": model.CONS, "NOISE_SEED": model.NOISE_SEED,
         "NOISE_SHIFT": model.NOISE_SHIFT, "N_F": model.N_F, "SKY_FIT": int(model.p.sky_fit),
         "MOTION": int(model.p.no_floor_rows == "motion"),
     }
@@ -249,7 +249,7 @@ class ObstaclePipeline(wiring.Component):
             ]
 
         m.submodules.majority = maj = SpatialMajority(
-            candidate_layout(), p.spatial_size, p.spatial_min, W, H)
+            candidate_layout(), p.spatial_size, p.spatial_min, W, H, cols=p.spatial_width)
         m.submodules.vote = vote = TemporalVote(p.temporal_frames, p.temporal_min, W, H,
                                                 history=self.history)
         wiring.connect(m, thr.o, maj.i)

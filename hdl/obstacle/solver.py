@@ -395,7 +395,9 @@ class RowSolver(wiring.Component):
                      sky_part.eq(round_shift(_times(N_cur, c["SKY_K"]), 4)),
                      par_thr.eq(_times(N_cur, c["PARALLAX_K"]))]
         off_sig = Signal(signed(w["OFF"] + 1))
-        m.d.sync += off_sig.eq(Mux(_positive(off), off, 0) + sig)
+        # the floor's parallax share of the normaliser: max(off, 0) times 1, 1/2 or 1/4
+        m.d.sync += off_sig.eq(round_shift(Mux(_positive(off), off, 0), c["PAR_SHIFT"])
+                               + sig)
         off16 = off << 4
         consistent = Signal()
         if c["CONS"] == 0:

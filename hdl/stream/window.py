@@ -35,7 +35,7 @@ from ridgeflow.hdl.stream.skid_buffer import SkidBuffer
 __all__ = ["HorizontalWindow", "VerticalWindow", "MAX_TAPS"]
 
 #: Largest window accepted.
-MAX_TAPS = 15
+MAX_TAPS = 63
 
 
 def _check_lockstep(lockstep):
@@ -95,7 +95,7 @@ class HorizontalWindow(wiring.Component):
     shape : shape-like
         Shape of the pixel data (any shape, including a struct of channels).
     taps : int
-        Window size, odd, ``1 <= taps <= 15``.
+        Window size, odd, ``1 <= taps <= 63``.
     max_width : int
         Largest row width, ``1 <= max_width <= 4096``.
     lockstep : bool
@@ -318,7 +318,7 @@ class VerticalWindow(wiring.Component):
     shape : shape-like
         Shape of the pixel data (any shape, including a struct of channels).
     taps : int
-        Window size, odd, ``1 <= taps <= 15``.
+        Window size, odd, ``1 <= taps <= 63``.
     max_width : int
         Largest frame width (line buffer depth), ``1 <= max_width <= 4096``.
     max_height : int

@@ -18,7 +18,7 @@ def cache(tmp_path_factory):
 
 
 def test_benchmark_json_and_cache(cache):
-    params = ["spatial_size=3", "spatial_min=5"]
+    params = ["spatial_size=3", "spatial_width=3", "spatial_min=5"]
     r = obstacle_benchmark("tuning", ["reference", "empty"], ("paper",), cache=cache,
                            params=params, seeds=[0], quiet=True, **TINY)
     assert r["seed_set"] == "tuning" and r["seeds"] == {"reference": [0], "empty": [0]}
@@ -47,7 +47,8 @@ def test_benchmark_json_and_cache(cache):
 
 
 def test_candidate_ceiling(cache):
-    params = ["spatial_size=3", "spatial_min=5"]
+    # a 3x3 erosion (9 of 9): a smoothing that can only remove candidates
+    params = ["spatial_size=3", "spatial_width=3", "spatial_min=9"]
     r = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache, params=params,
                            seeds=[0, 1], quiet=True, ceiling=(0.5, 0.1), **TINY)
     c = r["configs"]["paper"]
@@ -56,7 +57,7 @@ def test_candidate_ceiling(cache):
     assert at_design["frames_scored"] == c["overall"]["frames_scored"]
     assert at_design["instances"] == c["overall"]["instances"]
     # Candidates before smoothing: a lower threshold keeps more of every instance and of
-    # the floor; the smoothing only removes candidates, so it finds no more pixels.
+    # the floor; an erosion only removes candidates, so it finds no more pixels.
     assert low["recall"] >= at_design["recall"] >= c["overall"]["recall"]
     assert low["recall"] > at_design["recall"]
     assert low["floor_fp_rate"] >= at_design["floor_fp_rate"] >= c["overall"]["floor_fp_rate"]
@@ -81,7 +82,8 @@ def test_cli_prints_one_json_object(cache, capsys):
     assert cli_module.main(["obstacle-bench", "--seed-set", "tuning", "--family", "empty",
                             "--seeds", "0", "--config", "paper", "--cache", str(cache),
                             "--size", "64x48", "--frames", "8", "--supersample", "1",
-                            "--param", "spatial_size=3", "--param", "spatial_min=5",
+                            "--param", "spatial_size=3", "--param", "spatial_width=3",
+                            "--param", "spatial_min=5",
                             "--brief", "--quiet"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert "machine" in r and "per_scene" not in r["configs"]["paper"]

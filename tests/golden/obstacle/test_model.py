@@ -17,7 +17,7 @@ from ridgeflow.golden.obstacle.scene import camera_info, motion_field, render_im
 
 SMALL = dict(width=64, height=48, supersample=2)
 # 64x48 obstacles are a few pixels tall: a 3x3 majority instead of 5x5.
-SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_min=5)
+SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=8)
 
 
 def exact_fields(name, frames=5, border=8, **kw):
@@ -50,6 +50,25 @@ def test_majority_and_temporal_vote():
     h = [np.array([1, 0, 1], bool), np.array([1, 1, 0], bool), np.array([0, 0, 1], bool)]
     assert temporal_vote(h, 2).tolist() == [True, False, True]
     assert temporal_vote(h[:1], 2).tolist() == [True, False, True]     # start-up: 1 of 1
+
+
+@pytest.mark.parametrize("rows, cols, need", [(3, 5, 8), (5, 3, 1), (17, 33, 280), (1, 1, 1)])
+def test_majority_matches_a_brute_force_count(rows, cols, need):
+    rng = np.random.default_rng(rows * 100 + cols)
+    b = rng.random((23, 41)) < 0.55
+    pad = np.pad(b, ((rows // 2,), (cols // 2,)))
+    count = np.array([[pad[y:y + rows, x:x + cols].sum() for x in range(41)] for y in range(23)])
+    assert np.array_equal(majority(b, rows, need, cols), count >= need)
+    assert np.array_equal(majority(b, rows, 0, cols), np.ones_like(b))
+
+
+def test_params_errors():
+    with pytest.raises(ValueError, match=r"^spatial_width must be a positive odd integer, not 4$"):
+        ObstacleParams(spatial_width=4)
+    with pytest.raises(ValueError, match=r"^spatial_min must be in 0..spatial_size\*spatial_width$"):
+        ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=16)
+    with pytest.raises(ValueError, match=r"^parallax_scale must be 1, 1/2 or 1/4, not 0.3$"):
+        ObstacleParams(parallax_scale=0.3)
 
 
 # --------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from ridgeflow.golden.obstacle.model import Camera, IntegerObstacleModel, Obstac
 from ridgeflow.golden.obstacle.scene import camera_info, motion_field, scene_params
 from ridgeflow.hdl.obstacle.pipeline import ObstaclePipeline
 from ridgeflow.hdl.arith.round_divider import RoundDivider
+from ridgeflow.hdl.obstacle.spatial_majority import SpatialMajority
 from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote
 from ridgeflow.sim.harness.obstacle_run import run_obstacles_hdl
 
@@ -23,7 +24,7 @@ needs_verilator = pytest.mark.skipif(
 
 # Horizon inside the frame: rows 0..8 have no floor.
 TINY_CAMERA = Camera(focal_px=40.0, cx=15.5, cy=11.5, height_m=1.0, pitch_deg=10.0)
-SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_min=5)
+SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=8)
 
 
 def stress_fields(camera, w, h, frames, seed=1):
@@ -121,7 +122,7 @@ def test_verilator_matches_integer_model_on_scenes(name, stall):
 
 @needs_verilator
 def test_verilator_default_params_full_rate():
-    """5x5 majority, 2 of 3; 208x156 rows are longer than the solver's step (about 162
+    """17x33 majority, 2 of 3; 208x156 rows are longer than the solver's step (about 162
     clocks), so the pipeline takes one pixel per clock."""
     camera, fields = scene_fields("near_obstacle", 3, 208, 156)
     r, got = run_obstacles_hdl(fields, camera, None, "verilator", build_dir=BUILD)
@@ -210,3 +211,18 @@ def test_temporal_vote_parameters_are_checked():
         TemporalVote(3, 2, 2, 1)
     assert TemporalVote(1, 1, 2, 1).frames == 1          # no history, no memory
     assert TemporalVote(3, 2, 2, 1, history="external").history == "external"
+
+
+def test_spatial_majority_parameters_are_checked():
+    from ridgeflow.hdl.obstacle.threshold import candidate_layout
+    lay = candidate_layout()
+    with pytest.raises(ValueError, match=r"^majority columns must be an odd integer in 1..63, "
+                                         r"not 4$"):
+        SpatialMajority(lay, 3, 5, 8, 8, cols=4)
+    with pytest.raises(ValueError, match=r"^majority rows must be an odd integer in 1..63, "
+                                         r"not 65$"):
+        SpatialMajority(lay, 65, 5, 8, 8)
+    with pytest.raises(ValueError, match=r"^majority need must be in 0..15, not 16$"):
+        SpatialMajority(lay, 3, 16, 8, 8, cols=5)
+    assert (SpatialMajority(lay, 17, 280, 64, 48, cols=33).cols,
+            SpatialMajority(lay, 5, 21, 64, 48).cols) == (33, 5)

@@ -205,10 +205,10 @@ def test_ranges_and_ports():
 def test_errors():
     u8 = unsigned(8)
     with pytest.raises(ValueError, match=r"^Number of filter coefficients must be odd and "
-                                         r"between 1 and 15, not 4$"):
+                                         r"between 1 and 63, not 4$"):
         FIR1D([1, 1, 1, 1], u8, 0, 9)
     with pytest.raises(ValueError, match=r"^Number of filter coefficients must be odd and "
-                                         r"between 1 and 15, not 0$"):
+                                         r"between 1 and 63, not 0$"):
         FIR1D([], u8, 0, 9)
     with pytest.raises(TypeError, match=r"^Filter coefficients must be a sequence of integers, "
                                         r"not \[1, 0.5, 1\]$"):

@@ -257,14 +257,14 @@ def test_ports():
 @pytest.mark.parametrize("cls, extra", [(HorizontalWindow, ()), (VerticalWindow, (8,))])
 def test_errors(cls, extra):
     with pytest.raises(ValueError,
-                       match=r"^Number of taps must be odd and between 1 and 15, not 4$"):
+                       match=r"^Number of taps must be odd and between 1 and 63, not 4$"):
         cls(unsigned(8), 4, 16, *extra)
     with pytest.raises(ValueError,
-                       match=r"^Number of taps must be odd and between 1 and 15, not 0$"):
+                       match=r"^Number of taps must be odd and between 1 and 63, not 0$"):
         cls(unsigned(8), 0, 16, *extra)
     with pytest.raises(ValueError,
-                       match=r"^Number of taps must be odd and between 1 and 15, not 17$"):
-        cls(unsigned(8), 17, 16, *extra)
+                       match=r"^Number of taps must be odd and between 1 and 63, not 65$"):
+        cls(unsigned(8), 65, 16, *extra)
     with pytest.raises(TypeError, match=r"^Number of taps must be an integer, not '3'$"):
         cls(unsigned(8), "3", 16, *extra)
     with pytest.raises(TypeError,
