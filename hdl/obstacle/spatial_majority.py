@@ -13,6 +13,10 @@ from ridgeflow.hdl.stream.window import MAX_TAPS, HorizontalWindow, VerticalWind
 __all__ = ["SpatialMajority", "majority_layout"]
 
 
+#: Most values one pipeline stage of the maps adds.
+GROUP = 8
+
+
 def _tree_sum(values):
     """The sum of ``values`` as a balanced adder tree (``ceil(log2 n)`` adders deep,
     not the ``n - 1`` of a chain)."""
@@ -39,7 +43,8 @@ class SpatialMajority(wiring.Component):
     Latency: the vertical window's ``rows // 2`` rows plus its 4
     clocks (2 for ``rows = 1``), the horizontal window's ``cols // 2 + 2``
     clocks and two maps of 3 clocks (each in two stages: the taps inside the
-    frame, then their sum).  Throughput: one pixel per clock, any gaps and
+    frame, then their sum; 4 clocks, three stages, for more than 8 taps: sums
+    of 8 in between).  Throughput: one pixel per clock, any gaps and
     back-pressure (every part is a stream block); at a frame's end the
     vertical window flushes ``rows // 2`` rows, so a source with less
     vertical blanking than that waits.  Memory: one line buffer of ``rows -
@@ -108,7 +113,18 @@ class SpatialMajority(wiring.Component):
                     "floor": window[c].floor}
 
         # Each map in two stages: the taps inside the frame (the position compares),
-        # registered; then their sum (and the comparison with need).
+        # registered; then their sum (and the comparison with need).  More than
+        # GROUP taps: a stage between them sums groups of GROUP, so no stage adds
+        # more than GROUP values (the 33 column sums of the design's window: 5
+        # partial sums, then their total).
+        def partial_sums(d):
+            taps = list(d["taps"])
+            return {"taps": [_tree_sum(taps[k:k + GROUP]) for k in range(0, len(taps), GROUP)],
+                    "valid": d["valid"], "row_ok": d["row_ok"], "floor": d["floor"]}
+
+        def stages(first, last, n):
+            return [first, partial_sums, last] if n > GROUP else [first, last]
+
         def column_taps(window, pos):
             return {"taps": [window[k].cand & inside(pos.y, k - r, pos.height)
                              for k in range(K)], **centre(window, r)}
@@ -130,11 +146,11 @@ class SpatialMajority(wiring.Component):
         connect_chain(m, self, [
             ("vwin", VerticalWindow(self.in_layout, K, W, H)),
             ("colsum", PixelMap(data.ArrayLayout(self.in_layout, K), col_layout,
-                                [column_taps, column_sum],
+                                stages(column_taps, column_sum, K),
                                 position=True, max_width=W, max_height=H)),
             ("hwin", HorizontalWindow(col_layout, L, W)),
             ("rowsum", PixelMap(data.ArrayLayout(col_layout, L), majority_layout(),
-                                [threshold_taps, threshold],
+                                stages(threshold_taps, threshold, L),
                                 position=True, max_width=W, max_height=H)),
         ])
         return m

@@ -24,7 +24,8 @@ needs_verilator = pytest.mark.skipif(
 
 # Horizon inside the frame: rows 0..8 have no floor.
 TINY_CAMERA = Camera(focal_px=40.0, cx=15.5, cy=11.5, height_m=1.0, pitch_deg=10.0)
-SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=8)
+# 3 x 9: the majority's maps with their partial-sum stage (more than 8 taps)
+SMALL_PARAMS = ObstacleParams(spatial_size=3, spatial_width=9, spatial_min=14)
 
 
 def stress_fields(camera, w, h, frames, seed=1):

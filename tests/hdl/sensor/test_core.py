@@ -100,7 +100,7 @@ from ridgeflow.golden.obstacle.model import Camera, ObstacleParams  # noqa: E402
 
 MW, MH = 32, 20             # the flow's valid interior is 16 x 4
 CAMERA = Camera(focal_px=35.0, cx=15.5, cy=9.5, height_m=1.0, pitch_deg=12.0)
-OBSTACLE_PARAMS = ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=8)
+OBSTACLE_PARAMS = ObstacleParams(spatial_size=3, spatial_width=9, spatial_min=14)
 
 
 class SensorMaskAsStage(wiring.Component):
