@@ -18,8 +18,11 @@ GROUP = 8
 
 
 def _tree_sum(values):
-    """The sum of ``values`` as a balanced adder tree (``ceil(log2 n)`` adders deep,
-    not the ``n - 1`` of a chain)."""
+    """The sum of ``values`` as a balanced tree of additions in one combinational
+    expression (Yosys may map it to a carry-save tree in LUTs).  Not
+    :func:`~ridgeflow.hdl.arith.adder_tree.pipelined_sum`, which registers every
+    addition: flip-flops are the sensor's scarcest resource on the FX60, and the
+    values here are a few bits wide."""
     while len(values) > 1:
         values = [values[i] + values[i + 1] if i + 1 < len(values) else values[i]
                   for i in range(0, len(values), 2)]
