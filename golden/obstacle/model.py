@@ -153,7 +153,8 @@ the final values; the integer model's final figures are at the end.
   5x5 >= 21 alone 0.884 / 0.971; with 2-of-4 0.890 / 0.986; 3-of-4 0.926 /
   0.957.  Most remaining false positives are the flow core's smoothing
   (radius 8 px) of the obstacles' flow onto the floor around them; with the
-  exact flow every variant has P >= 0.99.
+  exact flow every variant has P >= 0.99.  (Issue 14 replaced the 5x5
+  window by 17x33: below.)
 * Rows without floor: "never obstacle" gives OR 0.80 overall (exact flow
   0.80) because ``tall_obstacle``'s detectable pixels are above the horizon,
   moving up: OR 0.00 there against 0.93 (exact 0.95) with "significant motion

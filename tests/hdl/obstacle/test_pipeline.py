@@ -227,3 +227,46 @@ def test_spatial_majority_parameters_are_checked():
         SpatialMajority(lay, 3, 16, 8, 8, cols=5)
     assert (SpatialMajority(lay, 17, 280, 64, 48, cols=33).cols,
             SpatialMajority(lay, 5, 21, 64, 48).cols) == (33, 5)
+
+
+def family_fields(family, seed, width, height, frames):
+    """A scene of a family (tuning seed) at a small size, its camera, and the ``paper``
+    flow core's fixed-point ``v`` and ``valid`` on it: the flow-core noise, textures and
+    obstacles the detector sees in the benchmark."""
+    from ridgeflow.golden.flow.config import CONFIGS
+    from ridgeflow.golden.flow.model import FlowModel
+    from ridgeflow.golden.obstacle.families import draw_scene
+    from ridgeflow.golden.obstacle.scene import render_image
+    p = draw_scene(family, seed, width=width, height=height, frames=frames, supersample=1)
+    images = [render_image(p, t) for t in range(p.frames)]
+    fields = [(st.flow[..., 1].astype(np.int64), st.valid.copy())
+              for _, st in FlowModel(CONFIGS["paper"], "fixed").run(images)]
+    return Camera.from_dict(camera_info(p)), fields
+
+
+@pytest.mark.parametrize("family,seed", [("clutter", 1), ("noise", 2)])
+def test_pysim_matches_integer_model_on_family_scenes(family, seed):
+    camera, fields = family_fields(family, seed, 64, 48, 9)
+    r, got = run_obstacles_hdl(fields[:3], camera, SMALL_PARAMS, "pysim", stall=0.3, seed=7)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert len(got) == 3
+
+
+BUSY_PARAMS = ObstacleParams(spatial_min=100, noise_scale=1.0, sky_noise_scale=1.0)
+
+
+@needs_verilator
+@pytest.mark.parametrize("family,seed", [("reference", 3), ("geometry", 1), ("texture", 4),
+                                         ("clutter", 2), ("noise", 5), ("empty", 0)])
+def test_verilator_design_params_match_on_family_scenes_with_stalls(family, seed):
+    """The design's 17x33 majority on the scene families' flow, with input gaps and
+    output back-pressure.  At 160x120 the design's thresholds leave the masks almost
+    empty; a lower noise scale and majority count keep them busy (hundreds to thousands
+    of pixels a frame), so the comparison sees every stage's arithmetic."""
+    camera, fields = family_fields(family, seed, 160, 120, 12)
+    r, got = run_obstacles_hdl(fields, camera, BUSY_PARAMS, "verilator", stall=0.3,
+                               seed=seed, build_dir=BUILD)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert r["input_stall_cycles"] > 0 and len(got) == len(fields)
+    if family != "empty":
+        assert sum(int(g["mask"].sum()) for g in got) > 1000

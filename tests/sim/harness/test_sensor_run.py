@@ -142,3 +142,28 @@ def test_the_export_cache_key_covers_the_register_map():
     sources = _export_sources()
     assert RDL_PATH in sources
     assert all(p.suffix in (".py", ".rdl") for p in sources)
+
+
+@needs_tools
+@pytest.mark.parametrize("family,seed", [("clutter", 3), ("noise", 1), ("geometry", 6)])
+def test_sensor_bit_exact_on_family_scenes_with_stalls(capsys, tmp_path, family, seed):
+    """Frames of the obstacle benchmark's scene families (textures, camera noise and
+    flicker, obstacles), through the whole sensor with input gaps, output back-pressure
+    and a slow, stalling memory: flow and masks bit for bit.  96 rows, so that the
+    masks have valid pixels after the flow core's border (the sensor's default camera
+    is not the scene's, so they have no obstacle pixels here: the Yosemite runs above
+    have tens of thousands; tests/hdl/obstacle compares busy masks on these families)."""
+    import cv2
+    from ridgeflow.golden.obstacle.families import draw_scene
+    from ridgeflow.golden.obstacle.scene import render_image
+    p = draw_scene(family, seed, width=W, height=96, frames=10, supersample=1)
+    for t in range(p.frames):
+        cv2.imwrite(str(tmp_path / f"frame{t:04d}.png"), render_image(p, t))
+    rc = main(["sim", str(tmp_path), "--stage", "sensor", "--backend", "verilator",
+               "--json", "--quiet", "--stall", "0.3", "--seed", str(seed),
+               "--mem-latency", "100", "--mem-stall", "0.2"])
+    r = json.loads(capsys.readouterr().out)
+    assert rc == 0 and r["mismatches"] == 0, r["first_mismatches"]
+    assert r["has_mask"] is True and r["mask_frames"] == 10 and r["mask_mismatches"] == 0
+    assert r["input_frames"] == 10 and r["input_stall_cycles"] > 0
+    assert r["mask_valid_pixels"] > 10000 and r["flow_mismatches"] == 0
