@@ -78,8 +78,9 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    underestimates large flows, by half at the bottom of scenes with 4
    px/frame there, where its errors reach 1 px/frame).
 8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 280``
-   of 561 candidates, zero outside the frame), then a 2-of-3 temporal vote over the last three majority frames (at the start
-   ``min(2, frames seen)``); the result is ANDed with ``valid``.
+   of 561 candidates, zero outside the frame), then a 2-of-3 temporal vote
+   over the last three majority frames (at the start ``min(2, frames
+   seen)``); the result is ANDed with ``valid``.
 9. **Frame estimates**: ``rho`` from the trusted floor rows with
    ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
    ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
@@ -165,26 +166,25 @@ the final values; the integer model's final figures are at the end.
   frame for them (OR on tall_obstacle 0.857 -> 0.929).
 
 * Issue 14, on the scene families' **tuning** seeds (``ridgeflow
-  obstacle-bench --seed-set tuning --config paper``; P / OR / floor FP /
-  floor FP of the scenes without obstacles).  Before: ``D`` with the whole
-  parallax and a 5x5 majority (>= 21): 0.897 / 0.312 / 0.062 % / 0.143 %.
-  The instances it missed are not small (median 2,468 detectable pixels)
-  and their pixels' ``r / D`` has a median of 0.24, half the threshold:
-  the flow core's window spreads their flow into the floor.  A larger
-  window of the same binary candidates (at half of it: 13x25 0.921 / 0.365 /
-  0.035 %, 17x33 0.934 / 0.358 / 0.018 %, 21x41 0.943 / 0.337 / 0.009 %) cuts the floor's
+  obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
+  P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
+  ``D`` with the whole parallax and a 5x5 majority (>= 21): 0.897 / 0.312 /
+  0.062 % / 0.143 %.  The instances it missed are mostly large ones whose
+  ``r / D`` is about half the threshold (an analysis of the model's
+  intermediates, not a ridgeflow command): the flow core's window spreads
+  their flow into the floor.  A larger window of the same candidates
+  (``parallax_scale=1``, at half of it: 13x25 0.921 / 0.365 / 0.035 %, 17x33
+  0.934 / 0.358 / 0.018 %, 21x41 0.943 / 0.337 / 0.009 %) cuts the floor's
   false positives by three, which pays for a lower threshold: half the
   parallax in ``D`` with 17x33 >= 280 **0.927 / 0.407 / 0.060 % / 0.165 %**
-  (13x25 0.897 / 0.411 / 0.13 %; 21x41 >= 430 0.943 / 0.389 / 0.034 %; a
-  quarter of the parallax, 17x33: 0.888 / 0.442 / 0.19 %); ``>= 260``
-  0.908 / 0.411 / 0.097 %, ``>= 300`` 0.944 / 0.382 / 0.040 %;
-  ``noise_scale`` 2.5: 0.913 / 0.414 / 0.104 %; ``sky_noise_scale`` 2: 0.922
-  / 0.418 / 0.063 %; a 2-of-4 vote 0.925 / 0.432 / 0.071 % (a third
-  history frame); without the consistency rule 0.891 / 0.418 / 0.152 %.
-  The ``improved`` core: 0.888 / 0.404 / 0.070 % before, 0.913 / 0.463 /
-  0.100 % after.  A box mean of the quantised ``r / D`` (up to 1, in
-  quarter steps) instead of binary candidates gave no better trade-off
-  (17x33 at 0.25 with a leaky average over frames: 0.833 / 0.463 / 0.18 %).
+  (13x25 >= 162 0.898 / 0.407 / 0.127 %; 21x41 >= 430 0.943 / 0.379 / 0.033 %;
+  ``parallax_scale=0.25``: 0.889 / 0.442 / 0.183 %); ``spatial_min=260``
+  0.908 / 0.411 / 0.097 %, ``300`` 0.944 / 0.382 / 0.040 %; ``noise_scale=2.5``
+  0.913 / 0.414 / 0.104 %; ``sky_noise_scale=2`` 0.922 / 0.418 / 0.063 %;
+  ``temporal_frames=4`` (2 of 4, a third history frame) 0.925 / 0.432 /
+  0.071 %; ``consistency=0`` 0.892 / 0.418 / 0.147 %.  The ``improved``
+  core (``--config improved``): 0.888 / 0.404 / 0.070 % before, 0.913 /
+  0.463 / 0.100 % after.
 
 Final figures before issue 14 (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
 error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /

@@ -64,7 +64,8 @@ from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote, mask_layout
 #: of the next item is at least a row time behind, so one register each is enough:
 #: Verilator throughput on near_obstacle is the same with 1 and 4 entries (64x48: 0.448
 #: pixels/clock, rows shorter than the solver's step; 208x156: 1.0; 208x156 with 30 %
-#: input stalls: 0.699), and 4 entries cost about 1,600 flip-flops on Virtex-4.
+#: input stalls: 0.699), and 4 entries cost the FX60 sensor 1,203 flip-flops (25,196
+#: with 4, 23,993 with 1; ridgeflow synth --family xc4v --device xc4vfx60).
 ROW_FIFO_DEPTH = 1
 
 __all__ = ["ObstaclePipeline", "obstacle_widths", "obstacle_constants"]
@@ -87,7 +88,8 @@ def obstacle_constants(model: IntegerObstacleModel) -> dict:
         "DECAY_SHIFT": model.DECAY_SHIFT, "OFF_MAX": model.OFF_MAX,
         "GATE_LO": model.GATE_LO, "GATE_HI": model.GATE_HI, "Q_F": model.Q_F,
         "GATE_N": model.GATE_N, "NOISE_K": model.NOISE_K, "SKY_K": model.SKY_K,
-        "PARALLAX_K": model.PARALLAX_K, "PAR_SHIFT": model.PAR_SHIFT, "CONS": model.CONS, "NOISE_SEED": model.NOISE_SEED,
+        "PARALLAX_K": model.PARALLAX_K, "PAR_SHIFT": model.PAR_SHIFT, "CONS": model.CONS,
+        "NOISE_SEED": model.NOISE_SEED,
         "NOISE_SHIFT": model.NOISE_SHIFT, "N_F": model.N_F, "SKY_FIT": int(model.p.sky_fit),
         "MOTION": int(model.p.no_floor_rows == "motion"),
     }

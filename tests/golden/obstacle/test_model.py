@@ -65,7 +65,8 @@ def test_majority_matches_a_brute_force_count(rows, cols, need):
 def test_params_errors():
     with pytest.raises(ValueError, match=r"^spatial_width must be a positive odd integer, not 4$"):
         ObstacleParams(spatial_width=4)
-    with pytest.raises(ValueError, match=r"^spatial_min must be in 0..spatial_size\*spatial_width$"):
+    with pytest.raises(ValueError,
+                       match=r"^spatial_min must be in 0..spatial_size\*spatial_width$"):
         ObstacleParams(spatial_size=3, spatial_width=5, spatial_min=16)
     with pytest.raises(ValueError, match=r"^parallax_scale must be 1, 1/2 or 1/4, not 0.3$"):
         ObstacleParams(parallax_scale=0.3)
