@@ -62,19 +62,22 @@ from ridgeflow.golden.obstacle.families import (FAMILIES, SEED_SETS, draw_scene,
 from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_from_camera
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
                                              quantise_flow)
+from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
 from ridgeflow.golden.obstacle.scene import camera_info, write_scene
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
-from ridgeflow.sim.obstacles import score_against, score_frame
+from ridgeflow.sim.obstacles import frame_truth, score_against
 
-__all__ = ["TARGETS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
+__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
            "detect_and_score",
            "obstacle_benchmark"]
 
 #: The targets of issue 14 (held-out seeds).
 TARGETS = {"precision": 0.90, "object_recall": 0.90, "floor_fp_rate": 0.003,
            "no_obstacle_floor_fp_rate": 0.003}
+#: ``--ground``: the detector's own ground model, or one fitted to the ground truth's floor.
+GROUNDS = ("detector", "oracle")
 _SCORE_KEYS = KEYS + ("instances", "instances_found", "frames_scored")
 
 
@@ -159,24 +162,35 @@ def _gt_fields(scene: Path, names, shape, border):
 
 
 def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
-                     kind="fixed", ceiling=()):
+                     kind="fixed", ceiling=(), ground="detector"):
     """Run the obstacle model over ``fields`` (``(index, v s4.8, valid)``) of one
     scene directory and score every frame against its ground truth.  Returns the
     :class:`ObstacleScore` of the masks, and one of the candidates per ratio of
-    ``ceiling`` (a dict, empty without)."""
+    ``ceiling`` (a dict, empty without).  ``ground="oracle"`` runs
+    :class:`~ridgeflow.golden.obstacle.oracle_ground.OracleGroundDetector`
+    instead (told the ground truth's obstacle pixels; ``kind`` is not used)."""
+    if ground not in GROUNDS:
+        raise InputError(f"unknown ground model {ground!r} (known: {', '.join(GROUNDS)})")
     cam = json.loads((scene / "camera.json").read_text())
     camera = Camera.from_dict(cam)
     h, w = frames[0].shape
-    det = obstacle_model(kind, camera, w, h, params)
+    if ground == "oracle":
+        det = OracleGroundDetector(camera, w, h, params)
+    else:
+        det = obstacle_model(kind, camera, w, h, params)
     sp = scene_params_from_camera(cam)
     score = ObstacleScore()
     bounds = {ratio: ObstacleScore() for ratio in ceiling}
     for idx, v, valid in fields:
-        fr = det.step(v.astype(np.int64) if kind == "fixed" else v.astype(np.float64) / 256,
-                      valid)
         name = names[idx]
-        truth = score_frame(score, fr, valid, scene / "masks", scene, Path(name).stem, name,
-                            idx, cam, camera, sp, (h, w))
+        truth = frame_truth(valid, scene / "masks", scene, Path(name).stem, name, idx, cam,
+                            camera, sp, (h, w))
+        if ground == "oracle":
+            fr = det.step(v.astype(np.float64) / 256, valid, truth["gt"])
+        else:
+            fr = det.step(v.astype(np.int64) if kind == "fixed"
+                          else v.astype(np.float64) / 256, valid)
+        score_against(score, fr.mask, valid, truth, fr.yaw_rad_per_frame)
         for ratio, bound in bounds.items():
             score_against(bound, fr.candidates_at(ratio, valid), valid, truth)
     return score, bounds
@@ -219,7 +233,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                        flow="estimated", cache="build/obstacle-bench", params=(),
                        obstacle_model_kind="fixed", seeds=None, quiet=False,
                        old_design=False, size=(320, 240), frames=None,
-                       supersample=None, ceiling=()) -> dict:
+                       supersample=None, ceiling=(), ground="detector") -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
@@ -230,6 +244,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     chosen = tuple(seeds) if seeds else None
     if obstacle_model_kind not in ("fixed", "float"):
         raise InputError(f"unknown obstacle model {obstacle_model_kind!r} (known: fixed, float)")
+    if ground not in GROUNDS:
+        raise InputError(f"unknown ground model {ground!r} (known: {', '.join(GROUNDS)})")
     if flow not in ("estimated", "gt"):
         raise InputError(f"unknown flow source {flow!r} (known: estimated, gt)")
     configs = ["gt"] if flow == "gt" else [config_or_error(c).name for c in configs]
@@ -266,14 +282,15 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                 else:
                     fields = flow_cache(scene, images, c, cache)
                 score, bounds = detect_and_score(scene, fields, names, images, p,
-                                                 obstacle_model_kind, ceiling)
+                                                 obstacle_model_kind, ceiling, ground)
                 per[c][name] = (fam, len(sp.boxes) == 0, score, bounds)
     finally:
         bar.close()
     result = {
         "size": list(size), "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
         "families": families, "flow": flow,
-        "obstacle_model": obstacle_model_kind,
+        "obstacle_model": obstacle_model_kind if ground == "detector" else None,
+        "ground": ground,
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
     }
     for c in configs:

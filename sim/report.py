@@ -316,6 +316,10 @@ _PNR_RUNS = {
 _measure("obstacle_bench_heldout", ["obstacle-bench", "--seed-set", "held-out", "--brief",
                                     "--ceiling", "0.5,0.35,0.25,0.15", "--quiet"],
          _FLOW_TOOLS, 35)
+#: The same seeds with the ground model fitted to the ground truth's floor (a diagnostic).
+_measure("obstacle_bench_oracle_heldout", ["obstacle-bench", "--seed-set", "held-out",
+                                           "--ground", "oracle", "--brief", "--ceiling",
+                                           "0.5,0.35,0.25", "--quiet"], _FLOW_TOOLS, 35)
 for _name, (_extra, _minutes) in _PNR_RUNS.items():
     _measure(_name, ["pnr", *_extra, "--width", "1920", "--height", "1080", "--json"],
              _PNR_TOOLS, _minutes)
@@ -587,6 +591,37 @@ def _render_obstacle_ceiling(results_dir):
     return text + _footer([r])
 
 
+def _render_obstacle_oracle(results_dir):
+    names = ["obstacle_bench_heldout", "obstacle_bench_oracle_heldout"]
+    recs = _records(names, results_dir)
+    if recs["obstacle_bench_oracle_heldout"] is None or recs["obstacle_bench_heldout"] is None:
+        return _missing([n for n, r in recs.items() if r is None])
+    det, orc = (recs[n]["result"] for n in names)
+    rows = []
+    order = ["paper", "improved"]
+    for cfg in sorted(orc["configs"], key=lambda c: order.index(c) if c in order else 9):
+        for label, x in (("the detector's (integer model)", det), ("fitted to the true floor",
+                                                                    orc)):
+            c = x["configs"].get(cfg)
+            if c is None:
+                continue
+            o, e = c["overall"], c["no_obstacle"]
+            rows.append([f"`{cfg}`", label, "design's, smoothed", f"{o['precision']:.3f}",
+                         f"{o['object_recall']:.3f}", _pct(o["floor_fp_rate"], 3),
+                         _pct(e["floor_fp_rate"], 3) if e else "-"])
+            if x is orc:
+                for b in c.get("candidate_ceiling", []):
+                    rows.append([f"`{cfg}`", label, f"candidates, r / D > {b['ratio']:g}",
+                                 f"{b['precision']:.3f}", f"{b['object_recall']:.3f}",
+                                 _pct(b["floor_fp_rate"], 3), "-"])
+    text = _table(["flow core", "ground model", "decision", "precision", "object recall",
+                   "floor false positives", "without obstacles"], rows)
+    text += (f"\n\n{orc['seed_set'].capitalize()} seeds, {orc['flow']} flow; the fitted ground "
+             "model is `golden/obstacle/oracle_ground.py` (told the true obstacle pixels), "
+             "the candidates are before the spatial and temporal smoothing.")
+    return text + _footer([r for r in recs.values()])
+
+
 def _render_times(results_dir):
     recs = _records(["tasks_demo", "tasks_test"], results_dir)
     rows = []
@@ -671,6 +706,7 @@ TABLES: dict[str, Table] = {t.name: t for t in (
     Table("boards", _render_boards),
     Table("obstacles", _render_obstacles),
     Table("obstacle-ceiling", _render_obstacle_ceiling),
+    Table("obstacle-oracle", _render_obstacle_oracle),
 )}
 
 #: The files that hold generated tables.

@@ -11,7 +11,7 @@ from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
 from ridgeflow.sim.cli.options import add_command
-from ridgeflow.sim.obstacle_bench import obstacle_benchmark, parse_ceiling
+from ridgeflow.sim.obstacle_bench import GROUNDS, obstacle_benchmark, parse_ceiling
 
 __all__ = ["add_parser"]
 
@@ -30,8 +30,13 @@ def add_parser(sub):
                    help="flow core configuration (repeatable; default paper and improved)")
     p.add_argument("--flow", choices=("estimated", "gt"), default="estimated",
                    help="the flow core's fixed-point flow (default) or the exact flow")
-    p.add_argument("--obstacle-model", choices=("fixed", "float"), default="fixed",
+    p.add_argument("--obstacle-model", choices=("fixed", "float"), default=None,
                    help="integer (default) or float obstacle model")
+    p.add_argument("--ground", choices=GROUNDS, default="detector",
+                   help="the detector's own ground model (default), or, as a diagnostic, "
+                        "one fitted to the pixels the ground truth says are not obstacle "
+                        "(golden/obstacle/oracle_ground.py): how much recall the detector's "
+                        "ground model loses")
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
                    help="override an ObstacleParams field (repeatable)")
     p.add_argument("--old-design", action="store_true",
@@ -55,6 +60,9 @@ def add_parser(sub):
 
 def run_obstacle_bench(args):
     from ridgeflow.sim.errors import InputError
+    if args.ground == "oracle" and args.obstacle_model is not None:
+        raise InputError("--ground oracle runs its own float decision: it takes no "
+                         "--obstacle-model")
     seeds = None
     if args.seeds is not None:
         try:
@@ -71,10 +79,11 @@ def run_obstacle_bench(args):
     if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
         raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")
     r = obstacle_benchmark(args.seed_set, args.family, args.config or ("paper", "improved"),
-                           args.flow, args.cache, args.param or (), args.obstacle_model,
+                           args.flow, args.cache, args.param or (), args.obstacle_model or "fixed",
                            seeds, args.quiet, args.old_design, (int(w), int(h)), args.frames,
                            args.supersample,
-                           parse_ceiling(args.ceiling) if args.ceiling is not None else ())
+                           parse_ceiling(args.ceiling) if args.ceiling is not None else (),
+                           args.ground)
     if args.brief:
         for c in r["configs"].values():
             c.pop("per_scene")

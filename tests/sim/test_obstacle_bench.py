@@ -71,6 +71,31 @@ def test_candidate_ceiling(cache):
                            quiet=True, old_design=True, ceiling=(0.5,), **TINY)
 
 
+def test_oracle_ground(cache):
+    params = ["spatial_size=3", "spatial_width=3", "spatial_min=5"]
+    kw = dict(cache=cache, params=params, seeds=[0, 1], quiet=True, **TINY)
+    detector = obstacle_benchmark("tuning", ["reference"], ("paper",), **kw)
+    oracle = obstacle_benchmark("tuning", ["reference"], ("paper",), ground="oracle",
+                                ceiling=(0.5,), **kw)
+    assert detector["ground"] == "detector" and detector["obstacle_model"] == "fixed"
+    assert oracle["ground"] == "oracle" and oracle["obstacle_model"] is None
+    d, o = detector["configs"]["paper"]["overall"], oracle["configs"]["paper"]["overall"]
+    assert o["frames_scored"] == d["frames_scored"] and o["instances"] == d["instances"]
+    assert o != d
+    ceiling = oracle["configs"]["paper"]["candidate_ceiling"][0]
+    assert ceiling["ratio"] == 0.5 and ceiling["frames_scored"] == o["frames_scored"]
+    # on the exact flow the true floor's fit leaves the obstacles and little else (on these
+    # tiny scenes the design's detector, its rows taken by the boxes, finds none of them)
+    exact = obstacle_benchmark("tuning", ["reference"], flow="gt", ground="oracle", **kw)
+    e = exact["configs"]["gt"]["overall"]
+    assert e["precision"] > 0.99 and e["recall"] > 0.2 and e["floor_fp_rate"] < 0.001
+    assert e["yaw_error_rad_per_frame"] < 1e-5
+    design = obstacle_benchmark("tuning", ["reference"], flow="gt", **kw)
+    assert design["configs"]["gt"]["overall"]["recall"] < e["recall"]
+    with pytest.raises(InputError, match="^unknown ground model 'x' \\(known: detector, oracle\\)$"):
+        obstacle_benchmark("tuning", ["reference"], ground="x", **kw)
+
+
 def test_parse_ceiling():
     assert parse_ceiling("0.5,0.25,0.5") == (0.5, 0.25)
     for bad in ("", "0", "a", "0.5,,0.2", "5"):
@@ -108,6 +133,8 @@ def test_parse_params():
     (["--size", "64"], "--size expects WxH (each at least 16), not '64'"),
     (["--config", "nope"], "unknown configuration 'nope'"),
     (["--ceiling", "0.5,x"], "--ceiling expects ratios in (0, 4] separated by commas, not '0.5,x'"),
+    (["--ground", "oracle", "--obstacle-model", "float"],
+     "--ground oracle runs its own float decision: it takes no --obstacle-model"),
 ])
 def test_cli_errors(capsys, tmp_path, argv, message):
     assert cli_module.main(["obstacle-bench", "--cache", str(tmp_path), "--quiet", *argv]) == 2
