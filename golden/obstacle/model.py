@@ -26,7 +26,7 @@ horizon) go through the same steps; in a row without floor every residual
 is mirrored (``e' = -e``, ``r' = -r``): a static point seen above the
 horizon is higher than the camera and rises in the image as the vehicle
 drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
-``N_j`` is the noise measured on row ``j`` (step 3), in px/frame.
+``N_j`` is the noise measured for row ``j`` (step 3), in px/frame.
 
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
    offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
@@ -38,15 +38,18 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    and at least three noise levels wide on the other (``N_{j-2}`` is the
    seed 0.125 px/frame for the first two rows of a frame and of each side of
    the horizon).  Accumulators (inliers, and all valid pixels):
-   ``n, Sx, Sxx, Sv, Sxv``; and the **noise sum** ``sum max(-e', 0)`` over
-   the inliers.  Row slope ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
+   ``n, Sx, Sxx, Sv, Sxv``.  Row slope ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
 3. **Confidence and noise**: ``c_j = n_inliers / W``; the row is *trusted*
-   when ``n_inliers >= W/4``.  The noise ``N_j`` is a running average over
-   the trusted rows of this side of the horizon (decay 3/4 per row) of twice
-   the mean of ``max(-e', 0)`` over the inliers: the mean absolute deviation
-   of the inliers on the side obstacles cannot be on (0 on exact flow);
-   ``N_{j-1}`` again for an untrusted row.  This is what the hardware
-   measures on the frame it processes; nothing about the scene is assumed.
+   when ``n_inliers >= W/4``.  The noise is measured on the detector's own
+   final residual ``r'`` (step 6): each fitted row, as it leaves, gives its
+   **residual noise sums** ``sum max(-r', 0)`` and the count over its valid
+   pixels (the side obstacles cannot be on: twice the mean is the mean
+   absolute deviation of a symmetric noise, 0 on exact flow).  ``N_j`` is a
+   running average (decay 3/4 per row) of twice their mean over the rows
+   ``<= j - 2`` of row ``j``'s side of the horizon (row ``j - 1`` is still
+   leaving when row ``j``'s results are computed), the seed while there are
+   none.  This is what the hardware measures on the frame it processes;
+   nothing about the scene is assumed.
 4. **Slope combination** (ground-plane model ``beta_j / s_j = -w/f``, for
    the points at infinity above the horizon as well), a running weighted
    least-squares estimate of ``rho`` over the rows seen::
@@ -63,11 +66,11 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    re-acquires (the same formula over all valid pixels, confidence 0: used
    for nothing but the offset), otherwise ``off_j = P_j``.
 6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
-   rows: ``D_j = max(off_j, 0) / 2 + sigma + 3 N_j``, candidate when
+   rows: ``D_j = max(off_j, 0) / 2 + sigma + 5 N_j``, candidate when
    ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
-   floor: ``D_j = sigma + 3 N_j``, candidate when ``r' / D_j > 0.5``.
+   floor: ``D_j = sigma + 5 N_j``, candidate when ``r' / D_j > 0.5``.
    ``sigma = 2/256`` px/frame (the quantisation of ``v``).  So a candidate
-   always needs a residual of 1.5 measured noise levels, plus a quarter of
+   always needs a residual of 2.5 measured noise levels, plus a quarter of
    the floor's own parallax below the horizon (the flow core's window
    spreads an obstacle's flow into the floor around it, so its residual is
    about half the exact one: see the design choices).
@@ -165,6 +168,19 @@ the final values; the integer model's final figures are at the end.
   P 0.76 there during design), and the temporal vote does not count that
   frame for them (OR on tall_obstacle 0.857 -> 0.929).
 
+* Issue 14, the noise: measured first against the gate's prior (the inliers' ``e``,
+  twice the mean of ``max(-e', 0)``), ``N`` came out 1.3-1.5 times the true floor's
+  noise (median; 2.5-3 at the 90th percentile) in rows a box covers, where the prior
+  is off, and 1.6-1.8 times in rows without floor, where the gate is tight on the
+  obstacle side so that nearly all inliers lie on the noise side (the float model's
+  rows against those of ``ridgeflow obstacle-bench --ground oracle``'s fit to the
+  true floor; an analysis script).  On the final residual instead (tuning seeds,
+  integer model, the rest at the design's values; P / OR / floor FP / without
+  obstacles): ``noise_scale = sky_noise_scale = 3`` (the prior-based values):
+  too low a threshold; 4.5 and 5: 0.916 / 0.484 / 0.082 % / 0.212 %; **5 and 5:
+  0.920 / 0.477 / 0.066 % / 0.167 %**; 5 and 4.5: 0.916 / 0.477 / 0.066 %; 5.5 and
+  5: 0.922 / 0.460 / 0.053 % / 0.134 %; before (prior-based, 3 and 3): 0.927 /
+  0.407 / 0.060 % / 0.165 %.
 * Issue 14, on the scene families' **tuning** seeds (``ridgeflow
   obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
   P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
@@ -333,9 +349,9 @@ class ObstacleParams:
     spatial_min: int = 280          # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
-    noise_scale: float = 3.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
+    noise_scale: float = 5.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
     parallax_scale: float = 0.5     # ... 1, 1/2 or 1/4 (a shift in hardware)
-    sky_noise_scale: float = 3.0    # rows without floor: 2 r' > sigma + this * N_j
+    sky_noise_scale: float = 5.0    # rows without floor: 2 r' > sigma + this * N_j
     gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
@@ -545,6 +561,7 @@ class FloatObstacleModel:
         off_hist = [None, None]        # off_{j-2}, off_{j-1} (None: no floor)
         noise_hist = [seed, seed]      # N_{j-2}, N_{j-1}
         na = nb = 0.0                  # running noise sums
+        rsum = [None] * H              # each fitted row's residual noise sums
         k_model = self.k_prev
         last_floor = None
         yn = yd = kn = kd = 0.0
@@ -590,10 +607,10 @@ class FloatObstacleModel:
                 num += c * b * s[j]
                 den += c * s[j] ** 2
                 rows["slope_fit"][j], rows["confidence"][j] = b, c
-                clean = inl & (e < 0)                # the side obstacles cannot be on
-                na += -2 * e[clean].sum()            # twice the mean of max(-e, 0): the MAD
-                nb += n
-            noise = na / nb if trusted else noise_hist[1]
+            if j >= 2 and rsum[j - 2] is not None and bool(self.floor[j - 2]) == fl:
+                na += rsum[j - 2][0]                 # row j-2's residual, on this side
+                nb += rsum[j - 2][1]
+            noise = na / nb if nb > 0 else seed
             noise_hist = [noise_hist[1], noise]
             rho_j = num / den if den > 0 else 0.0
             beta = rho_j * s[j]
@@ -613,6 +630,7 @@ class FloatObstacleModel:
                 kd += c * s[j] ** 4
             r = sg * (vj - off - beta * x)
             res[j] = r
+            rsum[j] = (2 * float(np.maximum(-r[ok], 0).sum()), int(ok.sum()))
             if fl:
                 D = p.parallax_scale * max(off, 0.0) + sig + p.noise_scale * noise
                 enabled = (p.parallax_min == 0 or off > p.parallax_min * noise) and \
@@ -692,17 +710,18 @@ class IntegerObstacleModel:
       round_shift(K_prev Sq_j^2, 20))``.
     * noise (every fitted row): the gate's ``lo`` is ``-max(GATE_LO Dp,
       GN N_{j-2})`` (``N_{j-2}`` = ``NOISE_SEED`` for the first two rows of the
-      frame and of each side of the horizon); the row's noise sum ``ne =
-      sum |e|`` over the inliers with ``e < 0``; running sums (restarted at
-      the frame start and at the horizon) ``A = A - (A >> 2) + ne``, ``Bn = Bn
-      - (Bn >> 2) + n`` (trusted rows; decay only otherwise); ``N =
-      min(round_div(A << 3, Bn), 2^14 - 1)`` in 2^-10 px/frame (trusted),
-      else the last row's ``N``.  ``GN, NK, PK`` = 4x ``gate_noise,
+      frame and of each side of the horizon); each fitted row's residual
+      noise sums ``a_j = sum max(-r', 0)`` and ``m_j`` (the count) over its
+      valid pixels, ``r'`` the residual below (mirrored without floor);
+      running sums (restarted at the frame start and at the horizon) ``A = A
+      - (A >> 2) + a_{j-2}``, ``Bn = Bn - (Bn >> 2) + m_{j-2}`` (row ``j - 2``'s
+      terms only when it is on row ``j``'s side of the horizon); ``N =
+      min(round_div(A << 3, Bn), 2^14 - 1)`` in 2^-10 px/frame, ``NOISE_SEED``
+      while ``Bn = 0``.  ``GN, NK, PK`` = 4x ``gate_noise,
       noise_scale, parallax_min`` (quarter steps), ``CONS`` = 16x
       ``consistency``.
     * rows without floor, ``sky_fit``: the same fit with ``P = 0``, the gate
-      and the noise mirrored (inliers ``-GATE_HI Dp <= 16 e <= lo``, the
-      noise side ``e > 0``), ``off = 0``; ``r' = -(V - round_shift(beta X,
+      mirrored (inliers ``-GATE_HI Dp <= 16 e <= lo``), ``off = 0``; ``r' = -(V - round_shift(beta X,
       13))``, ``D = SIG + round_shift(SK N, 4)``, candidate ``valid and 2 r' >
       D`` (``no_floor_rows = "motion"``).  Without ``sky_fit`` (the old
       design): ``beta = sat20(round_shift(R_prev S_j, 12))``, ``r = V -
@@ -823,6 +842,7 @@ class IntegerObstacleModel:
         seed = self.NOISE_SEED
         noise_hist = [seed, seed]        # N_{j-2}, N_{j-1}
         na = nb = 0                      # running noise sums
+        rsum = [None] * H                # each fitted row's residual noise sums
         K_model = self.K
         last_floor = None
         yn = yd = kn = kd = 0
@@ -855,10 +875,8 @@ class IntegerObstacleModel:
             hi = self.GATE_HI * Dp
             if fl:
                 inl = ok & (16 * e >= -lo) & (16 * e <= hi)
-                clean = inl & (e < 0)
             else:                            # mirrored: obstacles rise above the horizon
                 inl = ok & (16 * e >= -hi) & (16 * e <= lo)
-                clean = inl & (e > 0)
             rows["prior"][j], rows["prior_slope"][j] = P, Bp
             # accumulators (Python ints: exact)
             n, na_v = int(inl.sum()), int(ok.sum())
@@ -877,12 +895,13 @@ class IntegerObstacleModel:
                 num += n * B * Sj
                 den += n * Sj * Sj
                 rows["slope_fit"][j] = B
-                na += int(np.abs(e[clean]).sum())
-                nb += n
-            if trusted:
+            if j >= 2 and rsum[j - 2] is not None and bool(self.floor[j - 2]) == fl:
+                na += rsum[j - 2][0]             # row j-2's residual, on this side
+                nb += rsum[j - 2][1]
+            if nb > 0:
                 noise = min(round_div(na << (self.N_F + 1), nb), self.NOISE_MAX)
             else:
-                noise = noise_hist[1]
+                noise = seed
             noise_hist = [noise_hist[1], noise]
             R_cur = int(saturate(round_div(num << 12, den), self.RHO_BITS)) if den > 0 else 0
             beta = int(saturate(round_shift(R_cur * Sj, 12), self.B_BITS))
@@ -915,6 +934,7 @@ class IntegerObstacleModel:
                 D = SIG + int(round_shift(self.SKY_K * noise, 4))
                 enabled = p.no_floor_rows == "motion"
             res[j] = r
+            rsum[j] = (int(np.maximum(-r[ok], 0).sum()), int(ok.sum()))
             if enabled:
                 cand[j] = ok & (2 * r > D)
             rows["trusted"][j], rows["enabled"][j], rows["noise"][j] = trusted, enabled, noise

@@ -27,23 +27,21 @@ def stored_pixel_layout(v_bits):
 
 def gate_params_layout(w):
     """The gate of one row (from the row solver): prior ``p``, slope ``bp``, the
-    inlier bounds on ``16 e`` (``lo``, ``hi``), ``rot0 = bp * X_0``, and ``sky``:
-    the row has no floor (its noise side is ``e > 0``, not ``e < 0``)."""
+    inlier bounds on ``16 e`` (``lo``, ``hi``) and ``rot0 = bp * X_0``."""
     return data.StructLayout({
         "p": signed(w["P"]), "bp": signed(w["B"]), "lo": signed(w["gate"]),
-        "hi": signed(w["gate"]), "rot0": signed(w["rot"]), "sky": 1,
+        "hi": signed(w["gate"]), "rot0": signed(w["rot"]),
     })
 
 
 def row_sums_layout(w):
     """The sums of one row (to the row solver): inliers ``n, sx, sxx, sv, sxv``, all
-    valid pixels ``na, sxa, sva``, the prior ``p`` the gate used, and the noise
-    sum: ``|e|`` over the inliers on the noise side (``ne``)."""
+    valid pixels ``na, sxa, sva`` and the prior ``p`` the gate used."""
     return data.StructLayout({
         "n": unsigned(w["n"]), "sx": signed(w["SX"]), "sxx": unsigned(w["SXX"]),
         "sv": signed(w["SV"]), "sxv": signed(w["SXV"]),
         "na": unsigned(w["n"]), "sxa": signed(w["SX"]), "sva": signed(w["SV"]),
-        "p": signed(w["P"]), "ne": unsigned(w["ne"]),
+        "p": signed(w["P"]),
     })
 
 
@@ -54,9 +52,7 @@ class RowGate(wiring.Component):
     ``X = 2 i - C2`` in half pixels): ``e = V - P - round_shift(Bp X, 13)``;
     an inlier is a valid pixel with ``lo <= 16 e <= hi``.  The row's sums
     over the inliers (``n, SX, SXX, SV, SXV``), over all valid pixels
-    (``na, SXa, SVa``) and the noise sum (``|e|`` of the inliers with
-    ``e < 0``, or ``e > 0`` in a ``sky`` row) go to ``sums`` at the end of
-    the row.  ``Bp X`` and
+    (``na, SXa, SVa``) go to ``sums`` at the end of the row.  ``Bp X`` and
     ``X^2`` are stepped (``+2 Bp``, ``+4X+4``) from the row's ``rot0`` and
     ``X_0^2``: the only per-pixel multiply is ``X V`` (12 x 12 bits).
 
@@ -120,56 +116,47 @@ class RowGate(wiring.Component):
         cur_bp = Mux(in_row, bp, prm.bp)
         cur_X = Mux(in_row, X, x0)
         cur_XX = Mux(in_row, XX, x0 * x0)
-        sky = Signal()
         with m.If(take):
             m.d.sync += [rot.eq(cur_rot + (cur_bp << 1)), X.eq(cur_X + 2),
                          XX.eq(cur_XX + (cur_X << 2) + 4), in_row.eq(~p_in.eol)]
             with m.If(~in_row):
-                m.d.sync += [P.eq(prm.p), bp.eq(prm.bp), lo.eq(prm.lo), hi.eq(prm.hi),
-                             sky.eq(prm.sky)]
+                m.d.sync += [P.eq(prm.p), bp.eq(prm.bp), lo.eq(prm.lo), hi.eq(prm.hi)]
 
         # Stage 1: the pixel, the row's prior and gate, and the rounded rotation.
         s0 = Signal(); s0_v = Signal(signed(self.v_bits)); s0_ok = Signal(); s0_eol = Signal()
         s0_X = Signal.like(X); s0_XX = Signal.like(XX)
         s0_rot = Signal(signed(w["rot"] - 12)); s0_lo = Signal.like(lo); s0_hi = Signal.like(hi)
         s0_p = Signal.like(P)
-        s0_sky = Signal()
         m.d.sync += s0.eq(take)
         with m.If(take):
             m.d.sync += [
                 s0_v.eq(v_sat), s0_ok.eq(p_in.data.valid), s0_eol.eq(p_in.eol),
                 s0_X.eq(cur_X), s0_XX.eq(cur_XX), s0_rot.eq(round_shift(cur_rot, 13)),
                 s0_lo.eq(Mux(in_row, lo, prm.lo)), s0_hi.eq(Mux(in_row, hi, prm.hi)),
-                s0_p.eq(Mux(in_row, P, prm.p)), s0_sky.eq(Mux(in_row, sky, prm.sky)),
+                s0_p.eq(Mux(in_row, P, prm.p)),
             ]
         # Stage 2: residual against the prior.
         s1 = Signal(); s1_v = Signal(signed(self.v_bits)); s1_ok = Signal(); s1_eol = Signal()
         s1_X = Signal.like(X); s1_XX = Signal.like(XX)
         s1_e = Signal(signed(w["e"])); s1_lo = Signal.like(lo); s1_hi = Signal.like(hi)
         s1_p = Signal.like(P)
-        s1_sky = Signal()
         m.d.sync += s1.eq(s0)
         with m.If(s0):
             m.d.sync += [
                 s1_v.eq(s0_v), s1_ok.eq(s0_ok), s1_eol.eq(s0_eol),
                 s1_X.eq(s0_X), s1_XX.eq(s0_XX), s1_e.eq(s0_v - s0_p - s0_rot),
-                s1_lo.eq(s0_lo), s1_hi.eq(s0_hi), s1_p.eq(s0_p), s1_sky.eq(s0_sky),
+                s1_lo.eq(s0_lo), s1_hi.eq(s0_hi), s1_p.eq(s0_p),
             ]
-        # Stage 3: inlier decision, the noise side, |e| and the product X V.
+        # Stage 3: inlier decision and the product X V.
         s2 = Signal(); s2_in = Signal(); s2_ok = Signal(); s2_eol = Signal()
         s2_v = Signal.like(s1_v); s2_X = Signal.like(X); s2_XX = Signal.like(XX)
         s2_xv = Signal(signed(w["X"] + self.v_bits)); s2_p = Signal.like(P)
-        s2_clean = Signal(); s2_ae = Signal(unsigned(w["e"]))
         e16 = s1_e << 4
         inlier = s1_ok & (e16 >= s1_lo) & (e16 <= s1_hi)
-        negative = s1_e[-1]
-        positive = ~negative & (s1_e != 0)
         m.d.sync += [
             s2.eq(s1), s2_in.eq(inlier), s2_ok.eq(s1_ok),
             s2_eol.eq(s1_eol), s2_v.eq(s1_v), s2_X.eq(s1_X), s2_XX.eq(s1_XX),
             s2_xv.eq(s1_X * s1_v), s2_p.eq(s1_p),
-            s2_clean.eq(inlier & Mux(s1_sky, positive, negative)),
-            s2_ae.eq(Mux(negative, -s1_e, s1_e)),
         ]
         # Stage 4: the row's sums (restart after an end of line).
         acc = data.Signal(row_sums_layout(w))
@@ -179,8 +166,7 @@ class RowGate(wiring.Component):
             for name, term, cond in (
                     ("n", 1, s2_in), ("sx", s2_X, s2_in), ("sxx", s2_XX, s2_in),
                     ("sv", s2_v, s2_in), ("sxv", s2_xv, s2_in),
-                    ("na", 1, s2_ok), ("sxa", s2_X, s2_ok), ("sva", s2_v, s2_ok),
-                    ("ne", s2_ae, s2_clean)):
+                    ("na", 1, s2_ok), ("sxa", s2_X, s2_ok), ("sva", s2_v, s2_ok)):
                 field = getattr(acc, name)
                 add = Mux(cond, term, 0)
                 m.d.sync += field.eq(Mux(first, add, field + add))

@@ -4,22 +4,23 @@ Bit-exact with :class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel` (th
 its docstring gives every formula, format and design choice)::
 
     i (v, valid) -> RowGate --pix--> [pixel FIFO, 2 rows] --------> ResidualThreshold
-                       |  ^                                            ^    |
-                     sums params                                  results   v
-                       v  |                                            |  SpatialMajority
-                      RowSolver (one multiplier, one divider) ---------'    |
-                                                                      TemporalVote -> o
+                       |  ^                                          ^   |    |
+                     sums params                               results rnoise  v
+                       v  |                                          |   |  SpatialMajority
+                      RowSolver (one multiplier, one divider) -------'   |    |
+                          ^---------------------------------------------'  TemporalVote -> o
 
 * :class:`~ridgeflow.hdl.obstacle.gate.RowGate` gates each pixel of row ``j`` against
-  the prior from row ``j - 2`` and accumulates the row's sums (with the noise
-  sum of the inliers on the side obstacles cannot be on);
+  the prior from row ``j - 2`` and accumulates the row's sums;
 * :class:`~ridgeflow.hdl.obstacle.solver.RowSolver` turns each row's sums into its
-  slope, offset, measured noise ``N_j``, normaliser and enable (and the gate of
-  row ``j + 2``, widened by ``N_j``) while the next row streams in, and the
-  frame's ``rho`` and ``K`` at its end;
+  slope, offset, measured noise ``N_j`` (from the residual noise sums of the rows
+  up to ``j - 2``), normaliser and enable (and the gate of row ``j + 2``, widened
+  by ``N_j``) while the next row streams in, and the frame's ``rho`` and ``K`` at
+  its end;
 * the row waits in a FIFO (``2 * width + 64`` pixels of 15 bits) until its
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
-  de-rotates, de-translates, normalises and thresholds it;
+  de-rotates, de-translates, normalises and thresholds it, and hands the row's
+  residual noise sums back to the solver (``rnoise``, a two-entry FIFO);
 * :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 280) and
   :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (2 of 3, two bits per pixel on
   chip, or the last two majority frames from an external store) smooth the
@@ -67,6 +68,11 @@ from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote, mask_layout
 #: input stalls: 0.699), and 4 entries cost the FX60 sensor 1,203 flip-flops (25,196
 #: with 4, 23,993 with 1; ridgeflow synth --family xc4v --device xc4vfx60).
 ROW_FIFO_DEPTH = 1
+#: Entries between the threshold's residual noise sums and the row solver, which takes
+#: row ``j - 2``'s when it starts row ``j``: rows ``j - 2`` and ``j - 1`` may both have
+#: left the threshold by then (and at a frame's start the last frame's two last rows,
+#: which the solver drops, come before them).
+RNOISE_FIFO_DEPTH = 2
 
 __all__ = ["ObstaclePipeline", "obstacle_widths", "obstacle_constants"]
 
@@ -120,12 +126,13 @@ def obstacle_widths(model: IntegerObstacleModel) -> dict:
     w["rot"] = _sbits(bmax * (xmax + 2) + 2 * bmax * W) + 1
     rot13 = (bmax * xmax >> 13) + 1
     w["e"] = _sbits(vmax + pmax + rot13) + 1
-    # the noise sums: |e| < 2^(e-1) per pixel; the running sums reach 1 / (1 - decay) rows
-    w["ne"] = _ubits(W << (w["e"] - 1))
-    runs = 1 << model.NOISE_SHIFT
-    w["noise_a"] = _ubits(runs * (W << (w["e"] - 1)))
-    w["noise_b"] = _ubits(runs * W)
     w["r"] = _sbits(vmax + 4096 + rot13) + 1
+    # the residual noise sums: max(-r', 0) <= 2^(r-1) per pixel; the running sums reach
+    # 1 / (1 - decay) rows
+    w["ra"] = _ubits(W << (w["r"] - 1))
+    runs = 1 << model.NOISE_SHIFT
+    w["noise_a"] = _ubits(runs * (W << (w["r"] - 1)))
+    w["noise_b"] = _ubits(runs * W)
     # The speed estimate's quotient: |K| <= max |off| / min Sq^2 * 2^20.
     floor_sq = [int(q) for q, f in zip(model.Sq, model.floor) if f]
     sq_min = min(floor_sq) if floor_sq else 1
@@ -238,11 +245,12 @@ class ObstaclePipeline(wiring.Component):
             pix_fifo.r_en.eq(thr.pix.ready),
         ]
         fifos = {}
-        for name, src, dst in (("sums", gate.sums, solver.sums),
-                               ("params", solver.params, gate.params),
-                               ("results", solver.results, thr.results)):
+        for name, src, dst, depth in (("sums", gate.sums, solver.sums, ROW_FIFO_DEPTH),
+                                      ("params", solver.params, gate.params, ROW_FIFO_DEPTH),
+                                      ("results", solver.results, thr.results, ROW_FIFO_DEPTH),
+                                      ("rnoise", thr.rnoise, solver.rnoise, RNOISE_FIFO_DEPTH)):
             layout = src.payload.shape()
-            fifos[name] = f = SyncFIFOBuffered(width=layout.size, depth=ROW_FIFO_DEPTH)
+            fifos[name] = f = SyncFIFOBuffered(width=layout.size, depth=depth)
             m.submodules[f"{name}_fifo"] = f
             m.d.comb += [
                 f.w_data.eq(src.payload.as_value()), f.w_en.eq(src.valid),

@@ -37,8 +37,8 @@ from ridgeflow.hdl.arith.fixed import round_shift, saturate
 from ridgeflow.hdl.obstacle.gate import gate_params_layout, row_sums_layout
 from ridgeflow.hdl.arith.round_divider import RoundDivider
 
-__all__ = ["RowSolver", "row_results_layout", "MODE_FLOOR", "MODE_NO_FLOOR", "MODE_NONE",
-           "MUL_LATENCY"]
+__all__ = ["RowSolver", "row_results_layout", "residual_noise_layout", "MODE_FLOOR",
+           "MODE_NO_FLOOR", "MODE_NONE", "MUL_LATENCY"]
 
 #: Clocks from a state that gives the multiplier its operands to ``prod``.
 MUL_LATENCY = 4
@@ -90,6 +90,14 @@ def row_results_layout(w):
     })
 
 
+def residual_noise_layout(w):
+    """The residual noise sums of one row (from the threshold stage): ``a = sum
+    max(-r', 0)`` and ``n`` over its valid pixels (``r'`` the residual, mirrored in rows
+    without floor; 0 and 0 in rows that are not fitted), and ``first``: the frame's
+    first row."""
+    return data.StructLayout({"a": unsigned(w["ra"]), "n": unsigned(w["n"]), "first": 1})
+
+
 class RowSolver(wiring.Component):
     """Process each row's sums into its results and the gate of the row two below.
 
@@ -98,7 +106,9 @@ class RowSolver(wiring.Component):
     slope ``B``, running ``num``/``den``, ``rho``, ``beta``, offset, the yaw
     and speed sums; rows without floor, with ``sky_fit``: the same slope fit
     and no offset, else ``beta`` from the previous frame's ``rho``; every
-    fitted row: the running noise sums and ``N_j``, the normaliser ``d`` and
+    fitted row: the running noise sums (row ``j - 2``'s residual noise sums from
+    ``rnoise`` when it lies on row ``j``'s side of the horizon) and ``N_j``, the
+    normaliser ``d`` and
     the enable ``en`` from the noise and the last frame's ground model
     ``round_shift(K Sq_j^2, 20)``), and an end step (``rho`` and ``K`` of the
     frame).
@@ -114,6 +124,10 @@ class RowSolver(wiring.Component):
     Members
     -------
     sums : In(stream.Signature(row_sums_layout(w)))
+    rnoise : In(stream.Signature(residual_noise_layout(w)))
+        One item per row that left the threshold stage, in order; row ``j``'s step
+        takes row ``j - 2``'s (from row 2 of a frame on, after dropping the last
+        frame's two last rows, which come before the item marked ``first``).
     params : Out(stream.Signature(gate_params_layout(w)))
     results : Out(stream.Signature(row_results_layout(w)))
     rho : Out(signed(24))
@@ -129,6 +143,7 @@ class RowSolver(wiring.Component):
         self.w, self.c = widths, consts
         super().__init__({
             "sums": In(stream.Signature(row_sums_layout(widths))),
+            "rnoise": In(stream.Signature(residual_noise_layout(widths))),
             "params": Out(stream.Signature(gate_params_layout(widths))),
             "results": Out(stream.Signature(row_results_layout(widths))),
             "rho": Out(signed(24)), "speed_k": Out(signed(widths["K"])),
@@ -159,6 +174,7 @@ class RowSolver(wiring.Component):
         jj_neg = Signal()                        # jj < 0
         jj_end = Signal()                        # jj == H
         jj_more = Signal()                       # jj + 2 < H: a gate to give
+        jj_ge2 = Signal()                        # jj >= 2: row jj - 2's residual to take
         m.d.comb += [port_j.addr.eq(jj), port_j2.addr.eq(jj2)]
         # The ROM's outputs registered (every clock): valid two clocks after jj changes
         # (NEXT -> WAIT -> WAIT2).
@@ -325,7 +341,14 @@ class RowSolver(wiring.Component):
         nsb = Signal(unsigned(w["noise_b"]))
         N_cur = Signal(unsigned(w["N"]), init=c["NOISE_SEED"])   # N_j (N_{j-1} before row j)
         last_floor = Signal()
+        floor_m2 = Signal()                        # row j-2 has floor (j-1 before row j's NOISE)
         started = Signal()                         # a row of this frame was processed
+        # row j-2's residual noise sums, whether there are any, whether this frame's
+        # first row's item has been taken
+        r_a = Signal(unsigned(w["ra"]))
+        r_n = Signal(unsigned(w["n"]))
+        r_have = Signal()
+        r_synced = Signal()
         k_known = Signal()                         # the last frame's K, for the consistency
         model = Signal(signed(w["model"]))
 
@@ -361,6 +384,9 @@ class RowSolver(wiring.Component):
         # The offset's dividend (prod: OFF2 reads it one clock after the product).
         off_n = Signal(signed(max(w["SV"] + 13, prod.shape().width) + 1))
         m.d.sync += off_n.eq((csv << 13) - prod)
+        # Whether the running noise sums hold a pixel (nsb changes only in NOISE).
+        nsb_pos = Signal()
+        m.d.comb += nsb_pos.eq(nsb.any())
         # The noise sums' decay (nsa, nsb change only in NOISE, once per row).
         base_a = Signal.like(nsa)
         base_b = Signal.like(nsb)
@@ -412,7 +438,8 @@ class RowSolver(wiring.Component):
             with state("FRAME_START"):
                 m.d.sync += [jj.eq(-2), jj2.eq(0), jj_neg.eq(1), jj_end.eq(H == -2),
                              jj_more.eq(0 < H), off_p.eq(0), started.eq(0), N_cur.eq(c["NOISE_SEED"]),
-                             nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known)]
+                             nsa.eq(0), nsb.eq(0), k_known.eq(self.speed_known),
+                             jj_ge2.eq(0), r_synced.eq(0)]
                 m.d.comb += mul(R_prev, c["SEED_DEN"])
                 with m.If(self.rho_known):
                     go(after_mul("SEED", extra=1))
@@ -449,8 +476,7 @@ class RowSolver(wiring.Component):
                 go(after_mul("GATE_ROT2"))
             with state("GATE_ROT2"):
                 # the bounds: MUL_LATENCY + 3 clocks after gp.p (4 needed)
-                m.d.sync += [gp.rot0.eq(prod), gp.lo.eq(g_lo), gp.hi.eq(g_hi),
-                             gp.sky.eq(~floor_j2)]
+                m.d.sync += [gp.rot0.eq(prod), gp.lo.eq(g_lo), gp.hi.eq(g_hi)]
                 go("GATE_PUSH")
             with state("GATE_PUSH"):
                 m.d.comb += self.params.valid.eq(1)
@@ -459,7 +485,8 @@ class RowSolver(wiring.Component):
 
             with state("NEXT"):
                 m.d.sync += [jj.eq(jj + 1), jj2.eq(jj2 + 1), jj_neg.eq(jj + 1 < 0),
-                             jj_end.eq(jj + 1 == H), jj_more.eq(jj + 3 < H)]
+                             jj_end.eq(jj + 1 == H), jj_more.eq(jj + 3 < H),
+                             jj_ge2.eq(jj + 1 >= 2)]
                 go("WAIT")
 
             # -- a row's sums
@@ -467,18 +494,33 @@ class RowSolver(wiring.Component):
                 m.d.comb += self.sums.ready.eq(1)
                 with m.If(self.sums.valid):
                     m.d.sync += sums.eq(self.sums.payload)
+                    go("RN")
+            # row j-2's residual noise sums (none before row 2; the last frame's two
+            # last rows dropped first)
+            with state("RN"):
+                def fit_or_not():
                     with m.If(floor_j | sky_fit):
                         go("F_0")
                     with m.Else():
                         m.d.sync += off_p.eq(0)
                         go("NF0")
+                item = self.rnoise.payload
+                with m.If(~jj_ge2):
+                    m.d.sync += r_have.eq(0)
+                    fit_or_not()
+                with m.Else():
+                    m.d.comb += self.rnoise.ready.eq(1)
+                    with m.If(self.rnoise.valid & (r_synced | item.first)):
+                        m.d.sync += [r_a.eq(item.a), r_n.eq(item.n), r_have.eq(1),
+                                     r_synced.eq(1)]
+                        fit_or_not()
 
             # rows without floor, not fitted: beta from the previous frame's rho
             with state("NF0"):
                 m.d.comb += mul(S, R_prev)
                 m.d.sync += [rs.mode.eq(Mux(self.rho_known, MODE_NO_FLOOR, MODE_NONE)),
                              rs.en.eq(1), rs.off.eq(0), rs.d.eq(sig),
-                             last_floor.eq(0), started.eq(1)]
+                             floor_m2.eq(last_floor), last_floor.eq(0), started.eq(1)]
                 go(after_mul("NF1", extra=1))
             with state("NF1"):
                 m.d.sync += beta.eq(_saturate(prod12, B_BITS))
@@ -594,14 +636,13 @@ class RowSolver(wiring.Component):
             # the noise of the row: running sums (restarted at the horizon), N_j; its
             # division runs while the multiplier gives the ground model (CONS1-3)
             with state("NOISE"):
-                m.d.sync += [nsa.eq(Mux(crossed, 0, base_a) + Mux(trusted, sums.ne, 0)),
-                             nsb.eq(Mux(crossed, 0, base_b) + Mux(trusted, sums.n, 0)),
-                             last_floor.eq(floor_j), started.eq(1)]
-                with m.If(~trusted):
-                    m.d.sync += N_cur.eq(Mux(crossed, c["NOISE_SEED"], N_cur))
+                add = r_have & (floor_m2 == floor_j)
+                m.d.sync += [nsa.eq(Mux(crossed, 0, base_a) + Mux(add, r_a, 0)),
+                             nsb.eq(Mux(crossed, 0, base_b) + Mux(add, r_n, 0)),
+                             floor_m2.eq(last_floor), last_floor.eq(floor_j), started.eq(1)]
                 go("NOISE2")
             with state("NOISE2"):
-                with m.If(trusted):                  # nsb >= N_MIN > 0
+                with m.If(nsb_pos):
                     m.d.comb += divide(nsa << (c["N_F"] + 1), nsb, N_DIV)
                 go("CONS1")
             # the row's normaliser and whether it may have candidates
@@ -615,7 +656,8 @@ class RowSolver(wiring.Component):
                 m.d.sync += model.eq(round_shift(prod, 20))
                 go("WAIT_N")
             with state("WAIT_N"):                  # the noise division (busy_r since CONS2)
-                with m.If(~trusted):
+                with m.If(~nsb_pos):
+                    m.d.sync += N_cur.eq(c["NOISE_SEED"])
                     go("ENABLE_W")
                 with m.Elif(~busy_r):
                     m.d.sync += N_cur.eq(_saturate(q_r, N_DIV))

@@ -1,12 +1,13 @@
 """Obstacle pipeline, output side: de-rotation, de-translation, normalisation, threshold."""
 
-from amaranth.hdl import Module, Mux, Signal, signed
+from amaranth.hdl import Module, Mux, Signal, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.hdl.arith.fixed import round_shift
 from ridgeflow.hdl.obstacle.gate import stored_pixel_layout
-from ridgeflow.hdl.obstacle.solver import MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE, row_results_layout
+from ridgeflow.hdl.obstacle.solver import (MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE, residual_noise_layout,
+                                          row_results_layout)
 from ridgeflow.hdl.stream.pixel import pixel_signature
 
 __all__ = ["ResidualThreshold", "candidate_layout"]
@@ -27,19 +28,24 @@ class ResidualThreshold(wiring.Component):
     candidate ``en and valid and -2 r > D`` (obstacles rise above the
     horizon); without (``beta`` from the previous frame's ``rho``), candidate
     ``valid and |2 r| > SIG``, none while no ``rho`` is known (``row_ok`` 0).
-    ``beta X`` is stepped by ``2 beta`` from the row's ``rot0``.
+    ``beta X`` is stepped by ``2 beta`` from the row's ``rot0``.  At each
+    row's end, ``rnoise`` gives the row's residual noise sums
+    (:func:`residual_noise_layout`), which the row solver turns into the
+    measured noise of the rows two below.
 
     Pipeline: clock enable ``ce = ~o.valid | o.ready``, two register stages
     after the pixel store (``V - off`` beside the rounded rotation, then the
     residual) plus the output register.  Latency: 3 clocks from a pixel leaving
     ``pix`` (which happens once its row's ``results`` are there).
-    Throughput: one pixel per clock.
+    Throughput: one pixel per clock (the stage waits while ``rnoise`` holds a
+    row's sums that are not taken: the pipeline's two-entry FIFO takes them).
 
     Members
     -------
     pix : In(stream.Signature(stored_pixel_layout(v_bits)))
     results : In(stream.Signature(row_results_layout(w)))
     o : Out(pixel_signature(candidate_layout()))
+    rnoise : Out(stream.Signature(residual_noise_layout(w)))
     """
 
     def __init__(self, widths, sig, v_bits=12, sky_fit=True):
@@ -48,6 +54,7 @@ class ResidualThreshold(wiring.Component):
             "pix": In(stream.Signature(stored_pixel_layout(v_bits))),
             "results": In(stream.Signature(row_results_layout(widths))),
             "o": Out(pixel_signature(candidate_layout())),
+            "rnoise": Out(stream.Signature(residual_noise_layout(widths))),
         })
 
     def elaborate(self, platform):
@@ -59,7 +66,9 @@ class ResidualThreshold(wiring.Component):
         in_row = Signal()
         take = Signal()
         m.d.comb += [
-            ce.eq(~self.o.valid | self.o.ready),
+            # a row's noise sums not yet taken hold the whole pipeline (the output
+            # register still hands over its pixel, below)
+            ce.eq((~self.o.valid | self.o.ready) & (~self.rnoise.valid | self.rnoise.ready)),
             take.eq(ce & self.pix.valid & (in_row | self.results.valid)),
             self.pix.ready.eq(take),
             self.results.ready.eq(take & ~in_row),
@@ -100,6 +109,8 @@ class ResidualThreshold(wiring.Component):
                 s1.eq(s0), s1_ok.eq(s0_ok), s1_sof.eq(s0_sof), s1_eol.eq(s0_eol),
                 s1_r.eq(s0_a - s0_rot), s1_d.eq(s0_d), s1_mode.eq(s0_mode), s1_en.eq(s0_en),
             ]
+        with m.If(~ce & self.o.ready):
+            m.d.sync += self.o.valid.eq(0)
         # Stage 3: the threshold.
         r2 = s1_r << 1
         floor_cand = r2 > s1_d
@@ -117,4 +128,29 @@ class ResidualThreshold(wiring.Component):
                 self.o.payload.data.floor.eq(s1_mode == MODE_FLOOR),
                 self.o.payload.sof.eq(s1_sof), self.o.payload.eol.eq(s1_eol),
             ]
+        # The row's residual noise sums: max(-r', 0) over the valid pixels of fitted
+        # rows (r' = r on the floor, -r without), handed over at the row's end.
+        if self.sky_fit:
+            fitted = (s1_mode == MODE_FLOOR) | (s1_mode == MODE_NO_FLOOR)
+        else:
+            fitted = s1_mode == MODE_FLOOR
+        below = Mux(s1_mode == MODE_FLOOR, -s1_r, s1_r)
+        part = Mux(s1_ok & fitted & (below > 0), below, 0)
+        count = s1_ok & fitted
+        acc_a = Signal(unsigned(w["ra"]))
+        acc_n = Signal(unsigned(w["n"]))
+        acc_first = Signal()
+        with m.If(self.rnoise.ready):
+            m.d.sync += self.rnoise.valid.eq(0)
+        with m.If(ce & s1):
+            with m.If(s1_eol):
+                m.d.sync += [
+                    self.rnoise.valid.eq(1),
+                    self.rnoise.payload.a.eq(acc_a + part), self.rnoise.payload.n.eq(acc_n + count),
+                    self.rnoise.payload.first.eq(acc_first | s1_sof),
+                    acc_a.eq(0), acc_n.eq(0), acc_first.eq(0),
+                ]
+            with m.Else():
+                m.d.sync += [acc_a.eq(acc_a + part), acc_n.eq(acc_n + count),
+                             acc_first.eq(acc_first | s1_sof)]
         return m

@@ -108,7 +108,10 @@ def test_integer_agrees_with_float_on_flow_core_output():
         a = fm.step(st.flow_px[..., 1], st.valid)
         b = im.step(st.flow[..., 1], st.valid)
         assert (a.mask == b.mask).mean() >= 0.98
-        assert abs(a.yaw_rad_per_frame - b.yaw_rad_per_frame) <= 2e-4
+        # the noise is measured on each model's own residual: at 64x48 the rows near the
+        # trust limit may fall either way, and each moves the yaw by a few 1e-4 (both
+        # are about 1.5e-3 from the truth here)
+        assert abs(a.yaw_rad_per_frame - b.yaw_rad_per_frame) <= 5e-4
         n += 1
     assert n == 2
 
