@@ -80,7 +80,7 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    with ``K`` the last frame's ground-plane estimate (step 9; the flow core
    underestimates large flows, by half at the bottom of scenes with 4
    px/frame there, where its errors reach 1 px/frame).
-8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 280``
+8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 320``
    of 561 candidates, zero outside the frame), then a 2-of-3 temporal vote
    over the last three majority frames (at the start ``min(2, frames
    seen)``); the result is ANDed with ``valid``.
@@ -180,7 +180,15 @@ the final values; the integer model's final figures are at the end.
   too low a threshold; 4.5 and 5: 0.916 / 0.484 / 0.082 % / 0.212 %; **5 and 5:
   0.920 / 0.477 / 0.066 % / 0.167 %**; 5 and 4.5: 0.916 / 0.477 / 0.066 %; 5.5 and
   5: 0.922 / 0.460 / 0.053 % / 0.134 %; before (prior-based, 3 and 3): 0.927 /
-  0.407 / 0.060 % / 0.165 %.
+  0.407 / 0.060 % / 0.165 %.  The ``improved`` core's precision fell with it (0.913
+  / 0.463 / 0.100 % before, 0.895 / 0.567 / 0.108 % at 5 and 5 with ``>= 280``), so
+  the majority needs more: ``spatial_min`` (``paper``; ``improved``) 300: 0.937 /
+  0.463 / 0.044 %; 0.908 / 0.559 / 0.084 %; 310: 0.944 / 0.460 / 0.036 %; 0.913 /
+  0.556 / 0.075 %; **320: 0.950 / 0.453 / 0.029 % / 0.084 %; 0.919 / 0.556 / 0.067 %
+  / 0.002 %**; 340: 0.962 / 0.439 / 0.021 %; 0.930 / 0.537 / 0.052 %.  Also
+  measured at 280: the gate's upper side at least 2 ``N`` (as its lower side is 3
+  ``N``): 0.908 / 0.456 / 0.034 % (obstacles enter the fit); a vote of 3 of the last
+  4 frames: 0.927 / 0.456 / 0.053 %.
 * Issue 14, on the scene families' **tuning** seeds (``ridgeflow
   obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
   P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
@@ -346,7 +354,7 @@ class ObstacleParams:
     no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
     spatial_size: int = 17          # spatial majority window: rows (odd)
     spatial_width: int = 33         # ... and columns (odd)
-    spatial_min: int = 280          # ... candidates needed in it
+    spatial_min: int = 320          # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 2           # ... k of them
     noise_scale: float = 5.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j

@@ -21,7 +21,7 @@ its docstring gives every formula, format and design choice)::
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
   de-rotates, de-translates, normalises and thresholds it, and hands the row's
   residual noise sums back to the solver (``rnoise``, a two-entry FIFO);
-* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 280) and
+* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 320) and
   :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (2 of 3, two bits per pixel on
   chip, or the last two majority frames from an external store) smooth the
   candidates.
@@ -60,8 +60,8 @@ from ridgeflow.hdl.memory.frame_store import stored_layout
 from ridgeflow.hdl.obstacle.spatial_majority import SpatialMajority, majority_layout
 from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote, mask_layout
 
-#: Entries of each FIFO between the gate, the solver and the threshold (sums, 200 bits;
-#: params, 110; results, 87 at 320x240).  They carry one item per row, and the producer
+#: Entries of each FIFO between the gate, the solver and the threshold (sums, 164 bits;
+#: params, 105; results, 84 at 320x240).  They carry one item per row, and the producer
 #: of the next item is at least a row time behind, so one register each is enough:
 #: Verilator throughput on near_obstacle is the same with 1 and 4 entries (64x48: 0.448
 #: pixels/clock, rows shorter than the solver's step; 208x156: 1.0; 208x156 with 30 %
@@ -71,7 +71,7 @@ ROW_FIFO_DEPTH = 1
 #: Entries between the threshold's residual noise sums and the row solver, which takes
 #: row ``j - 2``'s when it starts row ``j``: rows ``j - 2`` and ``j - 1`` may both have
 #: left the threshold by then (and at a frame's start the last frame's two last rows,
-#: which the solver drops, come before them).
+#: which the solver drops, come before them); 35 bits each at 320x240.
 RNOISE_FIFO_DEPTH = 2
 
 __all__ = ["ObstaclePipeline", "obstacle_widths", "obstacle_constants"]
