@@ -64,7 +64,12 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    over the inliers of a floor row (0 above the horizon: points at
    infinity).  An untrusted floor row with ``>= W/4`` valid pixels
    re-acquires (the same formula over all valid pixels, confidence 0: used
-   for nothing but the offset), otherwise ``off_j = P_j``.
+   for nothing but the offset), otherwise ``off_j = P_j``.  Then a floor row's
+   offset is **capped** at twice the last frame's ground model, ``off_j <= 2 K
+   s_j^2`` (step 9; while ``K > 0`` is known): a box that covers most of a row
+   takes its fit (its pixels become the inliers, and the chain of priors
+   carries it down), and the row's offset is then the box's flow, not the
+   floor's.
 6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
    rows: ``D_j = max(off_j, 0) / 2 + sigma + 5 N_j``, candidate when
    ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
@@ -189,6 +194,16 @@ the final values; the integer model's final figures are at the end.
   measured at 280: the gate's upper side at least 2 ``N`` (as its lower side is 3
   ``N``): 0.908 / 0.456 / 0.034 % (obstacles enter the fit); a vote of 3 of the last
   4 frames: 0.927 / 0.456 / 0.053 %.
+* Issue 14, the offset cap (tuning seeds, integer model; P / OR / floor FP / without
+  obstacles; ``paper``, then ``improved``): none 0.950 / 0.453 / 0.029 % / 0.084 %,
+  0.919 / 0.556 / 0.067 % / 0.002 %; ``offset_cap`` 1.25: 0.688 / 0.561 / 1.109 %
+  / 4.676 % (``K`` from the last frame is not good enough to cap near it: the flow
+  core underestimates the large flows that dominate its fit); 1.5: 0.820 / 0.537 /
+  0.424 % / 2.261 %; **2: 0.950 / 0.488 / 0.043 % / 0.129 %, 0.928 / 0.648 / 0.093
+  % / 0.002 %**; 2.5: 0.952 / 0.463 / 0.034 %, 0.925 / 0.585 / 0.081 %; 3: 0.954 /
+  0.456 / 0.028 %.  On the exact flow (``--flow gt``) capture is most of what the
+  detector misses: no cap 0.995 / 0.813 / 0.012 %, 2: 0.996 / 0.928 / 0.014 %, 1:
+  0.996 / 0.965 / 0.026 %.
 * Issue 14, on the scene families' **tuning** seeds (``ridgeflow
   obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
   P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
@@ -363,6 +378,7 @@ class ObstacleParams:
     gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
+    offset_cap: float = 2.0         # floor rows: off_j <= this * the last frame's K s_j^2 (0: none)
     noise_decay: float = 0.75       # running noise over the rows (0: each row's own)
     noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
     sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
@@ -381,7 +397,7 @@ class ObstacleParams:
         if not 1 <= self.temporal_min <= self.temporal_frames:
             raise ValueError("need 1 <= temporal_min <= temporal_frames")
         for name in ("noise_scale", "sky_noise_scale", "gate_noise", "parallax_min",
-                     "consistency", "noise_seed_px", "sigma_px"):
+                     "consistency", "offset_cap", "noise_seed_px", "sigma_px"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < 64:
                 raise ValueError(f"{name} must be a number in [0, 64), not {v!r}")
@@ -393,7 +409,8 @@ class ObstacleParams:
         """The detector before issue 14: ``sigma = 15/256`` px/frame, no measured noise,
         rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
-                    parallax_min=0.0, consistency=0.0, sky_fit=False, parallax_scale=1.0,
+                    parallax_min=0.0, consistency=0.0, offset_cap=0.0, sky_fit=False,
+                    parallax_scale=1.0,
                     spatial_size=5, spatial_width=5, spatial_min=21)
         return cls(**{**base, **changes})
 
@@ -554,6 +571,7 @@ class FloatObstacleModel:
                                          "offset", "norm", "noise")}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["capped"] = np.zeros(H, bool)
         rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W))
@@ -631,6 +649,10 @@ class FloatObstacleModel:
                 rows["reacquired"][j] = True
             else:
                 off = P
+            if fl and p.offset_cap and k_model is not None and k_model > 0:
+                cap = p.offset_cap * k_model * s[j] ** 2
+                rows["capped"][j] = off > cap
+                off = min(off, cap)
             if fl and trusted and off <= p.trust_max_offset_px:
                 yn += c * b * s[j]
                 yd += c * s[j] ** 2
@@ -710,7 +732,10 @@ class IntegerObstacleModel:
       (untrusted: decay only); ``R_j = sat24(round_div(num 2^12, den))`` (0 if
       ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
-      over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``.
+      over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``;
+      then (floor rows, ``K_prev > 0`` known) ``off = min(off,
+      round_shift(CAP round_shift(K_prev Sq_j^2, 20), 2))``, ``CAP`` = 4x
+      ``offset_cap``.
     * ``D = round_shift(max(off, 0), PS) + SIG + round_shift(NK N, 4)`` (``PS`` = 1:
       ``parallax_scale`` 1/2); ``r = V - off -
       round_shift(beta X, 13)``; candidate: ``en and valid and 2 r > D`` with
@@ -790,6 +815,7 @@ class IntegerObstacleModel:
         self.NOISE_K, self.SKY_K, self.PARALLAX_K = q4(p.noise_scale), q4(p.sky_noise_scale), \
             q4(p.parallax_min)
         self.CONS = int(math.floor(16 * p.consistency + 0.5))
+        self.CAP = q4(p.offset_cap)
         self.PAR_SHIFT = {1: 0, 0.5: 1, 0.25: 2}[p.parallax_scale]
         self.NOISE_SEED = int(math.floor(p.noise_seed_px * (1 << (8 + self.N_F)) + 0.5))
         self.NOISE_SHIFT = {0.0: 0, 0.5: 1, 0.75: 2, 0.875: 3}[p.noise_decay]
@@ -836,6 +862,7 @@ class IntegerObstacleModel:
         rows = {k: np.zeros(H, np.int64) for k in names}
         rows["trusted"] = np.zeros(H, bool)
         rows["reacquired"] = np.zeros(H, bool)
+        rows["capped"] = np.zeros(H, bool)
         rows["enabled"] = np.zeros(H, bool)
         cand = np.zeros((H, W), bool)
         res = np.zeros((H, W), np.int64)
@@ -924,6 +951,10 @@ class IntegerObstacleModel:
             else:
                 off = P
             off = int(saturate(off, self.OFF_BITS))
+            if fl and self.CAP and K_model is not None and K_model > 0:
+                cap = int(round_shift(self.CAP * self.model_offset(K_model, j), 2))
+                rows["capped"][j] = off > cap
+                off = min(off, cap)
             if fl and trusted and off <= self.OFF_MAX:
                 yn += n * B * Sj
                 yd += n * Sj * Sj

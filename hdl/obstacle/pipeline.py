@@ -32,7 +32,7 @@ by the integer model); every frame must be ``width x height`` (the sensor's
 input guard makes sure of it).
 
 Throughput: one pixel per clock when a row lasts at least the row solver's
-step (about 162 clocks for a floor row with a trusted fit, see
+step (about 170 clocks for a floor row with a trusted fit, see
 :class:`~ridgeflow.hdl.obstacle.solver.RowSolver`); narrower frames are slowed down at
 each row start, never wrong.  A new frame's first row also waits for the last
 frame's end step (about 65 clocks): a few lines of vertical blanking hide it.
@@ -95,6 +95,7 @@ def obstacle_constants(model: IntegerObstacleModel) -> dict:
         "GATE_LO": model.GATE_LO, "GATE_HI": model.GATE_HI, "Q_F": model.Q_F,
         "GATE_N": model.GATE_N, "NOISE_K": model.NOISE_K, "SKY_K": model.SKY_K,
         "PARALLAX_K": model.PARALLAX_K, "PAR_SHIFT": model.PAR_SHIFT, "CONS": model.CONS,
+        "CAP": model.CAP,
         "NOISE_SEED": model.NOISE_SEED,
         "NOISE_SHIFT": model.NOISE_SHIFT, "N_F": model.N_F, "SKY_FIT": int(model.p.sky_fit),
         "MOTION": int(model.p.no_floor_rows == "motion"),

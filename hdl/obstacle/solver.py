@@ -113,9 +113,9 @@ class RowSolver(wiring.Component):
     ``round_shift(K Sq_j^2, 20)``), and an end step (``rho`` and ``K`` of the
     frame).
 
-    Latency: a floor row's results and next gate are ready about 162 clocks
-    after its sums (four divisions of 20, 24, 13 and 15 quotient bits, about
-    20 products of four clocks each, several of them on consecutive clocks, and the
+    Latency: a floor row's results and next gate are ready about 170 clocks
+    after its sums (measured: 99-170 at 128x96; four divisions of 20, 24, 13 and 15
+    quotient bits, about 22 products of four clocks each, several of them on consecutive clocks, and the
     hand-overs; rows without floor and untrusted rows take less); a frame's estimates
     about 65 clocks after its last row.  Throughput: one row at a time; the input side waits for the
     gates, so rows narrower than the solver's step time run below one pixel per
@@ -425,6 +425,12 @@ class RowSolver(wiring.Component):
         m.d.sync += off_sig.eq(round_shift(Mux(_positive(off), off, 0), c["PAR_SHIFT"])
                                + sig)
         off16 = off << 4
+        after_off = "CAP0" if c["CAP"] else "YAW"
+        k_pos = Signal()
+        m.d.sync += k_pos.eq(_positive(K))
+        if c["CAP"]:
+            cap_thr = Signal(signed(w["model"] + c["CAP"].bit_length()))
+            m.d.sync += cap_thr.eq(round_shift(_times(model, c["CAP"]), 2))
         consistent = Signal()
         if c["CONS"] == 0:
             m.d.comb += consistent.eq(1)
@@ -596,10 +602,27 @@ class RowSolver(wiring.Component):
                     go("WAIT_OFF")
                 with m.Else():
                     m.d.sync += off.eq(_saturate(sums.p, OFF_BITS))
-                    go("YAW")
+                    go(after_off)
             with state("WAIT_OFF"):
                 with m.If(done_r):
                     m.d.sync += off.eq(_saturate(q_r, OFF_BITS))
+                    go(after_off)
+            if c["CAP"]:
+                # the offset capped at CAP/4 times the last frame's ground model (K > 0)
+                with state("CAP0"):
+                    m.d.comb += mul(Sq, Sq)
+                    go(after_mul("CAP1"))
+                with state("CAP1"):
+                    m.d.comb += mul(prod, K)
+                    go(after_mul("CAP2"))
+                with state("CAP2"):
+                    m.d.sync += model.eq(round_shift(prod, 20))
+                    go("CAP3")
+                with state("CAP3"):                  # cap_thr: one clock after model
+                    go("CAP4")
+                with state("CAP4"):
+                    with m.If(k_known & k_pos & (off > cap_thr)):
+                        m.d.sync += off.eq(cap_thr)
                     go("YAW")
             with state("YAW"):
                 m.d.sync += [rs.mode.eq(MODE_FLOOR), rs.off.eq(off), off_p.eq(off)]

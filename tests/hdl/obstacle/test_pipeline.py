@@ -33,7 +33,8 @@ def stress_fields(camera, w, h, frames, seed=1):
     rotation, an obstacle, noise, invalid pixels and an invalid band (untrusted
     and re-acquired rows), out-of-range values (saturation), sky motion (down,
     and an obstacle rising above the horizon), floor rows slower than the last
-    frame's ground model (disabled by the consistency test)."""
+    frame's ground model (disabled by the consistency test), and rows three times
+    faster than the floor (their offsets capped at twice the last frame's model)."""
     rng = np.random.default_rng(seed)
     out = []
     for t in range(frames):
@@ -50,6 +51,7 @@ def stress_fields(camera, w, h, frames, seed=1):
             valid[13:16, 5:] = False                          # rows without enough valid pixels
             valid[17, 3:w // 5] = False
             v[18:20] += rng.normal(0, 1.0, (2, w))            # rows the gate rejects
+            v[h - 2:] += 2 * g[h - 2:]                        # 3x the floor: offsets capped
         V = quantise_flow(v)
         if t == 2:
             V[20, :5] = 3000                                  # beyond s12: saturated
@@ -61,7 +63,8 @@ def stress_fields(camera, w, h, frames, seed=1):
 def _rows_taken(camera, w, h, fields, params):
     model = IntegerObstacleModel(camera, w, h, params)
     flags = dict.fromkeys(("trusted", "untrusted", "reacquired", "no_floor", "sky_candidates",
-                           "noise_carried", "no_parallax", "inconsistent", "enabled"), False)
+                           "noise_measured", "capped", "no_parallax", "inconsistent",
+                           "enabled"), False)
     for V, ok in fields:
         K = model.K
         r = model.step(V, ok)
@@ -71,8 +74,8 @@ def _rows_taken(camera, w, h, fields, params):
         flags["reacquired"] |= bool(R["reacquired"].any())
         flags["no_floor"] |= bool((~fl).any())
         flags["sky_candidates"] |= bool(r.candidates[~fl].any())
-        flags["noise_carried"] |= bool(any(not R["trusted"][j] and R["noise"][j] == R["noise"][j - 1]
-                                           and fl[j] == fl[j - 1] for j in range(1, h)))
+        flags["noise_measured"] |= bool((R["noise"] != model.NOISE_SEED).any())
+        flags["capped"] |= bool(R["capped"].any())
         for j in np.nonzero(fl)[0]:
             parallax = 16 * R["offset"][j] > model.PARALLAX_K * R["noise"][j]
             flags["no_parallax"] |= not parallax
