@@ -36,7 +36,7 @@ give (:meth:`~ridgeflow.golden.obstacle.model.ObstacleFrame.candidates_at`;
 0.5 is the design's threshold).  A smoothing that only removes candidates (an
 erosion) finds no obstacle pixel they lack, so their object recall at a ratio
 bounds what it can reach, and their floor false positives say what it would
-have to remove; the design's majority (320 of the 561 pixels of a 17x33 window) also
+have to remove; the design's majority (400 of the 561 pixels of a 17x33 window) also
 fills gaps between candidates, so for it the bound is a guide, not a limit.
 A diagnostic of what the flow core's output gives the detector, not a
 detector.

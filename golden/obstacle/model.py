@@ -85,10 +85,12 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    with ``K`` the last frame's ground-plane estimate (step 9; the flow core
    underestimates large flows, by half at the bottom of scenes with 4
    px/frame there, where its errors reach 1 px/frame).
-8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 320``
-   of 561 candidates, zero outside the frame), then a 2-of-3 temporal vote
-   over the last three majority frames (at the start ``min(2, frames
-   seen)``); the result is ANDed with ``valid``.
+8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 400``
+   of 561 candidates, zero outside the frame), then a 1-of-3 temporal vote
+   over the last three majority frames (a pixel stays marked for two frames
+   after its majority: the majority alone keeps the floor clean, and the flow
+   core's estimate on an obstacle varies from frame to frame); the result is
+   ANDed with ``valid``.
 9. **Frame estimates**: ``rho`` from the trusted floor rows with
    ``off_j <= 1 px/frame`` (``sum c_j b_j s_j / sum c_j s_j^2``), yaw
    ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
@@ -204,6 +206,20 @@ the final values; the integer model's final figures are at the end.
   0.456 / 0.028 %.  On the exact flow (``--flow gt``) capture is most of what the
   detector misses: no cap 0.995 / 0.813 / 0.012 %, 2: 0.996 / 0.928 / 0.014 %, 1:
   0.996 / 0.965 / 0.026 %.
+* Issue 14, the smoothing again, with the residual noise and the offset cap (tuning
+  seeds, integer model; ``paper``, then ``improved``; P / OR / floor FP / without
+  obstacles): 2 of 3 frames with ``>= 320``: 0.950 / 0.488 / 0.043 % / 0.129 %, 0.928 /
+  0.648 / 0.093 % / 0.002 %; ``>= 300``: 0.936 / 0.512 / 0.065 % / 0.185 %, 0.919 /
+  0.663 / 0.117 %; 2 of 4 with ``>= 320``: 0.948 / 0.512 / 0.049 % / 0.133 %, 0.924 /
+  0.681 / 0.115 %; 1 of 3 with ``>= 320``: 0.913 / 0.607 / 0.161 % / 0.547 %, 0.907 /
+  0.793 / 0.249 %; 1 of 2 with ``>= 320``: 0.921 / 0.575 / 0.131 % / 0.444 %; 1 of 3
+  with ``>= 360``: 0.946 / 0.544 / 0.080 % / 0.295 %, 0.930 / 0.763 / 0.156 %; ``>=
+  380``: 0.959 / 0.519 / 0.053 % / 0.201 %, 0.941 / 0.730 / 0.121 % / 0.063 %; **>=
+  400: 0.969 / 0.502 / 0.035 % / 0.135 %, 0.952 / 0.700 / 0.092 % / 0.052 %** (better
+  than 2 of 3 at 320 on every score but the floor of ``improved``'s scenes without
+  obstacles); ``parallax_scale=0.25`` (2 of 3, 320): 0.938 / 0.519 / 0.088 % / 0.275 %;
+  ``consistency=0``: 0.931 / 0.502 / 0.093 % / 0.308 %; ``consistency=0.6``: 0.948 /
+  0.495 / 0.052 %.
 * Issue 14, on the scene families' **tuning** seeds (``ridgeflow
   obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
   P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
@@ -369,9 +385,9 @@ class ObstacleParams:
     no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
     spatial_size: int = 17          # spatial majority window: rows (odd)
     spatial_width: int = 33         # ... and columns (odd)
-    spatial_min: int = 320          # ... candidates needed in it
+    spatial_min: int = 400          # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
-    temporal_min: int = 2           # ... k of them
+    temporal_min: int = 1           # ... k of them
     noise_scale: float = 5.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
     parallax_scale: float = 0.5     # ... 1, 1/2 or 1/4 (a shift in hardware)
     sky_noise_scale: float = 5.0    # rows without floor: 2 r' > sigma + this * N_j
@@ -411,7 +427,7 @@ class ObstacleParams:
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
                     parallax_min=0.0, consistency=0.0, offset_cap=0.0, sky_fit=False,
                     parallax_scale=1.0,
-                    spatial_size=5, spatial_width=5, spatial_min=21)
+                    spatial_size=5, spatial_width=5, spatial_min=21, temporal_min=2)
         return cls(**{**base, **changes})
 
 

@@ -21,8 +21,8 @@ its docstring gives every formula, format and design choice)::
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
   de-rotates, de-translates, normalises and thresholds it, and hands the row's
   residual noise sums back to the solver (``rnoise``, a two-entry FIFO);
-* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 320) and
-  :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (2 of 3, two bits per pixel on
+* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 400) and
+  :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (1 of 3, two bits per pixel on
   chip, or the last two majority frames from an external store) smooth the
   candidates.
 

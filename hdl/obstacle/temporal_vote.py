@@ -30,7 +30,7 @@ class TemporalVote(wiring.Component):
     ANDed with ``valid``.
 
     History ``"onchip"``: a memory of ``frames - 1`` bits per pixel
-    (``max_width * max_height`` words: 38 RAMB16 at 640x480 for 2 of 3),
+    (``max_width * max_height`` words: 38 RAMB16 at 640x480 for a vote over 3 frames),
     read and rewritten once per pixel (the history shifts by one frame).
     Pixels are addressed in arrival order from each start of frame, so every
     frame must have the same size.
