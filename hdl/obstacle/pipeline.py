@@ -44,7 +44,7 @@ Output: one mask pixel per input pixel, ``obstacle`` already ANDed with
 
 from amaranth.hdl import Module, signed
 from amaranth.lib import wiring
-from amaranth.lib.fifo import SyncFIFOBuffered
+from amaranth.lib.fifo import SyncFIFO, SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.golden.fixedpoint import round_shift as int_round_shift
@@ -251,7 +251,10 @@ class ObstaclePipeline(wiring.Component):
                                       ("results", solver.results, thr.results, ROW_FIFO_DEPTH),
                                       ("rnoise", thr.rnoise, solver.rnoise, RNOISE_FIFO_DEPTH)):
             layout = src.payload.shape()
-            fifos[name] = f = SyncFIFOBuffered(width=layout.size, depth=depth)
+            # SyncFIFOBuffered of depth 2 would hold a one-entry memory with a 0-bit
+            # address (Verilog [-1:0], which Verilator's lint rejects): a plain SyncFIFO
+            fifo = SyncFIFOBuffered if depth == 1 else SyncFIFO
+            fifos[name] = f = fifo(width=layout.size, depth=depth)
             m.submodules[f"{name}_fifo"] = f
             m.d.comb += [
                 f.w_data.eq(src.payload.as_value()), f.w_en.eq(src.valid),
