@@ -262,7 +262,8 @@ Per-row accumulators, gated and all-valid (:meth:`IntegerObstacleModel.widths`):
 sequential divisions (up to W cycles each): ``b_j`` (51-bit dividend, 35-bit
 divisor, 20-bit quotient), ``rho_j`` (num s42 / den s35), ``off_j``.  Per-row
 state: ``off_{j-1}, off_{j-2}`` (s13), ``rho_{j-1}, rho_{j-2}`` (s24),
-``num``, ``den``.  Per frame: yaw sums (s48 / s41), speed sums (s49 / s56),
+``num``, ``den``; the residual noise sums of rows ``j-1`` and ``j-2`` (u25 and
+u9 each, from the threshold stage) and their running sums.  Per frame: yaw sums (s48 / s41), speed sums (s49 / s56),
 two divisions at the frame end, ``rho_prev`` (s24).  Per pixel: two
 ``B x X`` products (20 x 11 bits, or adders stepping by ``2B``; the rotation
 term is s16, the residual s16), compares against small multiples of ``Dp``
@@ -395,7 +396,7 @@ class ObstacleParams:
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
     offset_cap: float = 2.0         # floor rows: off_j <= this * the last frame's K s_j^2 (0: none)
-    noise_decay: float = 0.75       # running noise over the rows (0: each row's own)
+    noise_decay: float = 0.75       # running noise over the rows (0: row j-2's alone)
     noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
     sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
 
