@@ -40,6 +40,13 @@ have to remove; the design's majority (400 of the 561 pixels of a 17x33 window) 
 fills gaps between candidates, so for it the bound is a guide, not a limit.
 A diagnostic of what the flow core's output gives the detector, not a
 detector.
+
+``--prefilter 1,1,1,2,1,1,1`` (``prefilter=``) smooths every ``v`` (and the
+exact flow of ``--flow gt``) once more before the detector, by that separable
+mask (:mod:`ridgeflow.golden.obstacle.prefilter`, the flow core's velocity
+smoothing on one channel): how much a smoother ``v`` would give the
+detector.  A diagnostic, not a stage of the sensor; the JSON's ``prefilter``
+is the mask, null without.
 """
 
 from __future__ import annotations
@@ -63,13 +70,15 @@ from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
                                              quantise_flow)
 from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
+from ridgeflow.golden.obstacle.prefilter import parse_prefilter, prefilter_v
 from ridgeflow.golden.obstacle.scene import camera_info, write_scene
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
 from ridgeflow.sim.obstacles import frame_truth, score_against
 
-__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
+__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "parse_prefilter_option",
+           "ensure_scene", "flow_cache",
            "detect_and_score",
            "obstacle_benchmark"]
 
@@ -211,6 +220,14 @@ def parse_ceiling(text) -> tuple[float, ...]:
     return tuple(dict.fromkeys(ratios))
 
 
+def parse_prefilter_option(text) -> tuple[int, ...]:
+    """``--prefilter``: a separable mask, taps separated by commas."""
+    try:
+        return parse_prefilter(text)
+    except ValueError as exc:
+        raise InputError(f"--prefilter: {exc}") from None
+
+
 def _summary(score: ObstacleScore) -> dict:
     r = score.result()
     return {k: r[k] for k in _SCORE_KEYS}
@@ -233,7 +250,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                        flow="estimated", cache="build/obstacle-bench", params=(),
                        obstacle_model_kind="fixed", seeds=None, quiet=False,
                        old_design=False, size=(320, 240), frames=None,
-                       supersample=None, ceiling=(), ground="detector") -> dict:
+                       supersample=None, ceiling=(), ground="detector",
+                       prefilter=None) -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
@@ -254,6 +272,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     if ceiling and not p.sky_fit:
         raise InputError("--ceiling needs the noise-tied design (sky_fit): the old design "
                          "thresholds its rows without floor by another rule")
+    if prefilter is not None:
+        prefilter = parse_prefilter_option(",".join(str(t) for t in prefilter))
     cache = Path(cache)
     if not frames and frames is not None:
         raise InputError("--frames must be at least 1")
@@ -281,6 +301,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                     fields = _gt_fields(scene, names, images[0].shape, border)
                 else:
                     fields = flow_cache(scene, images, c, cache)
+                if prefilter is not None:
+                    fields = [(i, *prefilter_v(v, ok, prefilter)) for i, v, ok in fields]
                 score, bounds = detect_and_score(scene, fields, names, images, p,
                                                  obstacle_model_kind, ceiling, ground)
                 per[c][name] = (fam, len(sp.boxes) == 0, score, bounds)
@@ -290,7 +312,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         "size": list(size), "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
         "families": families, "flow": flow,
         "obstacle_model": obstacle_model_kind if ground == "detector" else None,
-        "ground": ground,
+        "ground": ground, "prefilter": list(prefilter) if prefilter is not None else None,
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
     }
     for c in configs:

@@ -96,6 +96,23 @@ def test_oracle_ground(cache):
         obstacle_benchmark("tuning", ["reference"], ground="x", **kw)
 
 
+def test_prefilter(cache):
+    params = ["spatial_size=3", "spatial_width=3", "spatial_min=5"]
+    kw = dict(cache=cache, params=params, seeds=[0, 1], quiet=True, **TINY)
+    plain = obstacle_benchmark("tuning", ["reference"], ("paper",), **kw)
+    same = obstacle_benchmark("tuning", ["reference"], ("paper",), prefilter=(1,), **kw)
+    smooth = obstacle_benchmark("tuning", ["reference"], ("paper",), prefilter=(1, 2, 1), **kw)
+    assert plain["prefilter"] is None and same["prefilter"] == [1]
+    assert smooth["prefilter"] == [1, 2, 1]
+    assert same["configs"] == plain["configs"]          # the one-tap mask changes nothing
+    p, q = plain["configs"]["paper"]["overall"], smooth["configs"]["paper"]["overall"]
+    assert q["frames_scored"] == p["frames_scored"] and q["instances"] == p["instances"]
+    assert q != p
+    with pytest.raises(InputError, match="^--prefilter: pre-filter taps must sum to a power "
+                                         "of two, not 3$"):
+        obstacle_benchmark("tuning", ["reference"], prefilter=(1, 1, 1), **kw)
+
+
 def test_parse_ceiling():
     assert parse_ceiling("0.5,0.25,0.5") == (0.5, 0.25)
     for bad in ("", "0", "a", "0.5,,0.2", "5"):
@@ -133,6 +150,8 @@ def test_parse_params():
     (["--size", "64"], "--size expects WxH (each at least 16), not '64'"),
     (["--config", "nope"], "unknown configuration 'nope'"),
     (["--ceiling", "0.5,x"], "--ceiling expects ratios in (0, 4] separated by commas, not '0.5,x'"),
+    (["--prefilter", "1,2"],
+     "--prefilter: a pre-filter mask has an odd number of taps, 1 to 15, not 2"),
     (["--ground", "oracle", "--obstacle-model", "float"],
      "--ground oracle runs its own float decision: it takes no --obstacle-model"),
 ])

@@ -1,0 +1,71 @@
+"""A second separable smoothing of the flow core's ``v`` before the obstacle detector.
+
+A diagnostic for now (``ridgeflow obstacle-bench --prefilter TAPS``), not a
+stage of the sensor: it answers how much object recall a smoother ``v`` would
+give the detector, and it is the integer contract a hardware pre-filter would
+follow.  The arithmetic is the flow core's velocity smoothing
+(:func:`ridgeflow.golden.flow.stages.velocity_smooth`) on one channel, so two
+:class:`~ridgeflow.hdl.stream.fir.FIR1D` passes (``x`` with exact sums, then
+``y`` with one rounding, the valid flag with the centre tap) would compute it
+bit for bit.
+
+Format: input and output ``v`` in s4.8 (value/256 px/frame), the output
+rounded half up once by ``log2(sum(taps)^2)`` bits; edges replicated (the
+same window at the frame's edges as every stage of the flow core); the valid
+flag is the centre pixel's.  Latency in hardware: ``len(taps) // 2`` rows plus
+``len(taps) // 2`` pixels plus the adder trees' registers; one pixel per
+clock.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ridgeflow.golden.fixedpoint import round_shift
+from ridgeflow.golden.flow.filters import fir_axis
+
+__all__ = ["MAX_PREFILTER_TAPS", "parse_prefilter", "prefilter_shift", "prefilter_v"]
+
+#: The longest mask accepted (the flow core's window blocks take at most 15 taps).
+MAX_PREFILTER_TAPS = 15
+
+
+def prefilter_shift(taps) -> int:
+    """The rounding shift of a mask: ``log2(sum(taps)^2)``; ``ValueError`` unless
+    ``taps`` is an odd number (1 to 15) of integers >= 0 whose sum is a power of two."""
+    taps = tuple(taps)
+    if not 1 <= len(taps) <= MAX_PREFILTER_TAPS or len(taps) % 2 != 1:
+        raise ValueError(f"a pre-filter mask has an odd number of taps, 1 to "
+                         f"{MAX_PREFILTER_TAPS}, not {len(taps)}")
+    if not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in taps):
+        raise ValueError(f"pre-filter taps are integers >= 0, not {taps!r}")
+    total = sum(taps)
+    if total <= 0 or total & (total - 1):
+        raise ValueError(f"pre-filter taps must sum to a power of two, not {total}")
+    return 2 * (total.bit_length() - 1)
+
+
+def parse_prefilter(text: str) -> tuple[int, ...]:
+    """``"1,1,1,2,1,1,1"`` -> the mask; ``ValueError`` with the reason otherwise."""
+    try:
+        taps = tuple(int(t) for t in str(text).split(","))
+    except ValueError:
+        raise ValueError(f"pre-filter taps are integers separated by commas, not "
+                         f"{text!r}") from None
+    prefilter_shift(taps)
+    return taps
+
+
+def prefilter_v(v, valid, taps) -> tuple[np.ndarray, np.ndarray]:
+    """``(v', valid')``: ``v`` (s4.8 integers, (H, W)) smoothed by ``taps`` along
+    ``x`` then ``y`` (exact sums, one rounding half up), and the unchanged
+    ``valid`` (the centre pixel's flag)."""
+    shift = prefilter_shift(taps)
+    v = np.asarray(v)
+    if v.ndim != 2 or not np.issubdtype(v.dtype, np.integer):
+        raise ValueError(f"v must be a 2-D integer array (s4.8), not {v.dtype} {v.shape}")
+    valid = np.asarray(valid, dtype=bool)
+    if valid.shape != v.shape:
+        raise ValueError(f"valid is {valid.shape}, v {v.shape}")
+    total = fir_axis(fir_axis(v.astype(np.int64), taps, 1), taps, 0)
+    return np.asarray(round_shift(total, shift), dtype=np.int64), valid.copy()
