@@ -13,7 +13,8 @@ from ridgeflow.hdl.arith.fixed import const_multiply, to_signed
 from ridgeflow.hdl.arith.fixed import saturate as hw_saturate
 from ridgeflow.hdl.stream.line_buffer import MAX_WIDTH_LIMIT, check_dimension
 from ridgeflow.hdl.stream.pixel import pixel_signature
-from ridgeflow.hdl.stream.window import MAX_TAPS, HorizontalWindow, VerticalWindow
+from ridgeflow.hdl.stream.window import (MAX_TAPS, HorizontalWindow, VerticalWindow,
+                                         default_read_latency)
 
 __all__ = ["FIR1D"]
 
@@ -87,7 +88,9 @@ class FIR1D(wiring.Component):
     Latency (transfer on ``i`` to transfer on ``o``): the window's
     (:attr:`HorizontalWindow.latency <ridgeflow.hdl.stream.window.HorizontalWindow.latency>` = 2,
     :attr:`VerticalWindow.latency <ridgeflow.hdl.stream.window.VerticalWindow.latency>` = 4, 2 for
-    one tap) plus ``P + L + 1`` clocks, ``P`` = 1 for the multiply stage (0 if
+    one tap, one less inside
+    :func:`~ridgeflow.hdl.stream.window.vertical_window_read_latency` ``(1)``, whose
+    value at construction the ``"y"`` pass keeps) plus ``P + L + 1`` clocks, ``P`` = 1 for the multiply stage (0 if
     :attr:`shift_only`), ``L`` = :attr:`sum_levels` = ``ceil(log2(n))`` (at
     least 1) for ``n`` non-zero coefficients plus the rounding constant (e.g.
     3 for ``[3 3 4 3 3]`` with a shift, 4 for an 11-tap mask), i.e. ``r + 3 +
@@ -200,6 +203,7 @@ class FIR1D(wiring.Component):
         self._shift = shift
         self._out_bits = out_bits
         self._direction = direction
+        self._read_latency = default_read_latency()
         self._max_width = max_width
         self._max_height = max_height
 
@@ -262,7 +266,7 @@ class FIR1D(wiring.Component):
         if self._direction == "x":
             window = HorizontalWindow.latency
         else:
-            window = VerticalWindow.latency_of(self.taps)
+            window = VerticalWindow.latency_of(self.taps, self._read_latency)
         return window + (1 if self.shift_only else 2) + self.sum_levels
 
     @property
@@ -281,7 +285,7 @@ class FIR1D(wiring.Component):
             win = HorizontalWindow(self._in_shape, K, self._max_width, lockstep=True)
         else:
             win = VerticalWindow(self._in_shape, K, self._max_width, self._max_height,
-                                 lockstep=True)
+                                 lockstep=True, read_latency=self._read_latency)
             m.d.comb += [win.width.eq(self.width), win.height.eq(self.height)]
         m.submodules.window = win
         wiring.connect(m, wiring.flipped(self.i), win.i)

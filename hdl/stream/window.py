@@ -22,7 +22,17 @@ blanking needed), have a :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` o
 (so ``i.ready`` is a register) and use a global clock enable, ``ce = ~o.valid
 | o.ready`` (``o.ready`` alone with ``lockstep``): the output sequence does
 not depend on input gaps or output back-pressure.
+
+:class:`VerticalWindow` registers its line buffer's word twice by default
+(issue 15: routed timing on ECP5); inside :func:`vertical_window_read_latency`
+``(1)`` every vertical window built takes one read register, which saves
+``(taps - 1)`` pixel registers each and a clock of latency (a Virtex part, whose
+block RAM is fast enough at 100 MHz: ``ridgeflow synth`` for ``xc2vp`` and
+``xc4v``).  The output values are the same.
 """
+
+import contextlib
+import contextvars
 
 from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value
 from amaranth.lib import data, wiring
@@ -32,10 +42,38 @@ from ridgeflow.hdl.stream.line_buffer import LineBuffer, check_dimension
 from ridgeflow.hdl.stream.pixel import pixel_layout, pixel_signature
 from ridgeflow.hdl.stream.skid_buffer import SkidBuffer
 
-__all__ = ["HorizontalWindow", "VerticalWindow", "MAX_TAPS"]
+__all__ = ["HorizontalWindow", "VerticalWindow", "MAX_TAPS", "vertical_window_read_latency",
+           "default_read_latency"]
 
 #: Largest window accepted.
 MAX_TAPS = 63
+
+_READ_LATENCY = contextvars.ContextVar("vertical_window_read_latency", default=2)
+
+
+def _check_read_latency(latency):
+    if isinstance(latency, bool) or latency not in (1, 2):
+        raise ValueError(f"read_latency must be 1 or 2, not {latency!r}")
+
+
+@contextlib.contextmanager
+def vertical_window_read_latency(latency):
+    """Within the block, :class:`VerticalWindow` (and
+    :class:`~ridgeflow.hdl.stream.fir.FIR1D` along ``y``) built without an explicit
+    ``read_latency`` read their line buffer with this latency, 1 or 2 (the default
+    outside).  Elaboration builds most windows, so the design's export belongs
+    inside the block too."""
+    _check_read_latency(latency)
+    token = _READ_LATENCY.set(latency)
+    try:
+        yield
+    finally:
+        _READ_LATENCY.reset(token)
+
+
+def default_read_latency() -> int:
+    """The line-buffer read latency a :class:`VerticalWindow` built now takes by default."""
+    return _READ_LATENCY.get()
 
 
 def _check_lockstep(lockstep):
@@ -238,9 +276,10 @@ class VerticalWindow(wiring.Component):
     One :class:`~ridgeflow.hdl.stream.line_buffer.LineBuffer` holds, for every column, the
     ``taps - 1`` rows above the newest one in one word; when row ``y + r``
     comes in, the window of row ``y`` is complete.  The word of a column is
-    read when its pixel comes in, registered twice (``read_latency=2``: the
-    block RAM's output goes straight into a register, no logic between) and
-    written back two clocks later, shifted by one row (the new pixel in, the
+    read when its pixel comes in, registered twice (``read_latency=2``, the
+    default: the block RAM's output goes straight into a register, no logic
+    between; once with ``read_latency=1``) and written back ``read_latency``
+    clocks later, shifted by one row (the new pixel in, the
     oldest row out), at that column (``separate_w_addr``): all older rows of
     the column at once, with no pipeline skew to register.  Column ``x`` is
     read again ``width - 2`` clocks after that write, so the block runs
@@ -270,10 +309,10 @@ class VerticalWindow(wiring.Component):
 
     Latency (from a transfer on ``i`` to the transfer on ``o`` with
     ``o.ready`` high): output pixel ``(y, x)`` goes out :attr:`latency` = 4
-    clocks (2 for ``taps = 1``) after input pixel ``(y + r, x)`` came in (1 of
-    them in the input skid buffer, 2 the line buffer read, 1 the output
-    register), i.e. ``r`` rows plus 4 clocks at full rate, whatever ``taps``
-    (width >= 3).
+    clocks (3 with ``read_latency=1``, 2 for ``taps = 1``) after input pixel
+    ``(y + r, x)`` came in (1 of them in the input skid buffer, 2 or 1 the
+    line buffer read, 1 the output register), i.e. ``r`` rows plus 4 clocks at
+    full rate, whatever ``taps`` (width >= 3).
     For the last ``r`` rows there is no input row ``y + r``: after the frame's
     last pixel, the block **flushes** by itself, stepping through ``r``
     phantom rows (``r * width`` clocks, starting 1 clock after the last pixel
@@ -300,9 +339,11 @@ class VerticalWindow(wiring.Component):
     - 1) * ceil(bits / 18)``, e.g. 14 instead of 18 for the 7-tap spatial
     window of ``improved``'s three 14-bit channels; its first read register
     is that of the RAM, its second ``taps - 1`` pixel registers where the
-    RAM's output register is not used, e.g. on ECP5 with Yosys), ``taps + 2``
-    pixel registers (the output register of ``taps`` pixels and the newest
-    row's pixel, which waits two clocks for the line buffer outputs), two
+    RAM's output register is not used, e.g. on ECP5 and Virtex-4 with Yosys;
+    none with ``read_latency=1``), ``taps + 2`` pixel registers (the output
+    register of ``taps`` pixels and the newest row's pixel, which waits
+    ``read_latency`` clocks for the line buffer outputs; ``taps + 1`` with
+    ``read_latency=1``), ``read_latency``
     registers of the item's flags and column, ``r + 1`` 2:1 multiplexers of
     the pixel width, column/row counters and the input skid buffer (2 pixels
     with the geometry).  For six 18-bit channels and 11 taps, the tensor y
@@ -325,6 +366,9 @@ class VerticalWindow(wiring.Component):
         Largest frame height, ``1 <= max_height <= 4096``.
     lockstep : bool
         As :class:`HorizontalWindow`'s (default ``False``).
+    read_latency : int or None
+        Registers behind the line buffer's read, 1 or 2; ``None`` (default) takes
+        :func:`default_read_latency` (2 outside :func:`vertical_window_read_latency`).
 
     Members
     -------
@@ -339,11 +383,16 @@ class VerticalWindow(wiring.Component):
         Frame height (sideband, sampled with the frame's first pixel).
     """
 
-    def __init__(self, shape, taps, max_width, max_height, *, lockstep=False):
+    def __init__(self, shape, taps, max_width, max_height, *, lockstep=False,
+                 read_latency=None):
         _check_window(shape, taps)
         check_dimension("max_width", max_width)
         check_dimension("max_height", max_height)
         _check_lockstep(lockstep)
+        if read_latency is None:
+            read_latency = default_read_latency()
+        _check_read_latency(read_latency)
+        self._read_latency = read_latency
         self._lockstep = lockstep
         self._shape = shape
         self._taps = taps
@@ -361,16 +410,18 @@ class VerticalWindow(wiring.Component):
     taps = property(lambda self: self._taps)
     max_width = property(lambda self: self._max_width)
     max_height = property(lambda self: self._max_height)
+    read_latency = property(lambda self: self._read_latency)
 
     @staticmethod
-    def latency_of(taps):
-        """:attr:`latency` of a window of ``taps`` rows: 4 clocks (2 for one row)."""
-        return 4 if taps > 1 else 2
+    def latency_of(taps, read_latency=2):
+        """:attr:`latency` of a window of ``taps`` rows: ``2 + read_latency`` clocks (2 for
+        one row)."""
+        return 2 + read_latency if taps > 1 else 2
 
     @property
     def latency(self):
         """Clocks from a transfer on ``i`` to a transfer on ``o``, not counting the ``r``-row lag."""
-        return self.latency_of(self._taps)
+        return self.latency_of(self._taps, self._read_latency)
 
     def elaborate(self, platform):
         m = Module()
@@ -509,15 +560,26 @@ class VerticalWindow(wiring.Component):
             # register, with no multiplexer between the block RAM and the output
             # register: the block RAM's slow clock-to-out (4.3 ns on ECP5) goes straight
             # into a register (issue 15).
+            # With read_latency=1 there is no stage 2: the word is registered once and
+            # written back one clock after its read, from stage 1 (a valid item there
+            # entered 1 clock of ce before the one in stage 0: still another column).
+            RL = self._read_latency
             meta1 = Signal(meta_layout, name="meta1")
-            meta2 = Signal(meta_layout, name="meta2")
-            lag0_1 = Signal(self._shape, name="lag0_1")
             lag0 = Signal(self._shape, name="lag0")
-            with m.If(ce):
-                m.d.sync += [
-                    meta1.eq(meta0), meta2.eq(meta1),
-                    lag0_1.eq(src.payload.data), lag0.eq(lag0_1),
-                ]
+            if RL == 2:
+                meta2 = Signal(meta_layout, name="meta2")
+                lag0_1 = Signal(self._shape, name="lag0_1")
+                with m.If(ce):
+                    m.d.sync += [
+                        meta1.eq(meta0), meta2.eq(meta1),
+                        lag0_1.eq(src.payload.data), lag0.eq(lag0_1),
+                    ]
+                busy = meta0.valid | meta1.valid | meta2.valid
+            else:
+                meta2 = meta1
+                with m.If(ce):
+                    m.d.sync += [meta1.eq(meta0), lag0.eq(src.payload.data)]
+                busy = meta0.valid | meta1.valid
             # One line buffer holds all K - 1 older rows of a column in one word (one
             # memory: its width fills the block RAMs better than K - 1 narrow ones),
             # read at the item's column in stage 0 and written back two clocks later,
@@ -528,7 +590,7 @@ class VerticalWindow(wiring.Component):
             # valid item collides with a write (collision_free).
             rows = data.ArrayLayout(self._shape, K - 1)
             m.submodules.lines = lb = LineBuffer(rows, self._max_width, separate_w_addr=True,
-                                                 read_latency=2, collision_free=True)
+                                                 read_latency=RL, collision_free=True)
             old = lb.r_data
             lag0_clamped = Signal(self._shape, name="lag0_clamped")
             shifted = [Value.cast(lag0_clamped)]
@@ -536,7 +598,7 @@ class VerticalWindow(wiring.Component):
                 shifted.append(Mux(meta2.first, lag0, old[k - 1]) if k <= r
                                else Value.cast(old[k - 1]))
             m.d.comb += [
-                lb.en.eq(ce & (meta0.valid | meta1.valid | meta2.valid)),
+                lb.en.eq(ce & busy),
                 lb.w_en.eq(meta2.valid),
                 lb.addr.eq(meta0.col),
                 lb.w_addr.eq(meta2.col),

@@ -63,6 +63,10 @@ def add_parser(sub):
                    help="seconds per Yosys run (default 3600)")
     p.add_argument("--depth", type=int, default=3,
                    help="module levels in the breakdown table (default 3)")
+    p.add_argument("--window-read-latency", type=int, choices=(1, 2), default=None,
+                   help="line-buffer read registers of the vertical windows (default: 1 for "
+                        "xc2vp and xc4v, whose block RAMs need no second one at 100 MHz; 2, "
+                        "the design's default, for xc7)")
     p.add_argument("--no-edif", action="store_true", help="do not write the EDIF netlist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_synth)
@@ -155,7 +159,8 @@ def run_synth(args):
                                   out, store=args.store, camera=args.camera,
                                   obstacles=not args.no_obstacles, data_width=args.data_width,
                                   yosys=tool, timeout=args.timeout, edif=not args.no_edif,
-                                  log=lambda text: print(text, file=sys.stderr, flush=True))
+                                  log=lambda text: print(text, file=sys.stderr, flush=True),
+                                  window_read_latency=args.window_read_latency)
     except SynthError as exc:
         raise InputError(str(exc)) from None
     except OSError as exc:

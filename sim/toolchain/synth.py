@@ -93,11 +93,15 @@ class Family:
     nosrl: bool            #: pass -nosrl (no SRLC32E in LUT4 families)
     ise: bool              #: pass -ise (the family's vendor tool is ISE)
     vendor_tool: str
+    #: VerticalWindow's line-buffer read registers in this family's builds: 1 for the
+    #: Virtex parts of Wei's 100 MHz (their block RAM needs no second register there),
+    #: 2 (the design's default, for routed timing on ECP5) otherwise.
+    window_read_latency: int = 2
 
 
 FAMILIES = {
-    "xc2vp": Family("xc2vp", "Virtex-II Pro", 4, "MULT18X18", "RAMB16", True, True, "ISE"),
-    "xc4v": Family("xc4v", "Virtex-4", 4, "DSP48", "RAMB16", True, True, "ISE"),
+    "xc2vp": Family("xc2vp", "Virtex-II Pro", 4, "MULT18X18", "RAMB16", True, True, "ISE", 1),
+    "xc4v": Family("xc4v", "Virtex-4", 4, "DSP48", "RAMB16", True, True, "ISE", 1),
     "xc7": Family("xc7", "7-series", 6, "DSP48E1", "RAMB18", False, False, "Vivado"),
 }
 
@@ -750,30 +754,41 @@ def device_table() -> list[dict]:
 
 def synthesise_stage(stage, family, device, cfg, width, height, out_dir, *, store=None,
                      camera=None, obstacles=True, data_width=256, yosys="auto",
-                     timeout=3600, edif=True, log=None) -> dict:
+                     timeout=3600, edif=True, log=None, window_read_latency=None) -> dict:
     """Build ``stage`` (:mod:`ridgeflow.sim.toolchain.designs`) and synthesise every part
     of it for ``family`` / ``device``; returns the report (:func:`synthesise`, or
     :func:`combine_reports` of the parts with ``part_reports``) with ``stage``,
-    ``config``, ``width``, ``height``, ``out_dir`` and ``device_totals``, and writes it
-    to ``out_dir/report.json``.  ``log(text)`` is told which part starts.
+    ``config``, ``width``, ``height``, ``out_dir``, ``device_totals`` and
+    ``window_read_latency``, and writes it to ``out_dir/report.json``.  ``log(text)``
+    is told which part starts.  The design is built and exported with
+    ``window_read_latency`` line-buffer read registers in every
+    :class:`~ridgeflow.hdl.stream.window.VerticalWindow` (default: the family's,
+    :attr:`Family.window_read_latency`).
     """
+    from ridgeflow.hdl.stream.window import vertical_window_read_latency
     from ridgeflow.sim.toolchain.designs import build_parts, combine_parts, design_parts
     dev = get_device(family, device)
     design_parts(stage, store)          # a bad stage or store before looking for tools
+    if window_read_latency is None:
+        window_read_latency = FAMILIES[dev.family].window_read_latency
+    if window_read_latency not in (1, 2) or isinstance(window_read_latency, bool):
+        raise SynthError(f"window read latency must be 1 or 2, not {window_read_latency!r}")
     tool = yosys if isinstance(yosys, YosysTool) else find_yosys(yosys)
     out = Path(out_dir)
-    parts = build_parts(stage, store, cfg, width, height, out, camera, obstacles, data_width)
     reports = []
-    for part in parts:
-        if log is not None:
-            log(f"synth: {part.label} for "
-                f"{dev.family} {dev.name} with {tool.kind} {tool.version} in {part.out_dir} ...")
-        reports.append(synthesise(part.top, dev.family, dev.name, f"{part.name}_top",
-                                  part.out_dir, yosys=tool, timeout=timeout, edif=edif,
-                                  info=part.info))
+    with vertical_window_read_latency(window_read_latency):
+        parts = build_parts(stage, store, cfg, width, height, out, camera, obstacles,
+                            data_width)
+        for part in parts:
+            if log is not None:
+                log(f"synth: {part.label} for {dev.family} {dev.name} with {tool.kind} "
+                    f"{tool.version} in {part.out_dir} ...")
+            reports.append(synthesise(part.top, dev.family, dev.name, f"{part.name}_top",
+                                      part.out_dir, yosys=tool, timeout=timeout, edif=edif,
+                                      info=part.info))
     result = combine_parts(stage, parts, reports, combine_reports)
     result.update({"stage": stage, "config": cfg.name, "width": width, "height": height,
-                   "out_dir": str(out),
+                   "out_dir": str(out), "window_read_latency": window_read_latency,
                    "device_totals": {k: getattr(dev, k) for k in
                                      ("slices", "luts", "ffs", "dsp", "bram")}})
     out.mkdir(parents=True, exist_ok=True)

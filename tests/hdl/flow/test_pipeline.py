@@ -7,6 +7,7 @@ from amaranth.back import rtlil
 
 from ridgeflow.golden.flow.config import CONFIGS
 from ridgeflow.hdl.flow.pipeline import FlowPipeline
+from ridgeflow.hdl.stream.window import vertical_window_read_latency
 from ridgeflow.sim.harness.stage_run import run_stage
 
 
@@ -29,6 +30,15 @@ def test_ofc_matches_golden(cfg, stall):
     assert r["frames"] >= 1
     if stall == 0:
         assert r["input_stall_cycles"] == 0
+
+
+def test_ofc_one_read_register():
+    # the Virtex builds' windows (one line-buffer read register): the same flow
+    frames = moving_texture(7, 18, 28, seed=5)
+    with vertical_window_read_latency(1):
+        r, _ = run_stage("ofc", frames, CONFIGS["paper"], stall=0.3, seed=6)
+    assert r["mismatches"] == 0, r["first_mismatches"]
+    assert r["frames"] >= 1
 
 
 def test_ofc_with_numpy_derivative_store():

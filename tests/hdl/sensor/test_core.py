@@ -10,6 +10,7 @@ from amaranth.lib.wiring import In, Out
 from ridgeflow.golden.flow.config import CONFIGS
 from ridgeflow.golden.sensor.frame_guard import guard_frames
 from ridgeflow.hdl.sensor.core import Sensor
+from ridgeflow.hdl.stream.window import vertical_window_read_latency
 from ridgeflow.sim.harness.pysim_backend import run_frames
 from ridgeflow.sim.harness.expected import sensor_expected_words
 from ridgeflow.sim.harness.stall import StallPattern
@@ -136,12 +137,16 @@ def check_masks(outs, exp):
     return n_valid
 
 
-def test_sensor_masks_match_the_golden_models():
+@pytest.mark.parametrize("read_latency", [2, 1])
+def test_sensor_masks_match_the_golden_models(read_latency):
+    # read_latency 1: the vertical windows of the Virtex builds (ridgeflow synth)
     frames = [cv2_resize(f) for f in frames_moving(12, seed=2)]
-    sensor = Sensor(CFG, MW, MH, store="onchip", camera=CAMERA, obstacle_params=OBSTACLE_PARAMS)
-    assert sensor.mask_window() == CFG.frames_needed + 3
-    outs, _ = run_frames(SensorMaskAsStage(sensor), frames, StallPattern(0.2, 0.2, 3),
-                         vblank=10)
+    with vertical_window_read_latency(read_latency):
+        sensor = Sensor(CFG, MW, MH, store="onchip", camera=CAMERA,
+                        obstacle_params=OBSTACLE_PARAMS)
+        assert sensor.mask_window() == CFG.frames_needed + 3
+        outs, _ = run_frames(SensorMaskAsStage(sensor), frames, StallPattern(0.2, 0.2, 3),
+                             vblank=10)
     exp = sensor_expected_words(frames, [False] * len(frames), CFG, CAMERA, OBSTACLE_PARAMS)
     assert check_masks(outs, exp) == 12 - sensor.mask_window() + 1
     assert any(e["mask_pixel_valid"].any() for e in exp)

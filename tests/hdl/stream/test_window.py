@@ -9,7 +9,9 @@ from amaranth.back import rtlil
 from amaranth.hdl import signed, unsigned
 from amaranth.lib import data
 
-from ridgeflow.hdl.stream.window import HorizontalWindow, VerticalWindow
+from ridgeflow.hdl.stream.fir import FIR1D
+from ridgeflow.hdl.stream.window import (HorizontalWindow, VerticalWindow, default_read_latency,
+                                         vertical_window_read_latency)
 from ridgeflow.sim.harness.pysim_stream import (frames_to_payloads, payloads_to_frames, ready_is_registered,
                               record_transfers, run_stream)
 
@@ -33,15 +35,17 @@ def ref_window(frames, taps, direction):
     return out
 
 
-def make_dut(direction, shape, taps, max_width=16, max_height=12, lockstep=False):
+def make_dut(direction, shape, taps, max_width=16, max_height=12, lockstep=False,
+             read_latency=2):
     if direction == "x":
         return HorizontalWindow(shape, taps, max_width, lockstep=lockstep)
-    return VerticalWindow(shape, taps, max_width, max_height, lockstep=lockstep)
+    return VerticalWindow(shape, taps, max_width, max_height, lockstep=lockstep,
+                          read_latency=read_latency)
 
 
 def rtl_window(frames, taps, direction, shape=unsigned(8), stall=(0.0, 0.0), seed=0,
-               max_width=16, max_height=12, lockstep=False, **kwargs):
-    dut = make_dut(direction, shape, taps, max_width, max_height, lockstep)
+               max_width=16, max_height=12, lockstep=False, read_latency=2, **kwargs):
+    dut = make_dut(direction, shape, taps, max_width, max_height, lockstep, read_latency)
     geo = {} if direction == "x" else {"width": dut.width, "height": dut.height}
     payloads, sideband = frames_to_payloads(frames, **geo)
     return run_stream(dut, payloads, len(payloads), *stall, seed=seed, sideband=sideband,
@@ -162,18 +166,20 @@ def test_horizontal_timing(taps):
     assert rec["blocked"] == []
 
 
+@pytest.mark.parametrize("read_latency", [2, 1])
 @pytest.mark.parametrize("taps", [1, 3, 5])
-def test_vertical_timing(taps):
+def test_vertical_timing(taps, read_latency):
     r = taps // 2
     sizes = [(7, 5), (9, 4)]
     frames = random_frames(sizes)
-    dut = VerticalWindow(unsigned(8), taps, 16, 12)
+    dut = VerticalWindow(unsigned(8), taps, 16, 12, read_latency=read_latency)
     rec = transfer_cycles(dut, frames, "y")
     # Rows back to back: within a frame the output never pauses, and the source is
     # held only during the flush of r rows, once per frame.
     assert_frames_paced(rec["o"], sizes)
     assert len(rec["blocked"]) <= r * sizes[0][0] + 1
-    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == (4 if taps > 1 else 2)
+    assert rec["o"][0] - rec["i"][r * sizes[0][0]] == dut.latency == \
+        (2 + read_latency if taps > 1 else 2)
     w = sizes[-1][0]
     assert rec["o"][-1] - rec["i"][-1] == r * w + dut.latency
 
@@ -231,10 +237,63 @@ def register_bits(dut):
 def test_vertical_pixel_registers(taps):
     """Pixel-wide registers: the output (taps pixels), the newest row's pixel twice and
     the line buffer's second read register (taps - 1 pixels; taps > 1), and the input
-    skid buffer (2); no pipeline skew (that was taps * (taps - 1) / 2)."""
+    skid buffer (2); no pipeline skew (that was taps * (taps - 1) / 2).  With one read
+    register: the newest row's pixel once, and no second read register."""
     narrow = register_bits(VerticalWindow(unsigned(8), taps, 16, 12))
     wide = register_bits(VerticalWindow(unsigned(16), taps, 16, 12))
     assert wide - narrow == 8 * (taps + (2 + (taps - 1) + 2 if taps > 1 else 2))
+    narrow = register_bits(VerticalWindow(unsigned(8), taps, 16, 12, read_latency=1))
+    wide = register_bits(VerticalWindow(unsigned(16), taps, 16, 12, read_latency=1))
+    assert wide - narrow == 8 * (taps + (1 + 2 if taps > 1 else 2))
+
+
+# One read register (the Virtex builds): the same windows under every stall pattern, the
+# frames of CASES, narrow and short frames, and random sizes.
+@pytest.mark.parametrize("taps, sizes", CASES)
+@pytest.mark.parametrize("stall", STALLS)
+def test_vertical_one_read_register(taps, sizes, stall):
+    frames = random_frames(sizes, seed=taps + 7)
+    got = rtl_window(frames, taps, "y", stall=stall, seed=taps + 1, read_latency=1)
+    assert got == ref_window(frames, taps, "y")
+
+
+@pytest.mark.parametrize("taps", [3, 5, 11])
+@pytest.mark.parametrize("stall", STALLS_MORE)
+def test_vertical_one_read_register_narrow(taps, stall):
+    frames = random_frames(NARROW, seed=taps + 50)
+    got = rtl_window(frames, taps, "y", stall=stall, seed=taps, read_latency=1)
+    assert got == ref_window(frames, taps, "y")
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+@pytest.mark.parametrize("taps", [3, 15])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_vertical_one_read_register_random_sizes(taps, seed, lockstep):
+    rng = np.random.default_rng(200 + seed)
+    sizes = [(int(rng.integers(1, 6)), int(rng.integers(1, 13))) for _ in range(10)]
+    stall = (float(rng.uniform(0, 0.7)), float(rng.uniform(0, 0.7)))
+    frames = random_frames(sizes, seed=seed)
+    got = rtl_window(frames, taps, "y", stall=stall, seed=seed, lockstep=lockstep,
+                     read_latency=1)
+    assert got == ref_window(frames, taps, "y")
+
+
+def test_read_latency_context():
+    assert default_read_latency() == 2
+    assert VerticalWindow(unsigned(8), 5, 16, 12).read_latency == 2
+    outer = FIR1D((1, 2, 1), unsigned(8), 2, 9, "y", 16, 12)
+    with vertical_window_read_latency(1):
+        assert default_read_latency() == 1
+        assert VerticalWindow(unsigned(8), 5, 16, 12).read_latency == 1
+        assert VerticalWindow(unsigned(8), 5, 16, 12, read_latency=2).read_latency == 2
+        inner = FIR1D((1, 2, 1), unsigned(8), 2, 9, "y", 16, 12)
+    assert default_read_latency() == 2
+    assert inner.latency == outer.latency - 1
+    with pytest.raises(ValueError, match="^read_latency must be 1 or 2, not 3$"):
+        VerticalWindow(unsigned(8), 5, 16, 12, read_latency=3)
+    with pytest.raises(ValueError, match="^read_latency must be 1 or 2, not True$"):
+        with vertical_window_read_latency(True):
+            pass
 
 
 @pytest.mark.parametrize("direction", ["x", "y"])

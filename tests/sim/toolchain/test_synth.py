@@ -429,3 +429,31 @@ def test_zero_memory_inits_are_dropped_rom_inits_kept():
             "  initial begin\n    rom[0] = 4'h3;\n    rom[1] = 4'h0;\n  end\nendmodule\n")
     out = drop_zero_memory_inits(text)
     assert "mem[0]" not in out and "rom[0] = 4'h3;" in out and out.count("initial begin") == 1
+
+
+def test_window_read_latency_per_family(tmp_path, monkeypatch):
+    # The Virtex builds export every vertical window with one line-buffer read register;
+    # the xc7 build (and any export outside synth) keeps the design's two.
+    from amaranth.back import rtlil
+    from ridgeflow.hdl.stream.window import default_read_latency
+    from ridgeflow.sim.flow_source import config_or_error
+    assert FAMILIES["xc2vp"].window_read_latency == FAMILIES["xc4v"].window_read_latency == 1
+    assert FAMILIES["xc7"].window_read_latency == 2
+    seen = []
+
+    def fake_synthesise(top, family, device, name, out_dir, **kwargs):
+        text = rtlil.convert(top)           # export: the windows are elaborated here
+        seen.append((family, default_read_latency(), "lag0_1" in text))
+        return {"counts": {}}
+    monkeypatch.setattr(synth, "synthesise", fake_synthesise)
+    monkeypatch.setattr(synth, "find_yosys", lambda which: synth.YosysTool("yowasp", ["y"], "Yosys 0.0"))
+    cfg = config_or_error("paper")
+    for family, override in (("xc4v", None), ("xc7", None), ("xc4v", 2), ("xc2vp", None)):
+        r = synth.synthesise_stage("ofc", family, None, cfg, 32, 24, tmp_path / family,
+                                   window_read_latency=override)
+        assert r["window_read_latency"] == (override or FAMILIES[family].window_read_latency)
+    # lag0_1 is the newest row's first register, there only with two read registers
+    assert seen == [("xc4v", 1, False), ("xc7", 2, True), ("xc4v", 2, True), ("xc2vp", 1, False)]
+    assert default_read_latency() == 2
+    with pytest.raises(synth.SynthError, match="^window read latency must be 1 or 2, not 3$"):
+        synth.synthesise_stage("ofc", "xc4v", None, cfg, 32, 24, tmp_path, window_read_latency=3)
