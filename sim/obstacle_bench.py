@@ -36,17 +36,15 @@ give (:meth:`~ridgeflow.golden.obstacle.model.ObstacleFrame.candidates_at`;
 0.5 is the design's threshold).  A smoothing that only removes candidates (an
 erosion) finds no obstacle pixel they lack, so their object recall at a ratio
 bounds what it can reach, and their floor false positives say what it would
-have to remove; the design's majority (400 of the 561 pixels of a 17x33 window) also
+have to remove; the design's majority (340 of the 561 pixels of a 17x33 window) also
 fills gaps between candidates, so for it the bound is a guide, not a limit.
 A diagnostic of what the flow core's output gives the detector, not a
 detector.
 
-``--prefilter 1,1,1,2,1,1,1`` (``prefilter=``) smooths every ``v`` (and the
-exact flow of ``--flow gt``) once more before the detector, by that separable
-mask (:mod:`ridgeflow.golden.obstacle.prefilter`, the flow core's velocity
-smoothing on one channel): how much a smoother ``v`` would give the
-detector.  A diagnostic, not a stage of the sensor; the JSON's ``prefilter``
-is the mask, null without.
+``--prefilter 1,1,1,2,1,1,1`` (``prefilter=``) sets the detector's pre-filter
+of ``v`` (:mod:`ridgeflow.golden.obstacle.prefilter`; the same as ``--param
+prefilter_taps=...``, ``1`` for none); the JSON's ``prefilter`` is the mask the
+detector used.
 """
 
 from __future__ import annotations
@@ -70,7 +68,7 @@ from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
                                              quantise_flow)
 from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
-from ridgeflow.golden.obstacle.prefilter import parse_prefilter, prefilter_v
+from ridgeflow.golden.obstacle.prefilter import parse_prefilter
 from ridgeflow.golden.obstacle.scene import camera_info, write_scene
 
 from ridgeflow.sim.errors import InputError
@@ -102,6 +100,12 @@ def parse_params(items, old_design=False) -> ObstacleParams:
             raise InputError(f"--param expects NAME=VALUE with NAME one of "
                              f"{', '.join(fields)}, not {item!r}")
         kind = type(getattr(base, name))
+        if kind is tuple:
+            try:
+                changes[name] = parse_prefilter(text)
+            except ValueError as exc:
+                raise InputError(f"--param {name}: {exc}") from None
+            continue
         try:
             changes[name] = kind(text) if kind is not bool else text.lower() in ("1", "true")
         except ValueError:
@@ -273,7 +277,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         raise InputError("--ceiling needs the noise-tied design (sky_fit): the old design "
                          "thresholds its rows without floor by another rule")
     if prefilter is not None:
-        prefilter = parse_prefilter_option(",".join(str(t) for t in prefilter))
+        p = dataclasses.replace(p, prefilter_taps=parse_prefilter_option(
+            ",".join(str(t) for t in prefilter)))
     cache = Path(cache)
     if not frames and frames is not None:
         raise InputError("--frames must be at least 1")
@@ -301,8 +306,6 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                     fields = _gt_fields(scene, names, images[0].shape, border)
                 else:
                     fields = flow_cache(scene, images, c, cache)
-                if prefilter is not None:
-                    fields = [(i, *prefilter_v(v, ok, prefilter)) for i, v, ok in fields]
                 score, bounds = detect_and_score(scene, fields, names, images, p,
                                                  obstacle_model_kind, ceiling, ground)
                 per[c][name] = (fam, len(sp.boxes) == 0, score, bounds)
@@ -312,7 +315,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         "size": list(size), "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
         "families": families, "flow": flow,
         "obstacle_model": obstacle_model_kind if ground == "detector" else None,
-        "ground": ground, "prefilter": list(prefilter) if prefilter is not None else None,
+        "ground": ground, "prefilter": list(p.prefilter_taps),
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
     }
     for c in configs:

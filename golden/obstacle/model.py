@@ -28,6 +28,15 @@ horizon is higher than the camera and rises in the image as the vehicle
 drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
 ``N_j`` is the noise measured for row ``j`` (step 3), in px/frame.
 
+0. **Pre-filter**: ``v`` (saturated to s12) is smoothed by the separable mask
+   ``prefilter_taps`` (the flow core's own velocity mask ``[1 1 1 2 1 1 1] /
+   8`` along ``x`` then ``y``, edges replicated; integer: exact sums, one
+   rounding half up by 6 bits, saturated to s12;
+   :mod:`ridgeflow.golden.obstacle.prefilter`); ``valid`` is unchanged.  Every
+   step below works on the smoothed ``v``: the flow core's errors are
+   correlated over about its window, so a second pass of it halves the floor's
+   false positives where no obstacle is (see the design choices).
+
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
    offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
    ``j`` has no floor), slope ``Bp_j = rho_{j-2} s_j``.
@@ -85,7 +94,7 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    with ``K`` the last frame's ground-plane estimate (step 9; the flow core
    underestimates large flows, by half at the bottom of scenes with 4
    px/frame there, where its errors reach 1 px/frame).
-8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 400``
+8. **Smoothing**: a spatial majority over 17 rows x 33 columns (``>= 340``
    of 561 candidates, zero outside the frame), then a 1-of-3 temporal vote
    over the last three majority frames (a pixel stays marked for two frames
    after its majority: the majority alone keeps the floor clean, and the flow
@@ -107,7 +116,9 @@ Causality
 ---------
 Row ``j``'s gate uses only rows ``<= j-2`` of this frame; its output uses rows
 ``<= j`` of this frame and the previous frame's ``rho`` (the slope seed) and
-``K`` (the consistency rule).  In hardware: row
+``K`` (the consistency rule); rows of the pre-filtered ``v``, so of the input
+rows ``<= j + 3`` (the pre-filter's window; in hardware it delays the rows by
+3).  In hardware: row
 ``j`` streams into line buffer 1 and the gated accumulators (period ``j``);
 its divisions (``b_j``, ``rho_j``, ``off_j``, sequential, one row time) run in
 period ``j+1`` while row ``j+1`` streams in; so when row ``j`` streams in, row
@@ -241,6 +252,24 @@ the final values; the integer model's final figures are at the end.
   core (``--config improved``): 0.888 / 0.404 / 0.070 % before, 0.913 /
   0.463 / 0.100 % after.
 
+* Issue 14, the pre-filter (tuning seeds, ``ridgeflow obstacle-bench --seed-set tuning
+  --config CORE --param prefilter_taps=... --param spatial_min=N``; P / OR / floor FP /
+  floor FP of the scenes without obstacles; ``paper``, then ``improved``).  Before (no
+  pre-filter, ``>= 400``): 0.969 / 0.502 / 0.035 % / 0.135 %, 0.952 / 0.700 / 0.092 % /
+  0.052 %; without it at ``>= 360``: 0.946 / 0.544 / 0.080 % / 0.295 % (``paper``; at
+  ``>= 320`` its floor without obstacles is 0.547 %).  With the flow core's 7-tap mask:
+  ``>= 400`` 0.964 / 0.551 / 0.033 % / 0.050 %, 0.945 / 0.707 / 0.107 % / 0.055 %;
+  ``>= 360`` 0.944 / 0.593 / 0.068 % / 0.093 %; ``>= 320`` 0.917 / 0.663 / 0.138 % /
+  0.190 %, 0.900 / 0.800 / 0.269 % / 0.119 % (``improved`` at the targets' edge);
+  **>= 340: 0.932 / 0.621 / 0.097 % / 0.137 %, 0.913 / 0.781 / 0.213 % / 0.099 %**
+  (every target but recall with a margin, for both cores).  Masks along one axis only
+  give little (``x``: 0.970 / 0.516 / 0.033 %), a 3- or 5-tap one too (``1,2,1``: 0.970
+  / 0.512 / 0.032 %; ``1,2,2,2,1``: 0.970 / 0.516 / 0.029 %, both at 400); the
+  ``improved`` core's 11 taps: ``>= 360`` 0.923 / 0.653 / 0.094 % / 0.124 % (more
+  flip-flops: docs/obstacles.md).  In the sensor the pre-filter's 7-tap ``y`` window fits
+  the FX60 because the Virtex builds take one line-buffer read register in every
+  vertical window (``ridgeflow synth``).
+
 Final figures before issue 14 (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
 error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /
 0.0000, 0.00008 (OR 0.95 on tall_obstacle: its first frame); fixed-point flow
@@ -254,7 +283,8 @@ px/frame) are not detectable at all (far_obstacle has no detectable instance).
 
 Hardware state (integer model, 320x240)
 ---------------------------------------
-Line buffers: 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
+Line buffers: the pre-filter's ``y`` pass, 6 rows of (its ``x`` sums s15, valid)
+= 16 bits x W; 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
 times for its fit); 16 rows of 4 bits (candidate, valid, row_ok, floor) for the
 17x33 majority.
 Per-row accumulators, gated and all-valid (:meth:`IntegerObstacleModel.widths`):
@@ -285,6 +315,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from ridgeflow.golden.fixedpoint import round_shift, saturate, signed_bits_for
+from ridgeflow.golden.obstacle.prefilter import prefilter_float, prefilter_shift, prefilter_v
 
 __all__ = [
     "Camera", "ObstacleParams", "ObstacleFrame", "FloatObstacleModel",
@@ -386,7 +417,7 @@ class ObstacleParams:
     no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
     spatial_size: int = 17          # spatial majority window: rows (odd)
     spatial_width: int = 33         # ... and columns (odd)
-    spatial_min: int = 400          # ... candidates needed in it
+    spatial_min: int = 340          # ... candidates needed in it
     temporal_frames: int = 3        # temporal vote over the last N frames
     temporal_min: int = 1           # ... k of them
     noise_scale: float = 5.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
@@ -399,6 +430,7 @@ class ObstacleParams:
     noise_decay: float = 0.75       # running noise over the rows (0: row j-2's alone)
     noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
     sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
+    prefilter_taps: tuple = (1, 1, 1, 2, 1, 1, 1)  # separable smoothing of v first ((1,): none)
 
     def __post_init__(self):
         for name in ("spatial_size", "spatial_width"):
@@ -420,6 +452,9 @@ class ObstacleParams:
                 raise ValueError(f"{name} must be a number in [0, 64), not {v!r}")
         if self.noise_decay not in (0, 0.5, 0.75, 0.875):
             raise ValueError(f"noise_decay must be 0, 1/2, 3/4 or 7/8, not {self.noise_decay!r}")
+        if not isinstance(self.prefilter_taps, tuple):
+            raise ValueError(f"prefilter_taps must be a tuple, not {self.prefilter_taps!r}")
+        prefilter_shift(self.prefilter_taps)
 
     @classmethod
     def old_design(cls, **changes) -> "ObstacleParams":
@@ -427,7 +462,7 @@ class ObstacleParams:
         rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
                     parallax_min=0.0, consistency=0.0, offset_cap=0.0, sky_fit=False,
-                    parallax_scale=1.0,
+                    parallax_scale=1.0, prefilter_taps=(1,),
                     spatial_size=5, spatial_width=5, spatial_min=21, temporal_min=2)
         return cls(**{**base, **changes})
 
@@ -582,6 +617,8 @@ class FloatObstacleModel:
         p, H, W, x, s, f = self.p, self.H, self.W, self.x, self.s, self.camera.focal_px
         v, valid = _check_input(v, valid, (H, W), False)
         v = v.astype(np.float64)
+        if p.prefilter_taps != (1,):
+            v = prefilter_float(v, p.prefilter_taps)
         n_min = p.min_inliers * W
         rows = {k: np.zeros(H) for k in ("prior", "prior_slope", "n_valid", "n_inliers",
                                          "confidence", "slope_fit", "rho", "slope",
@@ -872,6 +909,8 @@ class IntegerObstacleModel:
         p = self.p
         v, valid = _check_input(v, valid, (H, W), True)
         V = saturate(v.astype(np.int64), self.V_BITS)
+        if p.prefilter_taps != (1,):
+            V = saturate(prefilter_v(V, valid, p.prefilter_taps)[0], self.V_BITS)
         SIG, NM = self.SIG, self.N_MIN
         ds, ns = self.DECAY_SHIFT, self.NOISE_SHIFT
         names = ("prior", "prior_slope", "n_valid", "n_inliers", "slope_fit", "rho",

@@ -42,6 +42,7 @@ import numpy as np
 
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleFrame, ObstacleParams, _Smoother,
                                              _check_input)
+from ridgeflow.golden.obstacle.prefilter import prefilter_float
 
 __all__ = ["OracleGroundDetector"]
 
@@ -80,6 +81,8 @@ class OracleGroundDetector:
         p, H, W, x, s = self.p, self.H, self.W, self.x, self.s
         v, valid = _check_input(v, valid, (H, W), False)
         v = v.astype(np.float64)
+        if p.prefilter_taps != (1,):
+            v = prefilter_float(v, p.prefilter_taps)      # the design's pre-filter, as before it
         obstacle = np.asarray(obstacle)
         if obstacle.shape != (H, W):
             raise ValueError(f"the obstacle mask must be {W}x{H}, got "

@@ -24,7 +24,8 @@ import numpy as np
 from ridgeflow.golden.fixedpoint import round_shift
 from ridgeflow.golden.flow.filters import fir_axis
 
-__all__ = ["MAX_PREFILTER_TAPS", "parse_prefilter", "prefilter_shift", "prefilter_v"]
+__all__ = ["MAX_PREFILTER_TAPS", "parse_prefilter", "prefilter_shift", "prefilter_v",
+           "prefilter_float"]
 
 #: The longest mask accepted (the flow core's window blocks take at most 15 taps).
 MAX_PREFILTER_TAPS = 15
@@ -69,3 +70,11 @@ def prefilter_v(v, valid, taps) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"valid is {valid.shape}, v {v.shape}")
     total = fir_axis(fir_axis(v.astype(np.int64), taps, 1), taps, 0)
     return np.asarray(round_shift(total, shift), dtype=np.int64), valid.copy()
+
+
+def prefilter_float(v, taps) -> np.ndarray:
+    """The float model's pre-filter: ``v`` (px/frame floats) smoothed by the normalised
+    mask along ``x`` then ``y``, edges replicated."""
+    prefilter_shift(taps)
+    total = float(sum(taps)) ** 2
+    return fir_axis(fir_axis(np.asarray(v, dtype=np.float64), taps, 1), taps, 0) / total

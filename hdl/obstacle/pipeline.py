@@ -3,13 +3,19 @@
 Bit-exact with :class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel` (the contract;
 its docstring gives every formula, format and design choice)::
 
-    i (v, valid) -> RowGate --pix--> [pixel FIFO, 2 rows] --------> ResidualThreshold
+    i (v, valid) -> pre-filter
+                     |
+    (v', valid) ->  RowGate --pix--> [pixel FIFO, 2 rows] --------> ResidualThreshold
                        |  ^                                          ^   |    |
                      sums params                               results rnoise  v
                        v  |                                          |   |  SpatialMajority
                       RowSolver (one multiplier, one divider) -------'   |    |
                           ^---------------------------------------------'  TemporalVote -> o
 
+* the pre-filter (``prefilter_taps``, the flow core's velocity mask): ``v`` saturated
+  to s12, then two :class:`~ridgeflow.hdl.stream.fir.FIR1D` passes (``x`` exact sums,
+  ``y`` one rounding and a saturation to s12; 3 rows and about 15 clocks of
+  latency), the valid flag with the centre tap;
 * :class:`~ridgeflow.hdl.obstacle.gate.RowGate` gates each pixel of row ``j`` against
   the prior from row ``j - 2`` and accumulates the row's sums;
 * :class:`~ridgeflow.hdl.obstacle.solver.RowSolver` turns each row's sums into its
@@ -21,7 +27,7 @@ its docstring gives every formula, format and design choice)::
   results are known, then :class:`~ridgeflow.hdl.obstacle.threshold.ResidualThreshold`
   de-rotates, de-translates, normalises and thresholds it, and hands the row's
   residual noise sums back to the solver (``rnoise``, a two-entry FIFO);
-* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 400) and
+* :class:`~ridgeflow.hdl.obstacle.spatial_majority.SpatialMajority` (17 x 33, >= 340) and
   :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote` (1 of 3, two bits per pixel on
   chip, or the last two majority frames from an external store) smooth the
   candidates.
@@ -43,7 +49,7 @@ Output: one mask pixel per input pixel, ``obstacle`` already ANDed with
 """
 
 from amaranth.hdl import Module, signed
-from amaranth.lib import wiring
+from amaranth.lib import data, wiring
 from amaranth.lib.fifo import SyncFIFO, SyncFIFOBuffered
 from amaranth.lib.wiring import In, Out
 
@@ -51,7 +57,11 @@ from ridgeflow.golden.fixedpoint import round_shift as int_round_shift
 from ridgeflow.golden.fixedpoint import signed_bits_for
 from ridgeflow.golden.obstacle.model import Camera, IntegerObstacleModel, ObstacleParams
 
+from ridgeflow.golden.obstacle.prefilter import prefilter_shift
+from ridgeflow.hdl.arith.fixed import saturate as hw_saturate
+from ridgeflow.hdl.stream.fir import FIR1D
 from ridgeflow.hdl.stream.line_buffer import check_dimension
+from ridgeflow.hdl.stream.pixel_map import PixelMap
 from ridgeflow.hdl.obstacle.gate import RowGate, obstacle_input_layout, stored_pixel_layout
 from ridgeflow.hdl.obstacle.solver import RowSolver
 from ridgeflow.hdl.obstacle.threshold import ResidualThreshold, candidate_layout
@@ -234,7 +244,10 @@ class ObstaclePipeline(wiring.Component):
         m.submodules.gate = gate = RowGate(w, c["X0"])
         m.submodules.solver = solver = RowSolver(w, c)
         m.submodules.threshold = thr = ResidualThreshold(w, c["SIG"], sky_fit=c["SKY_FIT"])
-        wiring.connect(m, wiring.flipped(self.i), gate.i)
+        if p.prefilter_taps == (1,):
+            wiring.connect(m, wiring.flipped(self.i), gate.i)
+        else:
+            self._prefilter(m, gate.i)
 
         pix_layout = stored_pixel_layout(12)
         m.submodules.pix_fifo = pix_fifo = SyncFIFOBuffered(
@@ -280,3 +293,31 @@ class ObstaclePipeline(wiring.Component):
             self.estimate.eq(solver.estimate), self.error.eq(gate.overflow),
         ]
         return m
+
+    def _prefilter(self, m, dst):
+        """``v`` saturated to s12, then the separable pre-filter (``x`` exact sums, ``y`` one
+        rounding and a saturation to s12, the valid flag with the centre tap), into ``dst``
+        (the gate's input)."""
+        taps, W, H = self.params.prefilter_taps, self.width, self.height
+        shift = prefilter_shift(taps)
+        vb = IntegerObstacleModel.V_BITS
+        v12 = data.StructLayout({"v": signed(vb), "valid": 1})
+        sat = PixelMap(obstacle_input_layout(), v12,
+                       lambda d: {"v": hw_saturate(d.v, vb), "valid": d.valid})
+        fx = FIR1D(taps, v12, 0, vb + shift // 2, "x", W, H, saturate=False,
+                   centre=("valid",))
+        fy = FIR1D(taps, fx.out_shape, shift, vb, "y", W, H, saturate=True,
+                   centre=("valid",))
+        m.submodules.prefilter_sat = sat
+        m.submodules.prefilter_x = fx
+        m.submodules.prefilter_y = fy
+        wiring.connect(m, wiring.flipped(self.i), sat.i)
+        wiring.connect(m, sat.o, fx.i)
+        wiring.connect(m, fx.o, fy.i)
+        out = fy.o.payload
+        m.d.comb += [
+            fx.width.eq(W), fx.height.eq(H), fy.width.eq(W), fy.height.eq(H),
+            dst.valid.eq(fy.o.valid), fy.o.ready.eq(dst.ready),
+            dst.payload.data.v.eq(out.data.v), dst.payload.data.valid.eq(out.data.valid),
+            dst.payload.sof.eq(out.sof), dst.payload.eol.eq(out.eol),
+        ]

@@ -55,9 +55,9 @@ def add_parser(sub):
                         "the normalised residual (the design's is 0.5): what the flow gives "
                         "the detector")
     p.add_argument("--prefilter", default=None, metavar="TAP,TAP,...",
-                   help="as a diagnostic, smooth v once more before the detector by this "
-                        "separable mask (odd length, sum a power of two; the flow core's "
-                        "velocity mask is 1,1,1,2,1,1,1): what a smoother v would give it")
+                   help="the detector's pre-filter of v, a separable mask (odd length, sum "
+                        "a power of two; the design's is the flow core's velocity mask "
+                        "1,1,1,2,1,1,1; 1 for none): the same as --param prefilter_taps=...")
     p.add_argument("--brief", action="store_true", help="leave out the per-scene scores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_obstacle_bench)

@@ -98,19 +98,23 @@ def test_oracle_ground(cache):
 
 def test_prefilter(cache):
     params = ["spatial_size=3", "spatial_width=3", "spatial_min=5"]
-    kw = dict(cache=cache, params=params, seeds=[0, 1], quiet=True, **TINY)
-    plain = obstacle_benchmark("tuning", ["reference"], ("paper",), **kw)
-    same = obstacle_benchmark("tuning", ["reference"], ("paper",), prefilter=(1,), **kw)
-    smooth = obstacle_benchmark("tuning", ["reference"], ("paper",), prefilter=(1, 2, 1), **kw)
-    assert plain["prefilter"] is None and same["prefilter"] == [1]
-    assert smooth["prefilter"] == [1, 2, 1]
-    assert same["configs"] == plain["configs"]          # the one-tap mask changes nothing
-    p, q = plain["configs"]["paper"]["overall"], smooth["configs"]["paper"]["overall"]
+    kw = dict(cache=cache, seeds=[0, 1], quiet=True, **TINY)
+    design = obstacle_benchmark("tuning", ["reference"], ("paper",), params=params, **kw)
+    none = obstacle_benchmark("tuning", ["reference"], ("paper",), params=params,
+                              prefilter=(1,), **kw)
+    same = obstacle_benchmark("tuning", ["reference"], ("paper",),
+                              params=params + ["prefilter_taps=1"], **kw)
+    assert design["prefilter"] == [1, 1, 1, 2, 1, 1, 1] == list(design["params"]["prefilter_taps"])
+    assert none["prefilter"] == [1] and none["configs"] == same["configs"]
+    p, q = design["configs"]["paper"]["overall"], none["configs"]["paper"]["overall"]
     assert q["frames_scored"] == p["frames_scored"] and q["instances"] == p["instances"]
     assert q != p
     with pytest.raises(InputError, match="^--prefilter: pre-filter taps must sum to a power "
                                          "of two, not 3$"):
-        obstacle_benchmark("tuning", ["reference"], prefilter=(1, 1, 1), **kw)
+        obstacle_benchmark("tuning", ["reference"], prefilter=(1, 1, 1), params=params, **kw)
+    with pytest.raises(InputError, match="^--param prefilter_taps: a pre-filter mask has an odd "
+                                         "number of taps, 1 to 15, not 2$"):
+        parse_params(["prefilter_taps=1,2"])
 
 
 def test_parse_ceiling():

@@ -85,8 +85,10 @@ def test_integer_agrees_with_float_on_exact_flow(name):
         q = quantise_flow(v)            # the same quantised flow for both (the noise is measured)
         a = fm.step(q / 256, valid)
         b = im.step(q, valid)
-        assert (a.candidates == b.candidates).mean() >= 0.99
-        assert (a.mask == b.mask).mean() >= 0.99
+        # on the exact flow the measured noise is about 0, so a pixel next to the box whose
+        # pre-filtered v differs by the integer rounding (1/512 px) may cross the threshold
+        assert (a.candidates == b.candidates).mean() >= 0.98
+        assert (a.mask == b.mask).mean() >= 0.98
         assert abs(a.yaw_rad_per_frame - b.yaw_rad_per_frame) <= 5e-5
         assert abs(a.speed_m_per_frame - b.speed_m_per_frame) <= 0.01 * p.speed
         t = a.rows["trusted"] & b.rows["trusted"]
@@ -179,6 +181,9 @@ def test_exact_flow_detects_near_obstacle():
 # --------------------------------------------------------------------------
 
 def test_integer_rows_do_not_depend_on_rows_below():
+    # the pre-filter's window reaches R rows below (the hardware delays the rows by R)
+    R = len(SMALL_PARAMS.prefilter_taps) // 2
+    assert R == 3
     p, cam, fields = exact_fields("turn_left", frames=2)
     rng = np.random.default_rng(1)
     for j in (20, 30, 40):
@@ -188,7 +193,7 @@ def test_integer_rows_do_not_depend_on_rows_below():
             va = quantise_flow(v)
             vb = va.copy()
             if k == len(fields) - 1:          # the previous frame is the same for both
-                vb[j + 1:] += rng.integers(-600, 600, vb[j + 1:].shape)
+                vb[j + 1 + R:] += rng.integers(-600, 600, vb[j + 1 + R:].shape)
             a, b = a_model.step(va, valid), b_model.step(vb, valid)
         assert not np.array_equal(a.residual[j + 1:], b.residual[j + 1:])
         assert np.array_equal(a.residual[:j + 1], b.residual[:j + 1])

@@ -8,7 +8,9 @@ from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
 
 W, H = 64, 48
 CAM = Camera(focal_px=60.0, cx=31.5, cy=23.5, height_m=0.4, pitch_deg=15.0)
-SMALL = ObstacleParams(spatial_size=3, spatial_width=3, spatial_min=5)
+# without the pre-filter: it smooths the floor's quadratic profile, which the fit then
+# does not match exactly
+SMALL = ObstacleParams(spatial_size=3, spatial_width=3, spatial_min=5, prefilter_taps=(1,))
 
 
 def ground(speed=0.01, yaw=0.004):
