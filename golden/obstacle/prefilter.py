@@ -1,18 +1,18 @@
-"""A second separable smoothing of the flow core's ``v`` before the obstacle detector.
+"""The obstacle detector's pre-filter: a second separable smoothing of the flow core's ``v``.
 
-A diagnostic for now (``ridgeflow obstacle-bench --prefilter TAPS``), not a
-stage of the sensor: it answers how much object recall a smoother ``v`` would
-give the detector, and it is the integer contract a hardware pre-filter would
-follow.  The arithmetic is the flow core's velocity smoothing
-(:func:`ridgeflow.golden.flow.stages.velocity_smooth`) on one channel, so two
-:class:`~ridgeflow.hdl.stream.fir.FIR1D` passes (``x`` with exact sums, then
-``y`` with one rounding, the valid flag with the centre tap) would compute it
-bit for bit.
+Step 0 of :mod:`ridgeflow.golden.obstacle.model` (``ObstacleParams.prefilter_taps``,
+the flow core's velocity mask ``[1 1 1 2 1 1 1]`` by default; ``ridgeflow
+obstacle-bench --prefilter TAPS`` to try others).  The arithmetic is the flow core's
+velocity smoothing (:func:`ridgeflow.golden.flow.stages.velocity_smooth`) on one
+channel, so the obstacle pipeline's two :class:`~ridgeflow.hdl.stream.fir.FIR1D`
+passes (``x`` with exact sums, then ``y`` with one rounding, the valid flag with
+the centre tap) compute it bit for bit.
 
 Format: input and output ``v`` in s4.8 (value/256 px/frame), the output
 rounded half up once by ``log2(sum(taps)^2)`` bits; edges replicated (the
 same window at the frame's edges as every stage of the flow core); the valid
-flag is the centre pixel's.  Latency in hardware: ``len(taps) // 2`` rows plus
+flag is the centre pixel's.  The integer model saturates ``v`` to s12 before and
+after it, as the pipeline does.  Latency in hardware: ``len(taps) // 2`` rows plus
 ``len(taps) // 2`` pixels plus the adder trees' registers; one pixel per
 clock.
 """
