@@ -41,10 +41,8 @@ fills gaps between candidates, so for it the bound is a guide, not a limit.
 A diagnostic of what the flow core's output gives the detector, not a
 detector.
 
-``--prefilter 1,1,1,2,1,1,1`` (``prefilter=``) sets the detector's pre-filter
-of ``v`` (:mod:`ridgeflow.golden.obstacle.prefilter`; the same as ``--param
-prefilter_taps=...``, ``1`` for none); the JSON's ``prefilter`` is the mask the
-detector used.
+``--param prefilter_taps=1,1,1,2,1,1,1`` sets the detector's pre-filter of
+``v`` (:mod:`ridgeflow.golden.obstacle.prefilter`; ``1`` for none).
 """
 
 from __future__ import annotations
@@ -75,8 +73,7 @@ from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
 from ridgeflow.sim.obstacles import frame_truth, score_against
 
-__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "parse_prefilter_option",
-           "ensure_scene", "flow_cache",
+__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
            "detect_and_score",
            "obstacle_benchmark"]
 
@@ -100,7 +97,7 @@ def parse_params(items, old_design=False) -> ObstacleParams:
             raise InputError(f"--param expects NAME=VALUE with NAME one of "
                              f"{', '.join(fields)}, not {item!r}")
         kind = type(getattr(base, name))
-        if kind is tuple:
+        if name == "prefilter_taps":
             try:
                 changes[name] = parse_prefilter(text)
             except ValueError as exc:
@@ -224,14 +221,6 @@ def parse_ceiling(text) -> tuple[float, ...]:
     return tuple(dict.fromkeys(ratios))
 
 
-def parse_prefilter_option(text) -> tuple[int, ...]:
-    """``--prefilter``: a separable mask, taps separated by commas."""
-    try:
-        return parse_prefilter(text)
-    except ValueError as exc:
-        raise InputError(f"--prefilter: {exc}") from None
-
-
 def _summary(score: ObstacleScore) -> dict:
     r = score.result()
     return {k: r[k] for k in _SCORE_KEYS}
@@ -254,8 +243,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                        flow="estimated", cache="build/obstacle-bench", params=(),
                        obstacle_model_kind="fixed", seeds=None, quiet=False,
                        old_design=False, size=(320, 240), frames=None,
-                       supersample=None, ceiling=(), ground="detector",
-                       prefilter=None) -> dict:
+                       supersample=None, ceiling=(), ground="detector") -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
@@ -276,9 +264,6 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     if ceiling and not p.sky_fit:
         raise InputError("--ceiling needs the noise-tied design (sky_fit): the old design "
                          "thresholds its rows without floor by another rule")
-    if prefilter is not None:
-        p = dataclasses.replace(p, prefilter_taps=parse_prefilter_option(
-            ",".join(str(t) for t in prefilter)))
     cache = Path(cache)
     if not frames and frames is not None:
         raise InputError("--frames must be at least 1")
@@ -315,7 +300,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         "size": list(size), "seed_set": seed_set, "seeds": {f: [s for g, s in jobs if g == f] for f in families},
         "families": families, "flow": flow,
         "obstacle_model": obstacle_model_kind if ground == "detector" else None,
-        "ground": ground, "prefilter": list(p.prefilter_taps),
+        "ground": ground,
         "params": dataclasses.asdict(p), "targets": dict(TARGETS), "configs": {},
     }
     for c in configs:

@@ -34,8 +34,9 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    rounding half up by 6 bits, saturated to s12;
    :mod:`ridgeflow.golden.obstacle.prefilter`); ``valid`` is unchanged.  Every
    step below works on the smoothed ``v``: the flow core's errors are
-   correlated over about its window, so a second pass of it halves the floor's
-   false positives where no obstacle is (see the design choices).
+   correlated over about its window, so a second pass of it cuts the floor's
+   false positives of scenes without obstacles by about three (see the design
+   choices).
 
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
    offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
@@ -910,7 +911,7 @@ class IntegerObstacleModel:
         v, valid = _check_input(v, valid, (H, W), True)
         V = saturate(v.astype(np.int64), self.V_BITS)
         if p.prefilter_taps != (1,):
-            V = saturate(prefilter_v(V, valid, p.prefilter_taps)[0], self.V_BITS)
+            V = saturate(prefilter_v(V, p.prefilter_taps), self.V_BITS)
         SIG, NM = self.SIG, self.N_MIN
         ds, ns = self.DECAY_SHIFT, self.NOISE_SHIFT
         names = ("prior", "prior_slope", "n_valid", "n_inliers", "slope_fit", "rho",

@@ -2,7 +2,7 @@
 
 Step 0 of :mod:`ridgeflow.golden.obstacle.model` (``ObstacleParams.prefilter_taps``,
 the flow core's velocity mask ``[1 1 1 2 1 1 1]`` by default; ``ridgeflow
-obstacle-bench --prefilter TAPS`` to try others).  The arithmetic is the flow core's
+obstacle-bench --param prefilter_taps=TAPS`` to try others).  The arithmetic is the flow core's
 velocity smoothing (:func:`ridgeflow.golden.flow.stages.velocity_smooth`) on one
 channel, so the obstacle pipeline's two :class:`~ridgeflow.hdl.stream.fir.FIR1D`
 passes (``x`` with exact sums, then ``y`` with one rounding, the valid flag with
@@ -57,19 +57,15 @@ def parse_prefilter(text: str) -> tuple[int, ...]:
     return taps
 
 
-def prefilter_v(v, valid, taps) -> tuple[np.ndarray, np.ndarray]:
-    """``(v', valid')``: ``v`` (s4.8 integers, (H, W)) smoothed by ``taps`` along
-    ``x`` then ``y`` (exact sums, one rounding half up), and the unchanged
-    ``valid`` (the centre pixel's flag)."""
+def prefilter_v(v, taps) -> np.ndarray:
+    """``v`` (s4.8 integers, (H, W)) smoothed by ``taps`` along ``x`` then ``y`` (exact
+    sums, one rounding half up).  The valid flag is not changed (the centre pixel's)."""
     shift = prefilter_shift(taps)
     v = np.asarray(v)
     if v.ndim != 2 or not np.issubdtype(v.dtype, np.integer):
         raise ValueError(f"v must be a 2-D integer array (s4.8), not {v.dtype} {v.shape}")
-    valid = np.asarray(valid, dtype=bool)
-    if valid.shape != v.shape:
-        raise ValueError(f"valid is {valid.shape}, v {v.shape}")
     total = fir_axis(fir_axis(v.astype(np.int64), taps, 1), taps, 0)
-    return np.asarray(round_shift(total, shift), dtype=np.int64), valid.copy()
+    return np.asarray(round_shift(total, shift), dtype=np.int64)
 
 
 def prefilter_float(v, taps) -> np.ndarray:

@@ -11,8 +11,7 @@ from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
 from ridgeflow.sim.cli.options import add_command
-from ridgeflow.sim.obstacle_bench import (GROUNDS, obstacle_benchmark, parse_ceiling,
-                                         parse_prefilter_option)
+from ridgeflow.sim.obstacle_bench import GROUNDS, obstacle_benchmark, parse_ceiling
 
 __all__ = ["add_parser"]
 
@@ -54,10 +53,6 @@ def add_parser(sub):
                    help="also score the candidates before smoothing at these thresholds of "
                         "the normalised residual (the design's is 0.5): what the flow gives "
                         "the detector")
-    p.add_argument("--prefilter", default=None, metavar="TAP,TAP,...",
-                   help="the detector's pre-filter of v, a separable mask (odd length, sum "
-                        "a power of two; the design's is the flow core's velocity mask "
-                        "1,1,1,2,1,1,1; 1 for none): the same as --param prefilter_taps=...")
     p.add_argument("--brief", action="store_true", help="leave out the per-scene scores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_obstacle_bench)
@@ -88,9 +83,7 @@ def run_obstacle_bench(args):
                            seeds, args.quiet, args.old_design, (int(w), int(h)), args.frames,
                            args.supersample,
                            parse_ceiling(args.ceiling) if args.ceiling is not None else (),
-                           args.ground,
-                           parse_prefilter_option(args.prefilter)
-                           if args.prefilter is not None else None)
+                           args.ground)
     if args.brief:
         for c in r["configs"].values():
             c.pop("per_scene")

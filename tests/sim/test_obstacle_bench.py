@@ -100,18 +100,16 @@ def test_prefilter(cache):
     params = ["spatial_size=3", "spatial_width=3", "spatial_min=5"]
     kw = dict(cache=cache, seeds=[0, 1], quiet=True, **TINY)
     design = obstacle_benchmark("tuning", ["reference"], ("paper",), params=params, **kw)
-    none = obstacle_benchmark("tuning", ["reference"], ("paper",), params=params,
-                              prefilter=(1,), **kw)
-    same = obstacle_benchmark("tuning", ["reference"], ("paper",),
+    none = obstacle_benchmark("tuning", ["reference"], ("paper",),
                               params=params + ["prefilter_taps=1"], **kw)
-    assert design["prefilter"] == [1, 1, 1, 2, 1, 1, 1] == list(design["params"]["prefilter_taps"])
-    assert none["prefilter"] == [1] and none["configs"] == same["configs"]
+    assert list(design["params"]["prefilter_taps"]) == [1, 1, 1, 2, 1, 1, 1]
+    assert list(none["params"]["prefilter_taps"]) == [1]
     p, q = design["configs"]["paper"]["overall"], none["configs"]["paper"]["overall"]
     assert q["frames_scored"] == p["frames_scored"] and q["instances"] == p["instances"]
     assert q != p
-    with pytest.raises(InputError, match="^--prefilter: pre-filter taps must sum to a power "
-                                         "of two, not 3$"):
-        obstacle_benchmark("tuning", ["reference"], prefilter=(1, 1, 1), params=params, **kw)
+    with pytest.raises(InputError, match="^--param prefilter_taps: pre-filter taps must sum to "
+                                         "a power of two, not 3$"):
+        parse_params(["prefilter_taps=1,1,1"])
     with pytest.raises(InputError, match="^--param prefilter_taps: a pre-filter mask has an odd "
                                          "number of taps, 1 to 15, not 2$"):
         parse_params(["prefilter_taps=1,2"])
@@ -154,8 +152,8 @@ def test_parse_params():
     (["--size", "64"], "--size expects WxH (each at least 16), not '64'"),
     (["--config", "nope"], "unknown configuration 'nope'"),
     (["--ceiling", "0.5,x"], "--ceiling expects ratios in (0, 4] separated by commas, not '0.5,x'"),
-    (["--prefilter", "1,2"],
-     "--prefilter: a pre-filter mask has an odd number of taps, 1 to 15, not 2"),
+    (["--param", "prefilter_taps=1,2"],
+     "--param prefilter_taps: a pre-filter mask has an odd number of taps, 1 to 15, not 2"),
     (["--ground", "oracle", "--obstacle-model", "float"],
      "--ground oracle runs its own float decision: it takes no --obstacle-model"),
 ])

@@ -16,22 +16,21 @@ def test_the_flow_cores_velocity_smoothing_bit_for_bit():
     frames = [rng.integers(0, 256, (24, 32)).astype(np.uint8) for _ in range(7)]
     st = FlowModel(cfg, "fixed").flow(frames)
     raw_v = np.asarray(st.raw)[..., 1].astype(np.int64)
-    v, valid = prefilter_v(raw_v << 2, st.ridge["valid"], cfg.velocity_taps)
+    v = prefilter_v(raw_v << 2, cfg.velocity_taps)
     assert np.array_equal(v, st.flow[..., 1])
-    assert np.array_equal(valid, st.ridge["valid"])
     assert np.any(raw_v << 2 != v)
 
 
 def test_edges_replicated_and_rounding():
     v = np.zeros((5, 6), np.int64)
     v[:, 0] = 64
-    out, _ = prefilter_v(v, np.ones_like(v, bool), (1, 2, 1))
+    out = prefilter_v(v, (1, 2, 1))
     # column 0 sees (64, 64, 0) along x: (64 + 128) / 4 = 48; column 1 (64, 0, 0): 16
     assert out[:, 0].tolist() == [48] * 5 and out[:, 1].tolist() == [16] * 5
     assert out[:, 2:].max() == 0
-    half, _ = prefilter_v(np.array([[0, 2, 0]]), np.ones((1, 3), bool), (1, 2, 1))
+    half = prefilter_v(np.array([[0, 2, 0]]), (1, 2, 1))
     assert half.tolist() == [[1, 1, 1]]      # 0.5, 1.0 and 0.5: halves round up
-    neg, _ = prefilter_v(np.array([[0, -2, 0]]), np.ones((1, 3), bool), (1, 2, 1))
+    neg = prefilter_v(np.array([[0, -2, 0]]), (1, 2, 1))
     assert neg.tolist() == [[0, -1, 0]]      # -0.5 rounds up to 0, -1.0 stays
 
 
@@ -45,7 +44,5 @@ def test_masks_and_errors():
                           (",".join(["1"] * 17), "not 17")]:
         with pytest.raises(ValueError, match=message):
             parse_prefilter(text)
-    with pytest.raises(ValueError, match="valid is"):
-        prefilter_v(np.zeros((2, 3), np.int64), np.ones((3, 2), bool), (1,))
     with pytest.raises(ValueError, match="2-D integer array"):
-        prefilter_v(np.zeros((2, 3)), np.ones((2, 3), bool), (1,))
+        prefilter_v(np.zeros((2, 3)), (1,))
