@@ -284,8 +284,8 @@ px/frame) are not detectable at all (far_obstacle has no detectable instance).
 
 Hardware state (integer model, 320x240)
 ---------------------------------------
-Line buffers: the pre-filter's ``y`` pass, 6 rows of (its ``x`` sums s15, valid)
-= 16 bits x W; 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
+Line buffers: the pre-filter's ``y`` pass (the first of its two), 6 rows of
+(v s12, valid) = 13 bits x W; 2 rows of (V s12, valid) = 13 bits x W (a row waits two row
 times for its fit); 16 rows of 4 bits (candidate, valid, row_ok, floor) for the
 17x33 majority.
 Per-row accumulators, gated and all-valid (:meth:`IntegerObstacleModel.widths`):

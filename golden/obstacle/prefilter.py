@@ -5,8 +5,11 @@ the flow core's velocity mask ``[1 1 1 2 1 1 1]`` by default; ``ridgeflow
 obstacle-bench --param prefilter_taps=TAPS`` to try others).  The arithmetic is the flow core's
 velocity smoothing (:func:`ridgeflow.golden.flow.stages.velocity_smooth`) on one
 channel, so the obstacle pipeline's two :class:`~ridgeflow.hdl.stream.fir.FIR1D`
-passes (``x`` with exact sums, then ``y`` with one rounding, the valid flag with
-the centre tap) compute it bit for bit.
+passes compute it bit for bit.  The sums are exact, the edges replicated along each
+axis and the rounding done once at the end, so the order of the passes does not
+matter: the model sums along ``x`` then ``y``, the hardware along ``y`` first (its
+line buffer then holds the 13-bit input, not 16-bit ``x`` sums), then ``x`` with the
+rounding; the valid flag goes with the centre tap.
 
 Format: input and output ``v`` in s4.8 (value/256 px/frame), the output
 rounded half up once by ``log2(sum(taps)^2)`` bits; edges replicated (the

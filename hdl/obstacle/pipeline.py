@@ -13,9 +13,10 @@ its docstring gives every formula, format and design choice)::
                           ^---------------------------------------------'  TemporalVote -> o
 
 * the pre-filter (``prefilter_taps``, the flow core's velocity mask): ``v`` saturated
-  to s12, then two :class:`~ridgeflow.hdl.stream.fir.FIR1D` passes (``x`` exact sums,
-  ``y`` one rounding and a saturation to s12; 3 rows and about 15 clocks of
-  latency), the valid flag with the centre tap;
+  to s12, then two :class:`~ridgeflow.hdl.stream.fir.FIR1D` passes (``y`` exact sums,
+  its line buffer 6 rows of s12 and the valid flag; ``x`` one rounding and a
+  saturation to s12; 3 rows and about 15 clocks of latency), the valid flag with
+  the centre tap;
 * :class:`~ridgeflow.hdl.obstacle.gate.RowGate` gates each pixel of row ``j`` against
   the prior from row ``j - 2`` and accumulates the row's sums;
 * :class:`~ridgeflow.hdl.obstacle.solver.RowSolver` turns each row's sums into its
@@ -295,29 +296,36 @@ class ObstaclePipeline(wiring.Component):
         return m
 
     def _prefilter(self, m, dst):
-        """``v`` saturated to s12, then the separable pre-filter (``x`` exact sums, ``y`` one
+        """``v`` saturated to s12, then the separable pre-filter (``y`` exact sums, ``x`` one
         rounding and a saturation to s12, the valid flag with the centre tap), into ``dst``
-        (the gate's input)."""
+        (the gate's input).
+
+        The ``y`` pass comes first, so that its line buffer holds the 12-bit input (6 rows
+        of s12 and the valid flag: 78 bits a column) rather than the ``x`` pass's s15 sums
+        (96 bits a column).  With exact sums, edges replicated along each axis and one
+        rounding at the end, the order of the passes does not change a bit of the result
+        (:func:`~ridgeflow.golden.obstacle.prefilter.prefilter_v`).
+        """
         taps, W, H = self.params.prefilter_taps, self.width, self.height
         shift = prefilter_shift(taps)
         vb = IntegerObstacleModel.V_BITS
         v12 = data.StructLayout({"v": signed(vb), "valid": 1})
         sat = PixelMap(obstacle_input_layout(), v12,
                        lambda d: {"v": hw_saturate(d.v, vb), "valid": d.valid})
-        fx = FIR1D(taps, v12, 0, vb + shift // 2, "x", W, H, saturate=False,
+        fy = FIR1D(taps, v12, 0, vb + shift // 2, "y", W, H, saturate=False,
                    centre=("valid",))
-        fy = FIR1D(taps, fx.out_shape, shift, vb, "y", W, H, saturate=True,
+        fx = FIR1D(taps, fy.out_shape, shift, vb, "x", W, H, saturate=True,
                    centre=("valid",))
         m.submodules.prefilter_sat = sat
-        m.submodules.prefilter_x = fx
         m.submodules.prefilter_y = fy
+        m.submodules.prefilter_x = fx
         wiring.connect(m, wiring.flipped(self.i), sat.i)
-        wiring.connect(m, sat.o, fx.i)
-        wiring.connect(m, fx.o, fy.i)
-        out = fy.o.payload
+        wiring.connect(m, sat.o, fy.i)
+        wiring.connect(m, fy.o, fx.i)
+        out = fx.o.payload
         m.d.comb += [
             fx.width.eq(W), fx.height.eq(H), fy.width.eq(W), fy.height.eq(H),
-            dst.valid.eq(fy.o.valid), fy.o.ready.eq(dst.ready),
+            dst.valid.eq(fx.o.valid), fx.o.ready.eq(dst.ready),
             dst.payload.data.v.eq(out.data.v), dst.payload.data.valid.eq(out.data.valid),
             dst.payload.sof.eq(out.sof), dst.payload.eol.eq(out.eol),
         ]

@@ -46,3 +46,17 @@ def test_masks_and_errors():
             parse_prefilter(text)
     with pytest.raises(ValueError, match="2-D integer array"):
         prefilter_v(np.zeros((2, 3)), (1,))
+
+
+@pytest.mark.parametrize("taps", [(1, 1, 1, 2, 1, 1, 1), (1, 2, 1), (2, 2, 2, 4, 4, 4, 4, 4, 2, 2, 2)])
+def test_the_order_of_the_passes_does_not_matter(taps):
+    # The hardware sums along y first (its line buffer then holds the 13-bit input): with
+    # exact sums, edges replicated along each axis and one rounding, the result is the same.
+    from ridgeflow.golden.fixedpoint import round_shift
+    from ridgeflow.golden.flow.filters import fir_axis
+    rng = np.random.default_rng(len(taps))
+    for shape in [(9, 13), (1, 5), (4, 1), (30, 40)]:
+        v = rng.integers(-2048, 2048, shape).astype(np.int64)
+        v[0, 0], v[-1, -1] = -2048, 2047
+        y_first = round_shift(fir_axis(fir_axis(v, taps, 0), taps, 1), prefilter_shift(taps))
+        assert np.array_equal(prefilter_v(v, taps), y_first)
