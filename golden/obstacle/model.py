@@ -43,9 +43,9 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    ``j`` has no floor), slope ``Bp_j = rho_{j-2} s_j``.
    ``Dp_j = max(P_j, 0) + sigma``.
 2. **Gated least-squares fit of row j** while it streams in: a valid pixel is
-   an inlier when ``-max(0.5 Dp_j, 3 N_{j-2}) <= e' <= (5/16) Dp_j`` with
+   an inlier when ``-max(0.5 Dp_j, 2 N_{j-2}) <= e' <= (5/16) Dp_j`` with
    ``e = v - P_j - Bp_j x``: the gate is tight on the side obstacles are on
-   and at least three noise levels wide on the other (``N_{j-2}`` is the
+   and at least two noise levels wide on the other (``N_{j-2}`` is the
    seed 0.125 px/frame for the first two rows of a frame and of each side of
    the horizon).  Accumulators (inliers, and all valid pixels):
    ``n, Sx, Sxx, Sv, Sxv``.  Row slope ``b_j = (n Sxv - Sx Sv) / (n Sxx - Sx^2)``.
@@ -64,12 +64,17 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    the points at infinity above the horizon as well), a running weighted
    least-squares estimate of ``rho`` over the rows seen::
 
-       num_j = 3/4 num_{j-1} + c_j b_j s_j,   den_j = 3/4 den_{j-1} + c_j s_j^2
+       num_j = 7/8 num_{j-1} + c_j b_j s_j,   den_j = 7/8 den_{j-1} + c_j s_j^2
        rho_j = num_j / den_j,                 beta_j = rho_j s_j
 
    seeded at the frame start with the previous frame's global ``rho`` (weight
    of one row of ``W/4`` pixels at ``s = f/2``).  De-rotation subtracts
-   ``beta_j x``.
+   ``beta_j x``.  The decay 7/8 (about eight rows) and the gate's two noise
+   levels (step 2) were chosen on the tuning seeds (issue 14).  With 3/4 and
+   three noise levels, in the rows that hold an obstacle the slope differed
+   from the row's own least-squares slope on its floor pixels by 0.021
+   px/frame at ``x = 160`` (median; 0.077 in the noise family), as much as an
+   obstacle's residual (an analysis script, see docs/obstacles.md).
 5. **De-translation: robust per-row offset** ``off_j = (Sv - beta_j Sx) / n``
    over the inliers of a floor row (0 above the horizon: points at
    infinity).  An untrusted floor row with ``>= W/4`` valid pixels
@@ -413,7 +418,7 @@ class ObstacleParams:
     gate_below: float = 0.5         # inlier gate, x Dp, below the prediction
     gate_above: float = 5 / 16      # ... and above it
     min_inliers: float = 0.25       # trusted: inliers >= min_inliers * W
-    slope_decay: float = 0.75       # running slope average, per row
+    slope_decay: float = 0.875      # running slope average, per row (1/2, 3/4 or 7/8)
     trust_max_offset_px: float = 1.0  # rows used for the yaw / speed estimates
     no_floor_rows: str = "motion"   # rows without floor: "motion" is obstacle, or "never"
     spatial_size: int = 17          # spatial majority window: rows (odd)
@@ -424,7 +429,7 @@ class ObstacleParams:
     noise_scale: float = 5.0        # D = parallax_scale max(off, 0) + sigma + noise_scale N_j
     parallax_scale: float = 0.5     # ... 1, 1/2 or 1/4 (a shift in hardware)
     sky_noise_scale: float = 5.0    # rows without floor: 2 r' > sigma + this * N_j
-    gate_noise: float = 3.0         # the gate reaches at least gate_noise * N_{j-2} below
+    gate_noise: float = 2.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
     offset_cap: float = 2.0         # floor rows: off_j <= this * the last frame's K s_j^2 (0: none)
@@ -463,7 +468,7 @@ class ObstacleParams:
         rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
                     parallax_min=0.0, consistency=0.0, offset_cap=0.0, sky_fit=False,
-                    parallax_scale=1.0, prefilter_taps=(1,),
+                    parallax_scale=1.0, prefilter_taps=(1,), slope_decay=0.75,
                     spatial_size=5, spatial_width=5, spatial_min=21, temporal_min=2)
         return cls(**{**base, **changes})
 
