@@ -311,8 +311,8 @@ class VerticalWindow(wiring.Component):
     ``o.ready`` high): output pixel ``(y, x)`` goes out :attr:`latency` = 4
     clocks (3 with ``read_latency=1``, 2 for ``taps = 1``) after input pixel
     ``(y + r, x)`` came in (1 of them in the input skid buffer, 2 or 1 the
-    line buffer read, 1 the output register), i.e. ``r`` rows plus 4 clocks at
-    full rate, whatever ``taps`` (width >= 3).
+    line buffer read, 1 the output register), i.e. ``r`` rows plus
+    :attr:`latency` clocks at full rate, whatever ``taps`` (width >= 3).
     For the last ``r`` rows there is no input row ``y + r``: after the frame's
     last pixel, the block **flushes** by itself, stepping through ``r``
     phantom rows (``r * width`` clocks, starting 1 clock after the last pixel
@@ -582,9 +582,10 @@ class VerticalWindow(wiring.Component):
                 busy = meta0.valid | meta1.valid
             # One line buffer holds all K - 1 older rows of a column in one word (one
             # memory: its width fills the block RAMs better than K - 1 narrow ones),
-            # read at the item's column in stage 0 and written back two clocks later,
-            # shifted by one row, at the column of the item in stage 2.  A valid item
-            # in stage 2 entered 1 or 2 clocks of ce before the one in stage 0, so its
+            # read at the item's column in stage 0 and written back RL clocks later,
+            # shifted by one row, at the column of the item in stage RL (meta2 is meta1
+            # when RL = 1).  A valid item in stage RL entered 1 or 2 clocks of ce before
+            # the one in stage 0, so its
             # column differs (3 or more internal columns; the first column of a frame
             # follows the last one, or pad columns, of the one before): no read of a
             # valid item collides with a write (collision_free).
