@@ -80,11 +80,11 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    infinity).  An untrusted floor row with ``>= W/4`` valid pixels
    re-acquires (the same formula over all valid pixels, confidence 0: used
    for nothing but the offset), otherwise ``off_j = P_j``.  Then a floor row's
-   offset is **capped** at twice the last frame's ground model, ``off_j <= 2 K
-   s_j^2`` (step 9; while ``K > 0`` is known): a box that covers most of a row
+   offset is **capped** at 7/4 of the last frame's ground model, ``off_j <= 1.75
+   K s_j^2`` (step 9; while ``K > 0`` is known): a box that covers most of a row
    takes its fit (its pixels become the inliers, and the chain of priors
    carries it down), and the row's offset is then the box's flow, not the
-   floor's.
+   floor's.  (2 until the cap was chosen again on the tuning seeds, issue 14.)
 6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
    rows: ``D_j = max(off_j, 0) / 2 + sigma + 5 N_j``, candidate when
    ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
@@ -276,6 +276,24 @@ the final values; the integer model's final figures are at the end.
   the FX60 because the Virtex builds take one line-buffer read register in every
   vertical window (``ridgeflow synth``).
 
+* Issue 14, the offset cap again, after the pre-filter and the row slope (tuning
+  seeds, ``ridgeflow obstacle-bench --seed-set tuning --config CORE --param
+  offset_cap=C --param spatial_min=N``; P / OR / floor FP / without obstacles;
+  ``paper``, then ``improved``).  Of the 105 instance-frames the design missed, 39 had
+  row offsets more than 30 % above the true floor's (median over the instance's rows;
+  an analysis script, docs/obstacles.md): the box had taken the fit, and the cap at 2
+  let the offset stay up to twice the floor's.  Cap 2 (before): 0.935 / 0.653 / 0.090 %
+  / 0.071 %, 0.916 / 0.785 / 0.199 % / 0.028 %; **1.75: 0.933 / 0.684 / 0.106 % /
+  0.102 %, 0.912 / 0.811 / 0.232 % / 0.086 %**; 1.5: 0.924 / 0.684 / 0.153 % / 0.319
+  % (over the target without obstacles), 0.909 / 0.841 / 0.284 % / 0.174 %; 1.75 with
+  ``>= 320``: 0.918 / 0.709 / 0.145 % / 0.160 %, with ``>= 360``: 0.944 / 0.653 /
+  0.077 % / 0.060 %, 0.923 / 0.807 / 0.185 % / 0.067 %.  1.75 at ``>= 340`` is better
+  than 2 at ``>= 320`` (0.921 / 0.681 / 0.123 % / 0.112 %, 0.903 / 0.807 / 0.250 % /
+  0.042 %) on every score but ``improved``'s floor without obstacles.  A tighter cap
+  fails on the scenes whose ``K`` is far off: in the tuning seeds the speed estimate
+  is within 0.93-1.04 of the truth in 80 % of the frames, but 0.39-0.72 in a few
+  frames of strong yaw (``empty`` seeds 5 and 6, up to 0.0096 rad/frame).
+
 Final figures before issue 14 (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
 error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /
 0.0000, 0.00008 (OR 0.95 on tall_obstacle: its first frame); fixed-point flow
@@ -432,7 +450,7 @@ class ObstacleParams:
     gate_noise: float = 2.0         # the gate reaches at least gate_noise * N_{j-2} below
     parallax_min: float = 1.0       # floor rows have candidates only if off_j > this * N_j
     consistency: float = 0.8        # ... and off_j >= this * the last frame's K s_j^2
-    offset_cap: float = 2.0         # floor rows: off_j <= this * the last frame's K s_j^2 (0: none)
+    offset_cap: float = 1.75        # floor rows: off_j <= this * the last frame's K s_j^2 (0: none)
     noise_decay: float = 0.75       # running noise over the rows (0: row j-2's alone)
     noise_seed_px: float = 0.125    # N before a frame's first rows (and after the horizon)
     sky_fit: bool = True            # rows without floor fitted (slopes join the running rho)
@@ -788,9 +806,10 @@ class IntegerObstacleModel:
     * sums over inliers ``n, SX, SXX, SV, SXV`` and over all valid pixels
       ``na, SXa, SVa``; trusted when ``n >= N_MIN``.
     * trusted: ``B = sat20(round_div((n SXV - SX SV) 2^13, n SXX - SX^2))``;
-      ``num = num - (num >> 2) + n B S_j``, ``den = den - (den >> 2) + n S_j^2``
-      (untrusted: decay only); ``R_j = sat24(round_div(num 2^12, den))`` (0 if
-      ``den = 0``); ``beta = sat20(round_shift(R_j S_j, 12))``.
+      ``num = num - (num >> DS) + n B S_j``, ``den = den - (den >> DS) + n S_j^2``
+      (untrusted: decay only; ``DS = 3``: ``slope_decay`` 7/8);
+      ``R_j = sat24(round_div(num 2^12, den))`` (0 if ``den = 0``);
+      ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same
       over ``na, SXa, SVa`` when ``na >= N_MIN`` (re-acquired), else ``P``;
       then (floor rows, ``K_prev > 0`` known) ``off = min(off,
