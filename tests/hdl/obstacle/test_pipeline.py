@@ -34,7 +34,7 @@ def stress_fields(camera, w, h, frames, seed=1):
     and re-acquired rows), out-of-range values (saturation), sky motion (down,
     and an obstacle rising above the horizon), floor rows slower than the last
     frame's ground model (disabled by the consistency test), and rows three times
-    faster than the floor (their offsets capped at twice the last frame's model)."""
+    faster than the floor (their offsets capped at `offset_cap` times the last frame's model)."""
     rng = np.random.default_rng(seed)
     out = []
     for t in range(frames):
