@@ -807,7 +807,7 @@ class IntegerObstacleModel:
       ``na, SXa, SVa``; trusted when ``n >= N_MIN``.
     * trusted: ``B = sat20(round_div((n SXV - SX SV) 2^13, n SXX - SX^2))``;
       ``num = num - (num >> DS) + n B S_j``, ``den = den - (den >> DS) + n S_j^2``
-      (untrusted: decay only; ``DS = 3``: ``slope_decay`` 7/8);
+      (untrusted: decay only; ``DS`` = 1, 2, 3 for ``slope_decay`` 1/2, 3/4, 7/8);
       ``R_j = sat24(round_div(num 2^12, den))`` (0 if ``den = 0``);
       ``beta = sat20(round_shift(R_j S_j, 12))``.
     * ``off = sat13(round_div(SV 2^13 - beta SX, n 2^13))`` (trusted), the same

@@ -584,11 +584,10 @@ class VerticalWindow(wiring.Component):
             # memory: its width fills the block RAMs better than K - 1 narrow ones),
             # read at the item's column in stage 0 and written back RL clocks later,
             # shifted by one row, at the column of the item in stage RL (meta2 is meta1
-            # when RL = 1).  A valid item in stage RL entered 1 or 2 clocks of ce before
-            # the one in stage 0, so its
-            # column differs (3 or more internal columns; the first column of a frame
-            # follows the last one, or pad columns, of the one before): no read of a
-            # valid item collides with a write (collision_free).
+            # when RL = 1).  A valid item in stage RL entered RL clocks of ce before the
+            # one in stage 0, so its column differs (3 or more internal columns; the
+            # first column of a frame follows the last one, or pad columns, of the one
+            # before): no read of a valid item collides with a write (collision_free).
             rows = data.ArrayLayout(self._shape, K - 1)
             m.submodules.lines = lb = LineBuffer(rows, self._max_width, separate_w_addr=True,
                                                  read_latency=RL, collision_free=True)
