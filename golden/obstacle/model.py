@@ -609,7 +609,22 @@ def _check_input(v, valid, shape, dtype_int: bool):
 # Float model
 # --------------------------------------------------------------------------
 
-class FloatObstacleModel:
+class _FloatRowGeometry:
+    """What the float detectors share: the camera, the image size, the parameters,
+    each column's ``x - cx`` and each row's ``s_j`` (px), and the rows with floor
+    (``s_j > s_min_px``).  A subclass gives :meth:`reset` (called here) and ``step``."""
+
+    def __init__(self, camera: Camera, width: int, height: int,
+                 params: ObstacleParams | None = None):
+        self.camera, self.W, self.H = camera, int(width), int(height)
+        self.p = params or ObstacleParams()
+        self.x = np.arange(self.W) - camera.cx
+        self.s = camera.s_rows(self.H)
+        self.floor = self.s > self.p.s_min_px
+        self.reset()
+
+
+class FloatObstacleModel(_FloatRowGeometry):
     """The reference detector in px/frame floats (same structure as the integer one).
 
     Parameters
@@ -621,15 +636,6 @@ class FloatObstacleModel:
     """
 
     kind = "float"
-
-    def __init__(self, camera: Camera, width: int, height: int,
-                 params: ObstacleParams | None = None):
-        self.camera, self.W, self.H = camera, int(width), int(height)
-        self.p = params or ObstacleParams()
-        self.x = np.arange(self.W) - camera.cx
-        self.s = camera.s_rows(self.H)
-        self.floor = self.s > self.p.s_min_px
-        self.reset()
 
     def reset(self):
         self.rho_prev: float | None = None

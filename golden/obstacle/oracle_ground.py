@@ -40,14 +40,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ridgeflow.golden.obstacle.model import (Camera, ObstacleFrame, ObstacleParams, _Smoother,
+from ridgeflow.golden.obstacle.model import (ObstacleFrame, _FloatRowGeometry, _Smoother,
                                              _check_input)
 from ridgeflow.golden.obstacle.prefilter import prefilter_float
 
 __all__ = ["OracleGroundDetector"]
 
 
-class OracleGroundDetector:
+class OracleGroundDetector(_FloatRowGeometry):
     """The design's threshold and smoothing on a ground model fitted to the true floor.
 
     Parameters
@@ -62,15 +62,6 @@ class OracleGroundDetector:
     """
 
     kind = "oracle"
-
-    def __init__(self, camera: Camera, width: int, height: int,
-                 params: ObstacleParams | None = None):
-        self.camera, self.W, self.H = camera, int(width), int(height)
-        self.p = params or ObstacleParams()
-        self.x = np.arange(self.W) - camera.cx
-        self.s = camera.s_rows(self.H)
-        self.floor = self.s > self.p.s_min_px
-        self.reset()
 
     def reset(self):
         self.smooth = _Smoother(self.p)
