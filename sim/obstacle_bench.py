@@ -22,8 +22,10 @@ The scores are those of ``ridgeflow obstacles --json``
 ``object_recall``, ``floor_fp_rate``, ``recall``, ``iou``,
 ``yaw_error_rad_per_frame``, ``instances``), printed as one JSON object:
 per configuration ``overall`` (every scene), ``no_obstacle`` (the scenes
-without obstacles: their floor false positives), ``per_family`` and
-``per_scene``, and whether the issue's targets hold (``targets``:
+without obstacles: their floor false positives), ``per_family``,
+``per_scene`` and ``per_frame`` (every scene's ``k``-th flow field together,
+``frame`` = ``k`` = 0 for a sequence's first scored frame: the detector's
+history and the vote fill over the first frames), and whether the issue's targets hold (``targets``:
 precision >= 0.90, object recall >= 0.90, floor false positives <= 0.3 %
 overall and on the scenes without obstacles).  It is a benchmark, not a
 timed test: the first run renders the 64 scenes of a set (about 20 s each on one
@@ -175,8 +177,9 @@ def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
                      kind="fixed", ceiling=(), ground="detector"):
     """Run the obstacle model over ``fields`` (``(index, v s4.8, valid)``) of one
     scene directory and score every frame against its ground truth.  Returns the
-    :class:`ObstacleScore` of the masks, and one of the candidates per ratio of
-    ``ceiling`` (a dict, empty without).  ``ground="oracle"`` runs
+    :class:`ObstacleScore` of the masks, one of the candidates per ratio of
+    ``ceiling`` (a dict, empty without), and the masks' score of each flow field
+    apart, in the sequence's order (a list: the first is its first scored frame).  ``ground="oracle"`` runs
     :class:`~ridgeflow.golden.obstacle.oracle_ground.OracleGroundDetector`
     instead (told the ground truth's obstacle pixels; ``kind`` is not used)."""
     if ground not in GROUNDS:
@@ -191,6 +194,7 @@ def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
     sp = scene_params_from_camera(cam)
     score = ObstacleScore()
     bounds = {ratio: ObstacleScore() for ratio in ceiling}
+    by_position = []
     for idx, v, valid in fields:
         name = names[idx]
         truth = frame_truth(valid, scene / "masks", scene, Path(name).stem, name, idx, cam,
@@ -200,10 +204,13 @@ def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
         else:
             fr = det.step(v.astype(np.int64) if kind == "fixed"
                           else v.astype(np.float64) / 256, valid)
-        score_against(score, fr.mask, valid, truth, fr.yaw_rad_per_frame)
+        frame_score = ObstacleScore()
+        score_against(frame_score, fr.mask, valid, truth, fr.yaw_rad_per_frame)
+        score.merge(frame_score)
+        by_position.append(frame_score)
         for ratio, bound in bounds.items():
             score_against(bound, fr.candidates_at(ratio, valid), valid, truth)
-    return score, bounds
+    return score, bounds, by_position
 
 
 def parse_ceiling(text) -> tuple[float, ...]:
@@ -291,9 +298,9 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
                     fields = _gt_fields(scene, names, images[0].shape, border)
                 else:
                     fields = flow_cache(scene, images, c, cache)
-                score, bounds = detect_and_score(scene, fields, names, images, p,
-                                                 obstacle_model_kind, ceiling, ground)
-                per[c][name] = (fam, len(sp.boxes) == 0, score, bounds)
+                score, bounds, by_position = detect_and_score(
+                    scene, fields, names, images, p, obstacle_model_kind, ceiling, ground)
+                per[c][name] = (fam, len(sp.boxes) == 0, score, bounds, by_position)
     finally:
         bar.close()
     result = {
@@ -308,9 +315,14 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         fams = {f: ObstacleScore() for f in families}
         any_empty = False
         bound_all = {ratio: ObstacleScore() for ratio in ceiling}
-        for name, (fam, no_obstacle, score, bounds) in per[c].items():
+        positions: list[ObstacleScore] = []
+        for name, (fam, no_obstacle, score, bounds, by_position) in per[c].items():
             for ratio, bound in bounds.items():
                 bound_all[ratio].merge(bound)
+            for k, frame_score in enumerate(by_position):
+                if k == len(positions):
+                    positions.append(ObstacleScore())
+                positions[k].merge(frame_score)
             overall.merge(score)
             fams[fam].merge(score)
             if no_obstacle:
@@ -321,7 +333,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
         result["configs"][c] = {
             "overall": o, "no_obstacle": e,
             "per_family": {f: _summary(s) for f, s in fams.items()},
-            "per_scene": {n: _summary(s) for n, (_, _, s, _) in per[c].items()},
+            "per_scene": {n: _summary(s) for n, (_, _, s, _, _) in per[c].items()},
+            "per_frame": [{"frame": k, **_summary(s)} for k, s in enumerate(positions)],
             "targets_met": _targets(o, e),
         }
         if ceiling:

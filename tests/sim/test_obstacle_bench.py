@@ -30,6 +30,11 @@ def test_benchmark_json_and_cache(cache):
             assert k in part, k
     assert c["overall"]["frames_scored"] == 4          # 8 frames, 7 per flow field, 2 scenes
     assert c["no_obstacle"]["frames_scored"] == 2      # the empty family's scene
+    # per_frame: each scene's k-th flow field together; the positions add up to overall
+    assert [f["frame"] for f in c["per_frame"]] == [0, 1]
+    assert all(f["frames_scored"] == 2 for f in c["per_frame"])
+    for k in ("instances", "instances_found"):
+        assert sum(f[k] for f in c["per_frame"]) == c["overall"][k], k
     assert set(c["targets_met"]) == {"precision", "object_recall", "floor_fp_rate",
                                      "no_obstacle_floor_fp_rate", "all"}
     scenes = list((cache / "scenes-64x48-8-1").iterdir())
