@@ -591,6 +591,34 @@ def _render_obstacle_ceiling(results_dir):
     return text + _footer([r])
 
 
+def _render_obstacle_frames(results_dir):
+    name = "obstacle_bench_heldout"
+    r = _records([name], results_dir)[name]
+    if r is None:
+        return _missing([name])
+    x = r["result"]
+    order = ["paper", "improved"]
+    cfgs = sorted(x["configs"], key=lambda c: order.index(c) if c in order else 9)
+    if any("per_frame" not in x["configs"][c] for c in cfgs):
+        return _missing([name + " (with per_frame)"])
+    frames = max(len(x["configs"][c]["per_frame"]) for c in cfgs)
+    rows = []
+    for k in range(frames):
+        row = [str(k)]
+        for c in cfgs:
+            pf = x["configs"][c]["per_frame"]
+            f = pf[k] if k < len(pf) else None
+            row.append("-" if f is None else
+                       f"{f['precision']:.3f} / {f['object_recall']:.3f} / "
+                       f"{_pct(f['floor_fp_rate'], 2)} ({f['instances']})")
+        rows.append(row)
+    text = _table(["flow field of the sequence"] + [f"`{c}`: P / OR / floor FP (instances)"
+                                                    for c in cfgs], rows)
+    text += (f"\n\n{x['seed_set'].capitalize()} seeds, {x['flow']} flow, `{x['obstacle_model']}` "
+             "obstacle model; row `k`: the `k`-th flow field of every scene (0: its first).")
+    return text + _footer([r])
+
+
 def _render_obstacle_oracle(results_dir):
     names = ["obstacle_bench_heldout", "obstacle_bench_oracle_heldout"]
     recs = _records(names, results_dir)
@@ -707,6 +735,7 @@ TABLES: dict[str, Table] = {t.name: t for t in (
     Table("obstacles", _render_obstacles),
     Table("obstacle-ceiling", _render_obstacle_ceiling),
     Table("obstacle-oracle", _render_obstacle_oracle),
+    Table("obstacle-frames", _render_obstacle_frames),
 )}
 
 #: The files that hold generated tables.
