@@ -527,6 +527,12 @@ def _render_boards(results_dir):
                     "build time"], rows) + _footer([r for r in recs.values() if r is not None]))
 
 
+def _core_key(config):
+    """Table order of the flow cores: ``paper``, ``improved``, then any other."""
+    order = ("paper", "improved")
+    return order.index(config) if config in order else len(order)
+
+
 def _render_obstacles(results_dir):
     name = "obstacle_bench_heldout"
     recs = _records([name], results_dir)
@@ -536,9 +542,7 @@ def _render_obstacles(results_dir):
     x = r["result"]
     targets = x["targets"]
     rows = []
-    order = ["paper", "improved"]
-    for cfg, c in sorted(x["configs"].items(),
-                         key=lambda kv: order.index(kv[0]) if kv[0] in order else 9):
+    for cfg, c in sorted(x["configs"].items(), key=lambda kv: _core_key(kv[0])):
         families = sorted(c["per_family"].items(), key=lambda kv: kv[0] != "reference")
         for label, g in [("all scenes", c["overall"])] + families:
             if g["instances"]:
@@ -572,9 +576,7 @@ def _render_obstacle_ceiling(results_dir):
         return _missing([name])
     x = r["result"]
     rows = []
-    order = ["paper", "improved"]
-    for cfg, c in sorted(x["configs"].items(),
-                         key=lambda kv: order.index(kv[0]) if kv[0] in order else 9):
+    for cfg, c in sorted(x["configs"].items(), key=lambda kv: _core_key(kv[0])):
         if "candidate_ceiling" not in c:
             return _missing([name + " (with --ceiling)"])
         o = c["overall"]
@@ -597,8 +599,7 @@ def _render_obstacle_frames(results_dir):
     if r is None:
         return _missing([name])
     x = r["result"]
-    order = ["paper", "improved"]
-    cfgs = sorted(x["configs"], key=lambda c: order.index(c) if c in order else 9)
+    cfgs = sorted(x["configs"], key=_core_key)
     if any("per_frame" not in x["configs"][c] for c in cfgs):
         return _missing([name + " (with per_frame)"])
     frames = max(len(x["configs"][c]["per_frame"]) for c in cfgs)
@@ -626,8 +627,7 @@ def _render_obstacle_oracle(results_dir):
         return _missing([n for n, r in recs.items() if r is None])
     det, orc = (recs[n]["result"] for n in names)
     rows = []
-    order = ["paper", "improved"]
-    for cfg in sorted(orc["configs"], key=lambda c: order.index(c) if c in order else 9):
+    for cfg in sorted(orc["configs"], key=_core_key):
         for label, x in (("the detector's (integer model)", det), ("fitted to the true floor",
                                                                     orc)):
             c = x["configs"].get(cfg)
