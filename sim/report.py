@@ -9,7 +9,11 @@ the Markdown files, between the markers ``<!-- results:NAME -->`` and
 ``<!-- /results:NAME -->``; each table ends with a line that names the commands, the
 machine and the versions it came from.  ``ridgeflow report --check`` fails when a
 file's tables differ from what the records give (a hand edit, or a record without its
-table), which the test suite runs.
+table), which the test suite runs, and when a table's record is *stale*: measured at a
+commit older than the last change to the code it measures (:mod:`ridgeflow.sim.staleness`).
+
+The report works on a checkout: the one given (``--root``) or the git work tree of the
+current directory, never the folder this module happens to be installed in.
 
 The toolchain versions that make a figure are pinned in ``pyproject.toml`` (the
 ``synth`` extra for Yosys, ...) and printed under each table.
@@ -31,13 +35,40 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["Measurement", "Table", "MEASUREMENTS", "TABLES", "run_measurement",
-           "load_record", "render_tables", "check_tables", "machine_description",
-           "tool_versions", "RESULTS_DIR", "DOC_FILES", "REPO_ROOT"]
+__all__ = ["Measurement", "Table", "MEASUREMENTS", "TABLES", "find_root", "results_dir_of",
+           "run_measurement", "load_record", "render_text", "render_tables", "check_tables",
+           "stale_rows", "measurement_paths", "machine_description", "tool_versions",
+           "DOC_FILES"]
 
-#: The repository (the report writes into its README and docs/).
-REPO_ROOT = Path(__file__).resolve().parents[1]
-RESULTS_DIR = REPO_ROOT / "docs" / "results"
+
+def find_root(start=None) -> Path:
+    """The ridgeflow checkout that holds ``start`` (default: the current directory).
+
+    Raises
+    ------
+    InputError
+        ``start`` is not inside a git work tree with ``README.md`` and ``docs/``.
+    """
+    from ridgeflow.sim.errors import InputError
+    start = Path.cwd() if start is None else Path(start)
+    try:
+        out = subprocess.run(["git", "-C", str(start), "rev-parse", "--show-toplevel"],
+                             capture_output=True, text=True, timeout=30)
+    except OSError:
+        out = None
+    if out is None or out.returncode != 0:
+        raise InputError(f"{start} is not inside a git checkout of ridgeflow; run ridgeflow "
+                         f"report from the checkout or give --root DIR")
+    root = Path(out.stdout.strip())
+    if not (root / "README.md").exists() or not (root / "docs").is_dir():
+        raise InputError(f"{root} is not a ridgeflow checkout (no README.md and docs/): "
+                         f"ridgeflow report writes into the repository's documentation")
+    return root
+
+
+def results_dir_of(root) -> Path:
+    """Where a checkout keeps its records: ``docs/results``."""
+    return Path(root) / "docs" / "results"
 
 
 @dataclass(frozen=True)
@@ -110,11 +141,11 @@ def _first_line(argv):
     return text.splitlines()[0] if text else None
 
 
-def _git_commit():
+def _git_commit(root):
     try:
-        out = subprocess.run(["git", "-C", str(REPO_ROOT), "rev-parse", "--short", "HEAD"],
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
                              capture_output=True, text=True, timeout=30)
-        dirty = subprocess.run(["git", "-C", str(REPO_ROOT), "status", "--porcelain",
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
                                 "--untracked-files=no"], capture_output=True, text=True,
                                timeout=30).stdout.strip()
     except OSError:
@@ -123,10 +154,11 @@ def _git_commit():
 
 
 @functools.lru_cache(maxsize=None)
-def tool_versions() -> dict:
-    """Versions of everything a figure may depend on (None: not installed)."""
+def tool_versions(root=None) -> dict:
+    """Versions of everything a figure may depend on (None: not installed); ridgeflow's
+    is the commit of the checkout ``root`` (None: no checkout given)."""
     return {
-        "ridgeflow": _git_commit(),
+        "ridgeflow": None if root is None else _git_commit(root),
         "python": platform.python_version(),
         "numpy": _pkg("numpy"),
         "opencv": _pkg("opencv-python-headless"),
@@ -152,15 +184,16 @@ def _tasks_result(proc, seconds):
             "summary": summary[-1] if summary else None}
 
 
-def run_measurement(m: Measurement, results_dir=RESULTS_DIR, log=None) -> dict:
-    """Run ``m`` (``python -m ridgeflow.sim.cli ...``, or ``./tasks ...`` for the two
-    entry points) and write its record; returns it."""
+def run_measurement(m: Measurement, root, results_dir=None, log=None) -> dict:
+    """Run ``m`` in the checkout ``root`` (``python -m ridgeflow.sim.cli ...``, or
+    ``./tasks ...`` for the two entry points) and write its record into ``results_dir``
+    (default: the checkout's ``docs/results``); returns it."""
     tasks = m.argv[0] == "./tasks"
     cmd = list(m.argv) if tasks else [sys.executable, "-m", "ridgeflow.sim.cli", *m.argv]
-    versions = tool_versions()          # the commit measured, before the tree moves on
+    versions = tool_versions(Path(root))    # the commit measured, before the tree moves on
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          cwd=REPO_ROOT)
+                          cwd=root)
     seconds = time.perf_counter() - t0
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if tasks:
@@ -175,7 +208,7 @@ def run_measurement(m: Measurement, results_dir=RESULTS_DIR, log=None) -> dict:
         "versions": {k: versions.get(k) for k in m.tools},
         "result": json.loads(lines[-1]),
     }
-    results_dir = Path(results_dir)
+    results_dir = Path(results_dir) if results_dir is not None else results_dir_of(root)
     results_dir.mkdir(parents=True, exist_ok=True)
     (results_dir / f"{m.name}.json").write_text(json.dumps(record, indent=1, sort_keys=True)
                                                 + "\n")
@@ -184,7 +217,13 @@ def run_measurement(m: Measurement, results_dir=RESULTS_DIR, log=None) -> dict:
     return record
 
 
-def load_record(name, results_dir=RESULTS_DIR) -> dict | None:
+#: The names of the records read while a table renders (see :func:`_render_block`).
+_LOADED: list | None = None
+
+
+def load_record(name, results_dir) -> dict | None:
+    if _LOADED is not None:
+        _LOADED.append(name)
     path = Path(results_dir) / f"{name}.json"
     if not path.exists():
         return None
@@ -211,23 +250,51 @@ def _table(header, rows) -> str:
     return "\n".join(out)
 
 
+def _version_text(raw) -> str:
+    """A tool's version as its ``--version`` line gives it, without the tool's own name:
+    ``"g++ (Debian 12.2.0-14) 12.2.0"`` -> ``"12.2.0 (Debian 12.2.0-14)"``,
+    ``"Icarus Verilog version 11.0 (stable) ()"`` -> ``"11.0 (stable)"``,
+    ``"Verilator 5.006 2023-01-22"`` -> ``"5.006 2023-01-22"``; a bare version unchanged."""
+    text = re.sub(r"\(\s*\)", "", str(raw)).strip()
+    gnu = re.fullmatch(r"\S+ \((.+)\) (\d\S*)", text)
+    if gnu:
+        return f"{gnu.group(2)} ({gnu.group(1)})"
+    words = text.split()
+    depth = 0
+    for i, w in enumerate(words):
+        if depth == 0 and w[0].isdigit():
+            return " ".join(words[i:])
+        depth += w.count("(") - w.count(")")
+    return text
+
+
 def _footer(records) -> str:
-    """Which commands, machine, date and versions a table comes from."""
+    """Where a table comes from: each machine apart with its dates and the commands run
+    on it (each with the ridgeflow commit it measured), then every tool once with the
+    versions the records name."""
     recs = [r for r in records if r is not None]
     if not recs:
         return ""
-    machines = sorted({r["machine"] for r in recs})
-    dates = sorted({r["date"] for r in recs})
+    by_machine = {}
+    for r in recs:
+        by_machine.setdefault(r["machine"], []).append(r)
+    parts = []
+    for machine, rs in sorted(by_machine.items()):
+        dates = sorted({r["date"] for r in rs})
+        when = " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates)
+        cmds = "; ".join(f"`{r['command']}`"
+                         + (f" (at {r['versions']['ridgeflow']})"
+                            if r["versions"].get("ridgeflow") else "") for r in rs)
+        parts.append(f"on {machine} (shared), {when}: {cmds}")
     versions = {}
     for r in recs:
         for k, v in r["versions"].items():
-            if v is not None:
-                versions.setdefault(k, set()).add(v)
+            if v is not None and k != "ridgeflow":
+                versions.setdefault(k, set()).add(_version_text(v))
     vtext = "; ".join(f"{k} {', '.join(sorted(v))}" for k, v in sorted(versions.items()))
-    cmds = "; ".join(f"`{r['command']}`" for r in recs)
-    return (f"\n\n<sub>Generated by `ridgeflow report` from {cmds}, on {' / '.join(machines)} "
-            f"(shared), {' to '.join([dates[0], dates[-1]] if len(dates) > 1 else dates)}; "
-            f"{vtext}.</sub>")
+    return (f"\n\n<sub>Generated by `ridgeflow report` from the records of these commands. "
+            + ". ".join(p[0].upper() + p[1:] for p in parts)
+            + (f". Tools: {vtext}." if vtext else ".") + "</sub>")
 
 
 def _missing(names):
@@ -699,9 +766,13 @@ def _render_headline(results_dir):
                      ("synth_sensor_xc4vfx60_improved", "`improved`")):
         if g[n]:
             u = g[n]["utilisation"]
-            worst = max(u[k]["percent"] for k in ("luts", "ffs", "dsp", "bram"))
+            names = {"luts": "LUTs", "ffs": "flip-flops",
+                     "dsp": u["dsp"].get("cell", "DSP blocks"),
+                     "bram": u["bram"].get("unit", "block RAMs")}
+            shares = sorted(((u[k]["percent"], names[k]) for k in names), reverse=True)
+            (worst, what), (second, what2) = shares[0], shares[1]
             rows.append([f"fit, whole sensor, {label}, Virtex-4 FX60",
-                         f"{worst:.1f} % of its scarcest resource (LUTs {u['luts']['percent']:.1f} %)",
+                         f"{what} {worst:.1f} % (its scarcest resource), {what2} {second:.1f} %",
                          "Wei: the obstacle module did not fit"])
     for n, label in (("pnr_flow_1080p", "flow core"), ("pnr_sensor_1080p", "whole sensor")):
         if g[n]:
@@ -745,13 +816,23 @@ DOC_FILES = ("README.md", "docs/accuracy.md", "docs/hardware.md", "docs/synthesi
 _BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)(.*?)(<!-- /results:\2 -->)", re.S)
 
 
-def render_text(text, results_dir=RESULTS_DIR) -> str:
+def _render_block(name, results_dir) -> tuple[str, list[str]]:
+    """Table ``name`` rendered from ``results_dir``, and the records it read."""
+    global _LOADED
+    if name not in TABLES:
+        raise ValueError(f"unknown results table {name!r} (known: {', '.join(TABLES)})")
+    _LOADED = []
+    try:
+        text = TABLES[name].render(results_dir).rstrip()
+        return text, list(dict.fromkeys(_LOADED))
+    finally:
+        _LOADED = None
+
+
+def render_text(text, results_dir) -> str:
     """``text`` with every marked block replaced by its table."""
     def repl(m):
-        name = m.group(2)
-        if name not in TABLES:
-            raise ValueError(f"unknown results table {name!r} (known: {', '.join(TABLES)})")
-        return m.group(1) + TABLES[name].render(results_dir).rstrip() + "\n" + m.group(4)
+        return m.group(1) + _render_block(m.group(2), results_dir)[0] + "\n" + m.group(4)
     return _BLOCK.sub(repl, text)
 
 
@@ -759,8 +840,14 @@ def _doc_paths(root):
     return [Path(root) / f for f in DOC_FILES if (Path(root) / f).exists()]
 
 
-def render_tables(root=REPO_ROOT, results_dir=RESULTS_DIR) -> list[Path]:
-    """Rewrite the generated tables in every file of :data:`DOC_FILES`; returns those changed."""
+def _results_dir(root, results_dir):
+    return results_dir_of(root) if results_dir is None else Path(results_dir)
+
+
+def render_tables(root, results_dir=None) -> list[Path]:
+    """Rewrite the generated tables in every file of :data:`DOC_FILES` of the checkout
+    ``root``; returns those changed."""
+    results_dir = _results_dir(root, results_dir)
     changed = []
     for path in _doc_paths(root):
         old = path.read_text()
@@ -771,7 +858,53 @@ def render_tables(root=REPO_ROOT, results_dir=RESULTS_DIR) -> list[Path]:
     return changed
 
 
-def check_tables(root=REPO_ROOT, results_dir=RESULTS_DIR) -> list[str]:
+def check_tables(root, results_dir=None) -> list[str]:
     """The files whose tables differ from what the records give (empty: all generated)."""
+    results_dir = _results_dir(root, results_dir)
     return [str(p.relative_to(root)) for p in _doc_paths(root)
             if render_text(p.read_text(), results_dir) != p.read_text()]
+
+
+@functools.lru_cache(maxsize=1)
+def _parser():
+    from ridgeflow.sim.cli.main import build_parser
+    return build_parser()
+
+
+def measurement_paths(m: Measurement, root) -> list[str]:
+    """The files and folders (relative to ``root``) whose code ``m`` measures: its
+    subcommand's module and every project module that one imports, the data files;
+    for ``./tasks test`` the whole tree, for ``./tasks demo`` the demo and ``tasks``."""
+    from ridgeflow.sim import staleness
+    if m.argv[:2] == ("./tasks", "test"):
+        return list(staleness.WHOLE_TREE)
+    if m.argv[0] == "./tasks":
+        module, extra = "ridgeflow.sim.cli.cmd_demo", ["tasks"]
+    else:
+        module, extra = _parser().parse_args(list(m.argv)).func.__module__, []
+    return (staleness.dependencies(root, module) + list(staleness.DATA_PATHS) + extra)
+
+
+def stale_rows(root, results_dir=None) -> list[str]:
+    """One line for every table row whose record is older than the last change to the
+    code it measures: the file, the table, the record, why, and the command that
+    re-measures it (empty: every record is current)."""
+    from ridgeflow.sim import staleness
+    results_dir = _results_dir(root, results_dir)
+    verdicts, out = {}, []
+    for path in _doc_paths(root):
+        for m in _BLOCK.finditer(path.read_text()):
+            table = m.group(2)
+            for name in _render_block(table, results_dir)[1]:
+                rec = load_record(name, results_dir)
+                if rec is None or name not in MEASUREMENTS:
+                    continue            # a missing record renders as "not measured yet"
+                if name not in verdicts:
+                    verdicts[name] = staleness.record_staleness(
+                        root, rec, measurement_paths(MEASUREMENTS[name], root))
+                v = verdicts[name]
+                if v.stale:
+                    out.append(f"stale: {path.relative_to(root)}, table {table}, row "
+                               f"{name} ({rec['command']}): {v.reason}; re-run it with "
+                               f"`ridgeflow report --run {name}`")
+    return out

@@ -24,24 +24,25 @@ def add_parser(sub):
     p.add_argument("--list", action="store_true",
                    help="list the measurements, their commands and rough durations")
     p.add_argument("--check", action="store_true",
-                   help="only check that every table is what the records give (exit 1 if not)")
+                   help="only check that every table is what the records give and that no "
+                        "record is older than the last change to the code it measures "
+                        "(exit 1 if not)")
     p.add_argument("--root", type=Path, default=None,
-                   help="the repository checkout to write into (default: the one ridgeflow "
-                        "runs from)")
+                   help="the ridgeflow git checkout to read and write (default: the one "
+                        "that holds the current directory)")
     p.set_defaults(func=run_report)
 
 
 def run_report(args):
-    root = args.root or report_module.REPO_ROOT
-    if not (root / "README.md").exists() or not (root / "docs").is_dir():
-        raise InputError(f"{root} is not a ridgeflow checkout (no README.md and docs/): "
-                         f"ridgeflow report writes into the repository's documentation")
-    results = root / "docs" / "results"
     names = report_module.MEASUREMENTS
     if args.list:
         for m in names.values():
             print(f"{m.name:36s} ~{m.minutes:4.0f} min  {m.command}")
         return 0
+    if args.root is not None and not args.root.is_dir():
+        raise InputError(f"--root {args.root}: no such folder")
+    root = report_module.find_root(args.root)
+    results = report_module.results_dir_of(root)
     if args.run:
         todo = list(names) if args.run == ["all"] else args.run
         unknown = [n for n in todo if n not in names]
@@ -53,7 +54,7 @@ def run_report(args):
         for i, n in enumerate(todo, 1):
             print(f"report: [{i}/{len(todo)}] {names[n].command}", file=sys.stderr, flush=True)
             try:
-                rec = report_module.run_measurement(names[n], results,
+                rec = report_module.run_measurement(names[n], root, results,
                                                     log=lambda t: print(t, file=sys.stderr))
             except RuntimeError as exc:
                 failed.append(n)
@@ -65,11 +66,16 @@ def run_report(args):
             print(f"report: {len(failed)} measurement(s) exited non-zero or printed no JSON: "
                   f"{', '.join(failed)} (their records keep the exit status)", file=sys.stderr)
     if args.check:
-        stale = report_module.check_tables(root, results)
-        if stale:
-            print("report: tables that differ from the records: " + ", ".join(stale))
+        differ = report_module.check_tables(root, results)
+        stale = report_module.stale_rows(root, results)
+        for line in stale:
+            print(f"report: {line}")
+        if differ:
+            print("report: tables that differ from the records (run `ridgeflow report`): "
+                  + ", ".join(differ))
+        if differ or stale:
             return 1
-        print("report: every table is what the records give")
+        print("report: every table is what the records give, and every record is current")
         return 0
     changed = report_module.render_tables(root, results)
     print(f"report: {len(changed)} file(s) rewritten"
