@@ -34,9 +34,8 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    rounding half up by 6 bits, saturated to s12;
    :mod:`ridgeflow.golden.obstacle.prefilter`); ``valid`` is unchanged.  Every
    step below works on the smoothed ``v``: the flow core's errors are
-   correlated over about its window, so a second pass of it cuts the floor's
-   false positives of scenes without obstacles by about three (see the design
-   choices).
+   correlated over about its window, and a second pass of it lowers the floor's
+   false positives (docs/obstacles.md).
 
 1. **Prior of row j** from row ``j-2`` of this frame (see *Causality*):
    offset ``P_j = off_{j-2} (s_j / s_{j-2})^2`` (0 when row ``j-2`` or row
@@ -69,12 +68,9 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
 
    seeded at the frame start with the previous frame's global ``rho`` (weight
    of one row of ``W/4`` pixels at ``s = f/2``).  De-rotation subtracts
-   ``beta_j x``.  The decay 7/8 (about eight rows) and the gate's two noise
-   levels (step 2) were chosen on the tuning seeds (issue 14).  With 3/4 and
-   three noise levels, in the rows that hold an obstacle the slope differed
-   from the row's own least-squares slope on its floor pixels by 0.021
-   px/frame at ``x = 160`` (median; 0.077 in the noise family), as much as an
-   obstacle's residual (an analysis script, see docs/obstacles.md).
+   ``beta_j x``.  The decay (``slope_decay``, 7/8: about eight rows) and the
+   gate's noise levels (``gate_noise``, 2) are parameters of
+   :class:`ObstacleParams`, chosen on the tuning seeds.
 5. **De-translation: robust per-row offset** ``off_j = (Sv - beta_j Sx) / n``
    over the inliers of a floor row (0 above the horizon: points at
    infinity).  An untrusted floor row with ``>= W/4`` valid pixels
@@ -84,7 +80,7 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    K s_j^2`` (step 9; while ``K > 0`` is known): a box that covers most of a row
    takes its fit (its pixels become the inliers, and the chain of priors
    carries it down), and the row's offset is then the box's flow, not the
-   floor's.  (2 until the cap was chosen again on the tuning seeds, issue 14.)
+   floor's (``offset_cap``).
 6. **Normalisation and threshold**: ``r = v - off_j - beta_j x``; floor
    rows: ``D_j = max(off_j, 0) / 2 + sigma + 5 N_j``, candidate when
    ``r / D_j > 0.5`` (hardware: ``2 r > D_j``, no division); rows without
@@ -93,7 +89,7 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    always needs a residual of 2.5 measured noise levels, plus a quarter of
    the floor's own parallax below the horizon (the flow core's window
    spreads an obstacle's flow into the floor around it, so its residual is
-   about half the exact one: see the design choices).
+   about half the exact one).
 7. **Rows that cannot detect**: a floor row has no candidates when its
    expected parallax is below the measured noise, ``off_j <= N_j``, or when
    the flow core does not follow the floor there: ``off_j < 0.8 K s_j^2``
@@ -111,12 +107,12 @@ drives forward, so obstacles are positive in ``e'`` and ``r'`` in every row.
    ``w = -f rho``; ``K = sum c_j off_j s_j^2 / sum c_j s_j^4`` over the same
    rows, speed ``V = K f h``.
 
-:meth:`ObstacleParams.old_design` is the detector before issue 14 in the same
+:meth:`ObstacleParams.old_design` is the constant-threshold detector in the same
 parameters: ``sigma = 15/256`` px/frame and no noise (``D_j = max(off_j, 0)
-+ sigma``), no row rules, and rows without floor not fitted but de-rotated
-with the previous frame's ``rho`` (``|r| > 0.5 sigma``, nothing on a
-sequence's first frame, whose rows without floor the temporal vote then does
-not count).
++ sigma``), no row rules, no pre-filter, a 5 x 5 majority of 21 with a 2-of-3
+vote, and rows without floor not fitted but de-rotated with the previous
+frame's ``rho`` (``|r| > 0.5 sigma``, nothing on a sequence's first frame,
+whose rows without floor the temporal vote then does not count).
 
 Causality
 ---------
@@ -131,179 +127,12 @@ period ``j+1`` while row ``j+1`` streams in; so when row ``j`` streams in, row
 ``j-1``'s results are not ready yet, and its gate takes row ``j-2``'s; in
 period ``j+2`` row ``j`` leaves the 2-row line buffer with ``r`` and ``D_j``.
 
-Design choices and the measurements behind them
------------------------------------------------
-Measured on the seven ready-made scenes of :mod:`ridgeflow.golden.obstacle.scene` (straight,
-turn_left, turn_right, near_obstacle, far_obstacle, no_obstacle,
-tall_obstacle) at 320x240, 20 frames, supersample 4: with the exact flow all
-20 frames, with the ``paper`` fixed-point flow core the 14 centre frames 3..16.
-Scores: :mod:`ridgeflow.golden.obstacle.metrics` (P = precision, OR = object_recall, FP
-= floor_fp_rate, all scenes together).  Unless a line says otherwise the
-figures are this float model on the fixed-point flow, everything else at
-the final values; the integer model's final figures are at the end.
-
-* Flow core errors (fixed, floor, v): rms 0.01-0.035 px/frame from the
-  horizon to row 180 when driving straight, 0.03-0.07 px/frame in the turns
-  (where u = 1.8 px/frame); it underestimates large flows: -0.10, -0.28 and
-  -0.62 px/frame mean at rows 180-199, 200-219, 220-239 (true 1.5, 2.0, 2.5),
-  and by 10-25 % above them (the ridge pulls towards the smaller flow of the
-  row above); in the turns the row slopes of the bottom 60 rows are even
-  reversed (w_j -0.0045 at rows 140-159, +0.0027 at rows 220-239, true
-  -0.006).  Hence **per-row robust offsets** (the data's own ground profile)
-  instead of ``K s^2`` from one speed, a **running (local) slope average** for
-  the de-rotation instead of one global yaw, and **the yaw and speed estimates
-  only from rows whose offset is <= 1 px/frame**: yaw error 0.00043
-  rad/frame; limit 0.5 px: 0.00061; 2 px: 0.00137; none: 0.00138 (and P
-  0.878, OR 0.957 there, as the seed of the next frame is worse).
-* Prior of the gate: during design (prior from row ``j-1``, 3x3 majority),
-  the previous frame's per-row fit gave OR 0.79 exact / 0.65 fixed (start-up:
-  frames 0-1 found 0-17 % of the detectable pixels); the chain from the rows
-  above 0.88 / 0.77 at the same floor FP; it needs the re-acquisition step
-  (without it a wrong first row locked the chain onto a negative offset: FP
-  0.94 on turn_left).  The chain needs no per-row memory; ``j-2`` instead of
-  ``j-1`` is what a sequential divider allows.
-* Gate ``[-0.5, +5/16] Dp``: above ``+0.5``: OR 0.51 (obstacles enter the
-  fit); ``+0.25``: P 0.889, OR 0.971; below ``-1.0``: P 0.867, OR 0.971;
-  ``-0.25``: P 0.919, OR 0.900.  Trusted at ``>= W/4`` inliers: ``W/10``:
-  P 0.892, OR 0.957; ``W/2``: P 0.914, OR 0.971.  Slope decay 1/2, 3/4, 7/8:
-  P 0.906 / 0.906 / 0.905, OR 0.986 all.  A residual (rms) bound in ``c_j``
-  changed nothing (< 0.002) during design and was dropped.
-* ``sigma`` (noise floor of the normaliser, so that rows near the horizon,
-  where ``g`` is 0.01 px/frame, are not thresholded at noise): 13/256:
-  P 0.896, OR 0.986, FP 0.0024; **15/256: P 0.906, OR 0.986, FP 0.0020**;
-  18/256: 0.911 / 0.900 / 0.0017; 20/256: 0.919 / 0.786; 26/256: 0.925 /
-  0.600.  A noise scale estimated per row from the inliers' residual did not
-  help during design: the gate truncates the residual it measures.
-* Smoothing (P / OR / FP): none 0.683 / 0.986 / 0.0122; 2-of-3 only 0.725 /
-  0.986 / 0.0094; 3x3 >= 7 + 2-of-3 0.825 / 0.986 / 0.0046; 3x3 >= 9 0.873 /
-  0.986; 5x5 >= 17: 0.849 / 0.986; >= 19: 0.871 / 0.986; **>= 21: 0.906 /
-  0.986 / 0.0020**; >= 23: 0.922 / 0.957; 25 (erosion): 0.939 / 0.886;
-  5x5 >= 21 alone 0.884 / 0.971; with 2-of-4 0.890 / 0.986; 3-of-4 0.926 /
-  0.957.  Most remaining false positives are the flow core's smoothing
-  (radius 8 px) of the obstacles' flow onto the floor around them; with the
-  exact flow every variant has P >= 0.99.  (Issue 14 replaced the 5x5
-  window by 17x33: below.)
-* Rows without floor: "never obstacle" gives OR 0.80 overall (exact flow
-  0.80) because ``tall_obstacle``'s detectable pixels are above the horizon,
-  moving up: OR 0.00 there against 0.93 (exact 0.95) with "significant motion
-  is obstacle".  Their de-rotation can only use the previous frame's yaw (the
-  rows come first); on the first frame they detect nothing (with a zero yaw
-  the uniform sky's rotational exact flow in the turns made false positives:
-  P 0.76 there during design), and the temporal vote does not count that
-  frame for them (OR on tall_obstacle 0.857 -> 0.929).
-
-* Issue 14, the noise: measured first against the gate's prior (the inliers' ``e``,
-  twice the mean of ``max(-e', 0)``), ``N`` came out 1.3-1.5 times the true floor's
-  noise (median; 2.5-3 at the 90th percentile) in rows a box covers, where the prior
-  is off, and 1.6-1.8 times in rows without floor, where the gate is tight on the
-  obstacle side so that nearly all inliers lie on the noise side (the float model's
-  rows against those of ``ridgeflow obstacle-bench --ground oracle``'s fit to the
-  true floor; an analysis script).  On the final residual instead (tuning seeds,
-  integer model, the rest at the design's values; P / OR / floor FP / without
-  obstacles): ``noise_scale = sky_noise_scale = 3`` (the prior-based values):
-  too low a threshold; 4.5 and 5: 0.916 / 0.484 / 0.082 % / 0.212 %; **5 and 5:
-  0.920 / 0.477 / 0.066 % / 0.167 %**; 5 and 4.5: 0.916 / 0.477 / 0.066 %; 5.5 and
-  5: 0.922 / 0.460 / 0.053 % / 0.134 %; before (prior-based, 3 and 3): 0.927 /
-  0.407 / 0.060 % / 0.165 %.  The ``improved`` core's precision fell with it (0.913
-  / 0.463 / 0.100 % before, 0.895 / 0.567 / 0.108 % at 5 and 5 with ``>= 280``), so
-  the majority needs more: ``spatial_min`` (``paper``; ``improved``) 300: 0.937 /
-  0.463 / 0.044 %; 0.908 / 0.559 / 0.084 %; 310: 0.944 / 0.460 / 0.036 %; 0.913 /
-  0.556 / 0.075 %; **320: 0.950 / 0.453 / 0.029 % / 0.084 %; 0.919 / 0.556 / 0.067 %
-  / 0.002 %**; 340: 0.962 / 0.439 / 0.021 %; 0.930 / 0.537 / 0.052 %.  Also
-  measured at 280: the gate's upper side at least 2 ``N`` (as its lower side is 3
-  ``N``): 0.908 / 0.456 / 0.034 % (obstacles enter the fit); a vote of 3 of the last
-  4 frames: 0.927 / 0.456 / 0.053 %.
-* Issue 14, the offset cap (tuning seeds, integer model; P / OR / floor FP / without
-  obstacles; ``paper``, then ``improved``): none 0.950 / 0.453 / 0.029 % / 0.084 %,
-  0.919 / 0.556 / 0.067 % / 0.002 %; ``offset_cap`` 1.25: 0.688 / 0.561 / 1.109 %
-  / 4.676 % (``K`` from the last frame is not good enough to cap near it: the flow
-  core underestimates the large flows that dominate its fit); 1.5: 0.820 / 0.537 /
-  0.424 % / 2.261 %; **2: 0.950 / 0.488 / 0.043 % / 0.129 %, 0.928 / 0.648 / 0.093
-  % / 0.002 %**; 2.5: 0.952 / 0.463 / 0.034 %, 0.925 / 0.585 / 0.081 %; 3: 0.954 /
-  0.456 / 0.028 %.  On the exact flow (``--flow gt``) capture is most of what the
-  detector misses: no cap 0.995 / 0.813 / 0.012 %, 2: 0.996 / 0.928 / 0.014 %, 1:
-  0.996 / 0.965 / 0.026 %.
-* Issue 14, the smoothing again, with the residual noise and the offset cap (tuning
-  seeds, integer model; ``paper``, then ``improved``; P / OR / floor FP / without
-  obstacles): 2 of 3 frames with ``>= 320``: 0.950 / 0.488 / 0.043 % / 0.129 %, 0.928 /
-  0.648 / 0.093 % / 0.002 %; ``>= 300``: 0.936 / 0.512 / 0.065 % / 0.185 %, 0.919 /
-  0.663 / 0.117 %; 2 of 4 with ``>= 320``: 0.948 / 0.512 / 0.049 % / 0.133 %, 0.924 /
-  0.681 / 0.115 %; 1 of 3 with ``>= 320``: 0.913 / 0.607 / 0.161 % / 0.547 %, 0.907 /
-  0.793 / 0.249 %; 1 of 2 with ``>= 320``: 0.921 / 0.575 / 0.131 % / 0.444 %; 1 of 3
-  with ``>= 360``: 0.946 / 0.544 / 0.080 % / 0.295 %, 0.930 / 0.763 / 0.156 %; ``>=
-  380``: 0.959 / 0.519 / 0.053 % / 0.201 %, 0.941 / 0.730 / 0.121 % / 0.063 %; **>=
-  400: 0.969 / 0.502 / 0.035 % / 0.135 %, 0.952 / 0.700 / 0.092 % / 0.052 %** (better
-  than 2 of 3 at 320 on every score but the floor of ``improved``'s scenes without
-  obstacles); ``parallax_scale=0.25`` (2 of 3, 320): 0.938 / 0.519 / 0.088 % / 0.275 %;
-  ``consistency=0``: 0.931 / 0.502 / 0.093 % / 0.308 %; ``consistency=0.6``: 0.948 /
-  0.495 / 0.052 %.
-* Issue 14, on the scene families' **tuning** seeds (``ridgeflow
-  obstacle-bench --seed-set tuning --config paper --param NAME=VALUE ...``;
-  P / OR / floor FP / floor FP of the scenes without obstacles).  Before:
-  ``D`` with the whole parallax and a 5x5 majority (>= 21): 0.897 / 0.312 /
-  0.062 % / 0.143 %.  The instances it missed are mostly large ones whose
-  ``r / D`` is about half the threshold (an analysis of the model's
-  intermediates, not a ridgeflow command): the flow core's window spreads
-  their flow into the floor.  A larger window of the same candidates
-  (``parallax_scale=1``, at half of it: 13x25 0.921 / 0.365 / 0.035 %, 17x33
-  0.934 / 0.358 / 0.018 %, 21x41 0.943 / 0.337 / 0.009 %) cuts the floor's
-  false positives by three, which pays for a lower threshold: half the
-  parallax in ``D`` with 17x33 >= 280 **0.927 / 0.407 / 0.060 % / 0.165 %**
-  (13x25 >= 162 0.898 / 0.407 / 0.127 %; 21x41 >= 430 0.943 / 0.379 / 0.033 %;
-  ``parallax_scale=0.25``: 0.889 / 0.442 / 0.183 %); ``spatial_min=260``
-  0.908 / 0.411 / 0.097 %, ``300`` 0.944 / 0.382 / 0.040 %; ``noise_scale=2.5``
-  0.913 / 0.414 / 0.104 %; ``sky_noise_scale=2`` 0.922 / 0.418 / 0.063 %;
-  ``temporal_frames=4`` (2 of 4, a third history frame) 0.925 / 0.432 /
-  0.071 %; ``consistency=0`` 0.892 / 0.418 / 0.147 %.  The ``improved``
-  core (``--config improved``): 0.888 / 0.404 / 0.070 % before, 0.913 /
-  0.463 / 0.100 % after.
-
-* Issue 14, the pre-filter (tuning seeds, ``ridgeflow obstacle-bench --seed-set tuning
-  --config CORE --param prefilter_taps=... --param spatial_min=N``; P / OR / floor FP /
-  floor FP of the scenes without obstacles; ``paper``, then ``improved``).  Before (no
-  pre-filter, ``>= 400``): 0.969 / 0.502 / 0.035 % / 0.135 %, 0.952 / 0.700 / 0.092 % /
-  0.052 %; without it at ``>= 360``: 0.946 / 0.544 / 0.080 % / 0.295 % (``paper``; at
-  ``>= 320`` its floor without obstacles is 0.547 %).  With the flow core's 7-tap mask:
-  ``>= 400`` 0.964 / 0.551 / 0.033 % / 0.050 %, 0.945 / 0.707 / 0.107 % / 0.055 %;
-  ``>= 360`` 0.944 / 0.593 / 0.068 % / 0.093 %; ``>= 320`` 0.917 / 0.663 / 0.138 % /
-  0.190 %, 0.900 / 0.800 / 0.269 % / 0.119 % (``improved`` at the targets' edge);
-  **>= 340: 0.932 / 0.621 / 0.097 % / 0.137 %, 0.913 / 0.781 / 0.213 % / 0.099 %**
-  (every target but recall with a margin, for both cores).  Masks along one axis only
-  give little (``x``: 0.970 / 0.516 / 0.033 %), a 3- or 5-tap one too (``1,2,1``: 0.970
-  / 0.512 / 0.032 %; ``1,2,2,2,1``: 0.970 / 0.516 / 0.029 %, both at 400); the
-  ``improved`` core's 11 taps: ``>= 360`` 0.923 / 0.653 / 0.094 % / 0.124 % (more
-  flip-flops: docs/obstacles.md).  In the sensor the pre-filter's 7-tap ``y`` window fits
-  the FX60 because the Virtex builds take one line-buffer read register in every
-  vertical window (``ridgeflow synth``).
-
-* Issue 14, the offset cap again, after the pre-filter and the row slope (tuning
-  seeds, ``ridgeflow obstacle-bench --seed-set tuning --config CORE --param
-  offset_cap=C --param spatial_min=N``; P / OR / floor FP / without obstacles;
-  ``paper``, then ``improved``).  Of the 105 instance-frames the design missed, 39 had
-  row offsets more than 30 % above the true floor's (median over the instance's rows;
-  an analysis script, docs/obstacles.md): the box had taken the fit, and the cap at 2
-  let the offset stay up to twice the floor's.  Cap 2 (before): 0.935 / 0.653 / 0.090 %
-  / 0.071 %, 0.916 / 0.785 / 0.199 % / 0.028 %; **1.75: 0.933 / 0.684 / 0.106 % /
-  0.102 %, 0.912 / 0.811 / 0.232 % / 0.086 %**; 1.5: 0.924 / 0.684 / 0.153 % / 0.319
-  % (over the target without obstacles), 0.909 / 0.841 / 0.284 % / 0.174 %; 1.75 with
-  ``>= 320``: 0.918 / 0.709 / 0.145 % / 0.160 %, with ``>= 360``: 0.944 / 0.653 /
-  0.077 % / 0.060 %, 0.923 / 0.807 / 0.185 % / 0.067 %.  1.75 at ``>= 340`` is better
-  than 2 at ``>= 320`` (0.921 / 0.681 / 0.123 % / 0.112 %, 0.903 / 0.807 / 0.250 % /
-  0.042 %) on every score but ``improved``'s floor without obstacles.  A tighter cap
-  fails on the scenes whose ``K`` is far off: in the tuning seeds the speed estimate
-  is within 0.93-1.04 of the truth in 80 % of the frames, but 0.39-0.72 in a few
-  frames of strong yaw (``empty`` seeds 5 and 6, up to 0.0096 rad/frame).
-
-Final figures before issue 14 (integer model, ``ridgeflow obstacles``; P / OR / FP, yaw
-error rad/frame): exact flow (``--flow gt``, s4.8-quantised): 1.000 / 0.990 /
-0.0000, 0.00008 (OR 0.95 on tall_obstacle: its first frame); fixed-point flow
-(``--model fixed``): 0.906 / 0.986 / 0.0019, 0.00043; per scene P: straight
-0.949, turn_left 0.833, turn_right 0.852, near_obstacle 0.926,
-tall_obstacle 0.898; floor FP <= 0.0067 (near_obstacle); no_obstacle and
-far_obstacle FP 0.0001.  Pixel recall is 0.25-0.26: only the parts of the
-boxes higher than about h/3 above the floor differ from the floor by more than
-half its flow, and the far boxes (4.5 and 6 m, parallax residual <= 0.02
-px/frame) are not detectable at all (far_obstacle has no detectable instance).
+Parameters
+----------
+Every constant above is a field of :class:`ObstacleParams` (the defaults are the
+design); :meth:`IntegerObstacleModel.widths` gives the integer model's word widths.
+The measurements behind the choices are in docs/obstacles.md and the research log
+docs/research/2026-12-obstacle-tuning.md.
 
 Hardware state (integer model, 320x240)
 ---------------------------------------
@@ -423,10 +252,10 @@ class Camera:
 
 @dataclass(frozen=True)
 class ObstacleParams:
-    """The detector's design constants (see the module docstring for why).
+    """The detector's design constants (the module docstring says what each does).
 
-    The defaults are the design; :meth:`old_design` gives the detector before
-    issue 14 (a fixed normaliser floor, rows without floor de-rotated with the
+    The defaults are the design; :meth:`old_design` gives the constant-threshold
+    detector (a fixed normaliser floor, rows without floor de-rotated with the
     previous frame's yaw), which these parameters also express.
     """
 
@@ -482,7 +311,7 @@ class ObstacleParams:
 
     @classmethod
     def old_design(cls, **changes) -> "ObstacleParams":
-        """The detector before issue 14: ``sigma = 15/256`` px/frame, no measured noise,
+        """The constant-threshold detector: ``sigma = 15/256`` px/frame, no measured noise,
         rows without floor de-rotated with the previous frame's yaw, ``|2 r| > SIG``."""
         base = dict(sigma_px=15 / 256, noise_scale=0.0, sky_noise_scale=0.0, gate_noise=0.0,
                     parallax_min=0.0, consistency=0.0, offset_cap=0.0, sky_fit=False,
@@ -517,8 +346,8 @@ class ObstacleFrame:
         would give, before any smoothing: ``valid`` pixels of the rows that may detect
         (``rows["enabled"]``) with ``residual > ratio * rows["norm"]`` (the residual
         and ``D`` of the model's units, mirrored in rows without floor).  At the
-        design's 0.5 these are ``candidates`` exactly (with ``sky_fit``, the design
-        since issue 14; :meth:`ObstacleParams.old_design` thresholds its rows without
+        design's 0.5 these are ``candidates`` exactly (with ``sky_fit``, the design's
+        setting; :meth:`ObstacleParams.old_design` thresholds its rows without
         floor otherwise).  A diagnostic of what the flow gives the threshold: it
         changes nothing in the detector."""
         if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not ratio > 0:
