@@ -10,7 +10,7 @@ designed and measured on, and :data:`SEED_SETS` the two fixed seed sets:
 
 ``tuning``
     seeds 0, 1, ... (``seeds`` of the family: 24 for ``reference``, the
-    family closest to the independent scenes of issue 14, 8 for the others):
+    family closest to the reference scenes of the specification, 8 for the others):
     every design choice of the detector is measured on these scenes only;
 ``held-out``
     seeds 1000, 1001, ... (as many): the figures that are reported, never

@@ -15,8 +15,8 @@ The derivative taps come from the configuration (any odd mask up to 15).
 
 Each of the three PixelMaps is pipelined in three stages (the mask's sum, its
 rounding, its clamp: :func:`derivative_sum`, :func:`derivative_clamp`), so no
-path has more than one or two carry chains (issue 15: routed at 200 MHz on
-ECP5 needs it).
+path has more than one or two carry chains (what routed timing at 200 MHz on
+ECP5 needs).
 
 Latency: ``r`` rows + about ``2 r + 19`` clocks (r = 2: 2 rows + 23 clocks,
 ``ridgeflow sim --stage der``); the vertical window

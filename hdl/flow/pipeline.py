@@ -17,12 +17,9 @@ flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives
    (PixelMap: interior of the frame, ``config.border`` pixels, and the raw
    flow's own flag).
 
-Latency: 6 rows plus 91 clocks for ``paper`` (first input to first output of
-``ridgeflow sim --stage ofc``, 88 measured at 64-pixel rows before the three
-vertical windows' line buffers got a 2-clock read, issue 15), 13 rows plus 100
-clocks for ``improved`` (93 measured at 128-pixel rows before the four pipeline
-stages of issue 15 were added: temporal, product rounding and border test one
-each, the ridge loop's RSS one; and the 2-clock line buffer reads, three).  Throughput: one pixel per clock; each
+Latency: 6 rows plus 91 clocks for ``paper``, 13 rows plus 100 clocks for
+``improved`` (first input to first output, as ``ridgeflow sim --stage ofc --json``
+reports it in ``latency_clocks``).  Throughput: one pixel per clock; each
 vertical pass flushes its last rows in the vertical blanking after the frame
 (8 rows in all: keep at least 10 lines of blanking).  Minimum frame width:
 :attr:`min_width` (the ridge loop).  Multipliers: six tensor products

@@ -2,7 +2,7 @@
 
 Block RAM is allocated by width: a FIFO of 64 beats of 256 bits takes 8
 RAMB16 on Virtex-4 (512 x 36 each) of which it fills one eighth, so eight
-read channels took 64 and three write buffers 24.  :class:`SharedFIFOs`
+read channels would take 64 and three write buffers 24.  :class:`SharedFIFOs`
 keeps the FIFOs of many channels in one memory of ``channels * fifo_beats``
 words (8 RAMB16 for up to 512 words of 256 bits), written one word per clock
 by one source (the AXI read data channel, by ``RID``; or the write side's

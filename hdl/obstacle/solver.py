@@ -238,8 +238,8 @@ class RowSolver(wiring.Component):
         # while it is in state X (set by every transition into X, :func:`go`, which
         # clears the state it leaves; FRAME_START's is 1 at reset, the others 0), and a
         # state's statements are those of ``m.If(sel[X])``: no state register to
-        # decode (a binary one, 7 bits for about 100 states, took two LUT levels and a wide
-        # fan-out before every enable: issue 15).  The operands of the multiplier and
+        # decode (a binary one, 7 bits for about 100 states, would put two LUT levels and
+        # a wide fan-out before every enable).  The operands of the multiplier and
         # the divider are an AND-OR of the same selects before a_r, b_r and the
         # divider's operand registers.
         sel = {}

@@ -46,7 +46,7 @@ class TemporalVote(wiring.Component):
     been seen (as on chip), so the output is the same.
 
     Pipeline: input skid buffer; on chip the memory read, registered once more
-    (the block RAM's output goes straight into a register: issue 15), the vote
+    (the block RAM's output goes straight into a register, for routed timing), the vote
     and the history's write-back behind that register; external: a register
     holding the stored bits; then the output register.  Clock enable ``ce =
     ~o.valid | o.ready``.  Latency: 4 clocks on chip, 3 external.  Throughput:

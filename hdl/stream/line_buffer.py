@@ -54,8 +54,7 @@ class LineBuffer(wiring.Component):
     0.71) every write goes through registers one clock late (address, data,
     enable) and a bypass multiplexer, with a register of the late write's
     data, sits behind the RAM's output: a LUT between the RAM's 4.3 ns
-    clock-to-out and the next register, and about two registers per bit
-    (issue 15).
+    clock-to-out and the next register, and about two registers per bit.
 
     With ``read_latency=2`` the word read is registered a second time, on the
     next clock with ``en`` high, with nothing between the block RAM's output
@@ -63,7 +62,7 @@ class LineBuffer(wiring.Component):
     it into the block RAM (Vivado: ``DOB_REG``), else a flip-flop next to it.
     Yosys' ``synth_ecp5`` (0.71) maps the DP16KD with ``REGMODE NOREG`` only,
     so on ECP5 it is a fabric flip-flop: the path out of the RAM is its
-    4.3 ns clock-to-out plus one net, no logic (issue 15).  A block that
+    4.3 ns clock-to-out plus one net, no logic.  A block that
     modifies the words it reads (read-modify-write, as
     :class:`~ridgeflow.hdl.stream.window.VerticalWindow`) gets a word read on
     enabled clock ``t`` on ``r_data`` after clock ``t + 1``, so writes it back
@@ -92,7 +91,7 @@ class LineBuffer(wiring.Component):
     wider than one block RAM holds at ``max_width`` (:func:`slice_bits`: 18 bits
     up to 1024 words, 9 up to 2048) are stored in slices of that width, one
     memory each: the same number of block RAMs, none cascaded in depth, so no
-    read multiplexer slows the path out of the RAM (issue 15).
+    read multiplexer slows the path out of the RAM.
 
     Parameters
     ----------

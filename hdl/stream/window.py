@@ -24,7 +24,7 @@ blanking needed), have a :class:`~ridgeflow.hdl.stream.skid_buffer.SkidBuffer` o
 not depend on input gaps or output back-pressure.
 
 :class:`VerticalWindow` registers its line buffer's word twice by default
-(issue 15: routed timing on ECP5); inside :func:`vertical_window_read_latency`
+(for routed timing on ECP5); inside :func:`vertical_window_read_latency`
 ``(1)`` every vertical window built takes one read register, which saves
 ``(taps - 1)`` pixel registers each and a clock of latency (a Virtex part, whose
 block RAM is fast enough at 100 MHz: ``ridgeflow synth`` for ``xc2vp`` and
@@ -125,7 +125,7 @@ class HorizontalWindow(wiring.Component):
     registers; ``2 * r`` 2:1 multiplexers of the pixel width for the taps and
     ``r - 1`` for the last pixel (about ``3 * r`` LUT4 per bit: 1,464 LUTs for
     six 18-bit channels and 11 taps, the tensor x pass of ``improved`` on
-    Virtex-4, where a multiplexer chain from tap to tap took 2,098); the input
+    Virtex-4; a multiplexer chain from tap to tap would take more); the input
     skid buffer (2 pixels).
 
     Parameters
@@ -293,7 +293,7 @@ class VerticalWindow(wiring.Component):
     The output taps are the word's rows and the newest pixel as they are (the
     newest one through the bottom edge's 2:1 multiplexer): no multiplexer
     picks among the ``taps`` rows, and none sits between the block RAM and a
-    register (issue 15: on ECP5 the DP16KD's clock-to-out alone is 4.3 ns).
+    register (on ECP5 the DP16KD's clock-to-out alone is 4.3 ns).
     No read whose word is used hits the column written on the same clock (3
     or more internal columns), so the line buffer is ``collision_free``: no
     read-before-write emulation behind the RAM.
@@ -350,9 +350,10 @@ class VerticalWindow(wiring.Component):
     pass of ``improved``, on Virtex-4 (``ridgeflow synth --stage ofc``), with
     a 1-clock line buffer read and the top edge's multiplexers on the
     output: 1,619 FFs and 1,141 LUTs with the skid buffer (260 FFs, 134
-    LUTs), 60 RAMB16.  The former chain of one pipeline stage per line
-    buffer carried ``taps * (taps - 1) / 2`` pixel registers of skew: 7,611
-    FFs; one ``taps``-to-1 row multiplexer per tap took 7,670 LUTs.
+    LUTs), 60 RAMB16.  A chain of one pipeline stage per line buffer would
+    carry ``taps * (taps - 1) / 2`` pixel registers of skew, and one
+    ``taps``-to-1 row multiplexer per tap as many LUTs again: the window keeps
+    its rows in one line-buffer word instead.
 
     Parameters
     ----------
@@ -559,7 +560,7 @@ class VerticalWindow(wiring.Component):
             # unused).  The output taps are then lags, each a
             # register, with no multiplexer between the block RAM and the output
             # register: the block RAM's slow clock-to-out (4.3 ns on ECP5) goes straight
-            # into a register (issue 15).
+            # into a register.
             # With read_latency=1 there is no stage 2: the word is registered once and
             # written back one clock after its read, from stage 1 (a valid item there
             # entered 1 clock of ce before the one in stage 0: still another column).
