@@ -40,7 +40,7 @@ def add_parser(sub):
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
                    help="override an ObstacleParams field (repeatable)")
     p.add_argument("--old-design", action="store_true",
-                   help="start from the detector before issue 14 (ObstacleParams.old_design)")
+                   help="start from the constant-threshold detector (ObstacleParams.old_design)")
     p.add_argument("--cache", default="build/obstacle-bench",
                    help="rendered scenes and flow fields (default build/obstacle-bench)")
     p.add_argument("--size", default="320x240", metavar="WxH",
