@@ -92,6 +92,13 @@ class Measurement:
     minutes: float = 1.0
 
     @property
+    def module(self) -> str:
+        """The module of the command line that runs it (``ridgeflow.sim.cli.cmd_<name>``;
+        ``./tasks demo`` runs ``ridgeflow demo``)."""
+        name = "demo" if self.argv[0] == "./tasks" else self.argv[0]
+        return "ridgeflow.sim.cli.cmd_" + name.replace("-", "_")
+
+    @property
     def command(self) -> str:
         if self.argv[0] == "./tasks":
             return " ".join(self.argv)
@@ -865,12 +872,6 @@ def check_tables(root, results_dir=None) -> list[str]:
             if render_text(p.read_text(), results_dir) != p.read_text()]
 
 
-@functools.lru_cache(maxsize=1)
-def _parser():
-    from ridgeflow.sim.cli.main import build_parser
-    return build_parser()
-
-
 def measurement_paths(m: Measurement, root) -> list[str]:
     """The files and folders (relative to ``root``) whose code ``m`` measures: its
     subcommand's module and every project module that one imports, the data files;
@@ -878,11 +879,8 @@ def measurement_paths(m: Measurement, root) -> list[str]:
     from ridgeflow.sim import staleness
     if m.argv[:2] == ("./tasks", "test"):
         return list(staleness.WHOLE_TREE)
-    if m.argv[0] == "./tasks":
-        module, extra = "ridgeflow.sim.cli.cmd_demo", ["tasks"]
-    else:
-        module, extra = _parser().parse_args(list(m.argv)).func.__module__, []
-    return (staleness.dependencies(root, module) + list(staleness.DATA_PATHS) + extra)
+    extra = ["tasks"] if m.argv[0] == "./tasks" else []
+    return staleness.dependencies(root, m.module) + list(staleness.DATA_PATHS) + extra
 
 
 def stale_rows(root, results_dir=None) -> list[str]:

@@ -216,6 +216,14 @@ def test_what_a_measurement_depends_on_is_its_commands_code():
     assert "tests" in report.measurement_paths(report.MEASUREMENTS["tasks_test"], ROOT)
 
 
+def test_a_measurements_module_is_the_one_its_command_runs():
+    from ridgeflow.sim.cli.main import build_parser
+    parser = build_parser()
+    for m in report.MEASUREMENTS.values():
+        argv = ["demo", "--out", "x"] if m.argv[0] == "./tasks" else list(m.argv)
+        assert parser.parse_args(argv).func.__module__ == m.module, m.name
+
+
 def test_every_path_a_measurement_depends_on_exists():
     for m in report.MEASUREMENTS.values():
         for p in report.measurement_paths(m, ROOT):
