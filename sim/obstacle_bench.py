@@ -14,7 +14,7 @@ integer obstacle model (``--obstacle-model fixed``, the hardware's
 contract; or ``float``) detects the obstacles with the default parameters or
 those of ``--param NAME=VALUE`` (repeatable; any field of
 :class:`~ridgeflow.golden.obstacle.model.ObstacleParams`), starting from the
-detector before issue 14 with ``--old-design``.  ``--flow gt``
+constant-threshold detector with ``--old-design``.  ``--flow gt``
 uses each scene's exact flow instead (quantised to s4.8, every frame).
 
 The scores are those of ``ridgeflow obstacles --json``
@@ -79,7 +79,7 @@ __all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "ensure_scene"
            "detect_and_score",
            "obstacle_benchmark"]
 
-#: The targets of issue 14 (held-out seeds).
+#: The detector's targets (on the held-out seeds).
 TARGETS = {"precision": 0.90, "object_recall": 0.90, "floor_fp_rate": 0.003,
            "no_obstacle_floor_fp_rate": 0.003}
 #: ``--ground``: the detector's own ground model, or one fitted to the ground truth's floor.

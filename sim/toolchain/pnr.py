@@ -88,7 +88,7 @@ ECP5_DEVICES = {d.name: d for d in (
 DEFAULT_ECP5 = "LFE5U-85F"
 
 #: Default targets: 1080p60 needs a 148.5 MHz pixel clock (the sensor at one pixel
-#: per clock); the flow stages aim higher (issue 15).
+#: per clock); the flow stages aim higher.
 _TARGETS = {"sensor": 150.0, "obstacles": 150.0}
 
 
