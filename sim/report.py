@@ -9,8 +9,10 @@ the Markdown files, between the markers ``<!-- results:NAME -->`` and
 ``<!-- /results:NAME -->``; each table ends with a line that names the commands, the
 machine and the versions it came from.  ``ridgeflow report --check`` fails when a
 file's tables differ from what the records give (a hand edit, or a record without its
-table), which the test suite runs, and when a table's record is *stale*: measured at a
-commit older than the last change to the code it measures (:mod:`ridgeflow.sim.staleness`).
+table; the test suite checks this too), and when a table's record is *stale*: measured
+at a commit older than the last change to the code it measures
+(:mod:`ridgeflow.sim.staleness`; not a test, since every change to the code makes rows
+stale until they are measured again).
 
 The report works on a checkout: the one given (``--root``) or the git work tree of the
 current directory, never the folder this module happens to be installed in.
