@@ -14,7 +14,8 @@ its choices is worth), prints:
   :data:`TREE_FRAME`;
 - the hardware cost (:func:`hardware_cost`): line buffers (rows x bits of each
   vertical pass), stored frames and derivative sets (memory capacity and
-  traffic per pixel, with external frame stores), multipliers (count, operand
+  traffic per pixel, with external frame stores, and the bytes per pixel at
+  the stores' memory port), multipliers (count, operand
   widths, DSP48 18x18 blocks), the constant multiplies of the mask taps (built
   from shifts and adds, no DSP48) and the vertical blanking the core needs.
 
@@ -30,6 +31,7 @@ from dataclasses import fields
 import numpy as np
 
 from ridgeflow.golden.flow.config import CONFIGS, FlowConfig
+from ridgeflow.golden.flow.memory_traffic import memory_port_bytes
 from ridgeflow.golden.fixedpoint import Interval, signed_range
 from ridgeflow.golden.io.flo import read_flo
 from ridgeflow.golden.flow.metrics import score, yosemite_mask
@@ -211,7 +213,9 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
       stored derivative sets (``derivative_sets - 1``, 3 derivatives of
       ``derivative_bits``), capacity and traffic in bits per pixel with external
       stores (read every stored value once per pixel, write the new frame and
-      the new derivative set once).
+      the new derivative set once); ``port`` the bytes per pixel at the
+      stores' memory port, with the stores' word sizes
+      (:func:`ridgeflow.golden.flow.memory_traffic.memory_port_bytes`).
     - ``multipliers``: the variable multiplies of ``ridgeflow.hdl.flow.pipeline`` and
       ``ridgeflow.hdl.flow.ridge`` with their operand widths (the RSS and K datapath only with
       the ridge on), ``dsp48`` the DSP48 (18x18) blocks they need.
@@ -291,7 +295,8 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
                    "capacity_bits_per_pixel": capacity,
                    "capacity_mbytes": capacity * width * height / 8 / 2 ** 20,
                    "traffic_bits_per_pixel": sum(traffic.values()),
-                   "traffic": traffic},
+                   "traffic": traffic,
+                   "port": memory_port_bytes(cfg)},
         "multipliers": mlist,
         "multiplier_count": sum(m["count"] for m in mlist),
         "dsp48": dsp,

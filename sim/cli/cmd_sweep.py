@@ -54,7 +54,7 @@ def run_sweep(args):
           f"{TREE_FRAME}, interior {TREE_MARGIN} px; hardware at {w}x{h}")
     print(f"{'candidate':16s} {'fixed AAE':>9s} {'std':>6s} {'EPE':>6s} {'float AAE':>9s} "
           f"{'std':>6s} {'EPE':>6s} | {'tree u':>6s} {'u std':>6s} {'v':>6s} {'v std':>6s} | "
-          f"{'frames':>6s} {'mem b/px':>8s} {'LB rows':>7s} {'LB b/col':>8s} {'BRAM':>5s} "
+          f"{'frames':>6s} {'mem b/px':>8s} {'port B/px':>9s} {'LB rows':>7s} {'LB b/col':>8s} {'BRAM':>5s} "
           f"{'mults':>5s} {'DSP':>4s} {'const':>5s} {'>18b':>4s} {'vblank':>6s}")
     for r in rows:
         yf, yr, tf, c = r["yosemite"]["fixed"], r["yosemite"]["float"], r["tree"]["fixed"], \
@@ -64,12 +64,15 @@ def run_sweep(args):
               f"{yf['epe_px']:6.3f} {yr['aae_deg']:9.3f} {yr['aae_std_deg']:6.2f} "
               f"{yr['epe_px']:6.3f} | {tf['u_mean']:6.3f} {tf['u_std']:6.3f} "
               f"{tf['v_mean']:6.3f} {tf['v_std']:6.3f} | {c['frames_needed']:6d} "
-              f"{c['memory']['traffic_bits_per_pixel']:8d} {c['line_buffer_rows']:7d} "
+              f"{c['memory']['traffic_bits_per_pixel']:8d} "
+              f"{c['memory']['port']['bytes_per_pixel']:9d} {c['line_buffer_rows']:7d} "
               f"{c['line_buffer_bits_per_column']:8d} {c['bram18']:5d} "
               f"{c['multiplier_count']:5d} {c['dsp48']:4d} {sum(c['constant_multiplies'].values()):5d} "
               f"{wide:4d} {c['vblank_lines']:6d}")
     print("mem b/px: external-memory traffic per pixel (stored frames and derivative sets "
-          "read, new ones written); LB: line buffers of the vertical passes (rows, bits per "
+          "read, new ones written, in bits of the values); port B/px: bytes per pixel at the "
+          "stores' memory port (stored raw frames 1 byte, derivative sets 4 bytes, read "
+          "and written); LB: line buffers of the vertical passes (rows, bits per "
           "column); BRAM: BRAM18 at 1024x18; DSP: DSP48 of the multipliers; const: constant "
           "multiplies of the mask taps (shifts and adds, no DSP48); >18b: multipliers with an operand over 18 bits; "
           "vblank: blanking lines the core needs not to stall its source")

@@ -36,6 +36,7 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_scene",
     "ridgeflow.sim.cli.cmd_obstacles",
     "ridgeflow.sim.cli.cmd_obstacle_bench",
+    "ridgeflow.sim.cli.cmd_flow_bench",
     "ridgeflow.sim.cli.cmd_report",
 ]
 
