@@ -8,8 +8,14 @@ change), each flow configuration (``--config``, repeatable: a named
 configuration or a candidate of ``ridgeflow sweep``; default
 :data:`DEFAULT_CONFIGS`) runs through the integer model (``--model fixed``,
 the hardware's contract) or the float reference (``--model float``) over the
-whole sequence, and every flow field is compared with the exact flow of its
-centre frame (``flow/frameNNNN.flo``, :func:`ridgeflow.golden.obstacle.scene.motion_field`).
+whole sequence, and its flow fields are compared with the exact flow of their
+centre frames (``flow/frameNNNN.flo``, :func:`ridgeflow.golden.obstacle.scene.motion_field`).
+Every configuration of a run is scored on the same frames: the centre frames
+that all of them give a flow field (``centres``, per scene: the frames
+``n // 2 .. F - 1 - n // 2`` for ``F`` frames and the largest ``n =
+frames_needed`` of the run; 12-frame scenes and a 9-frame configuration:
+frames 4..7), so adding a configuration with a longer window to a run scores
+the others on fewer frames.
 
 Scored pixels: those the core flags valid, at least :data:`BORDER` pixels from
 every edge (the border ``ridgeflow eval`` excludes), with a known exact flow.
@@ -30,6 +36,8 @@ Printed per configuration, for ``overall`` (every scene's pixels pooled) and
 - ``floor``, ``floor_slow`` and ``obstacle``: ``v_rms`` (root mean square of the error of
   ``v``, px/frame), ``v_p95`` (95th percentile of its absolute value,
   linear interpolation), ``epe_px`` and ``pixels``;
+- ``centres``: the first and last centre frame scored in each scene (every
+  family's scenes have the same number of frames);
 - per configuration ``fields`` (flow fields scored), ``density`` (valid
   fraction of the interior), and ``memory_port`` (bytes per pixel at the
   frame stores' port, :func:`ridgeflow.golden.flow.memory_traffic.memory_port_bytes`).
@@ -178,6 +186,7 @@ def scene_errors(job) -> tuple:
     interior pixels, interior pixels)})``."""
     from ridgeflow.sim.obstacle_bench import ensure_scene
     fam, seed, configs, model, cache, size, frames, supersample = job
+    half = max(c.frames_needed for c in configs) // 2
     name = scene_name(fam, seed)
     sp = draw_scene(fam, seed, width=size[0], height=size[1], frames=frames,
                     supersample=supersample)
@@ -190,6 +199,8 @@ def scene_errors(job) -> tuple:
     for cfg in configs:
         pool, nfields, valid_px, interior_px = ErrorPool(), 0, 0, 0
         for centre, st in FlowModel(cfg, model).run(images):
+            if not half <= centre < len(images) - half:
+                continue
             if centre not in labels:
                 labels[centre] = scene_labels(sp, centre)
             pool.add(field_errors(st.flow_px, exact[centre], st.valid, labels[centre]))
@@ -249,7 +260,9 @@ def flow_benchmark(seed_set="tuning", families=None, configs=None, model="fixed"
                     bar.update()
     finally:
         bar.close()
+    n = max(c.frames_needed for c in cfgs)
     result = {"seed_set": seed_set, "model": model, "size": list(size),
+              "centres": [n // 2, n_frames - 1 - n // 2],
               "seeds": {f: [s for g, s, *_ in work if g == f] for f in families},
               "families": families, "border": BORDER, "configs": {}}
     for cfg in cfgs:

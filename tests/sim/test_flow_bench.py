@@ -50,6 +50,18 @@ def test_benchmark_json_keys_and_counts(cache):
     assert again["configs"] == r["configs"]
 
 
+def test_every_configuration_scored_on_the_same_frames(cache):
+    ten = dict(TINY, frames=10)
+    alone = flow_benchmark("tuning", ["reference"], ("paper",), cache=cache, seeds=[0],
+                           quiet=True, jobs=1, **ten)
+    assert alone["centres"] == [3, 6] and alone["configs"]["paper"]["fields"] == 4
+    both = flow_benchmark("tuning", ["reference"], ("paper", "improved_t5"), cache=cache,
+                          seeds=[0], quiet=True, jobs=1, **ten)
+    assert both["centres"] == [4, 5]
+    assert [c["fields"] for c in both["configs"].values()] == [2, 2]
+    assert both["configs"]["improved_t5"]["memory_port"]["bytes_per_pixel"] == 25
+
+
 def test_cli_json(cache, capsys):
     code = cli_module.main(["flow-bench", "--seed-set", "tuning", "--family", "reference",
                             "--seeds", "0", "--config", "paper", "--size", "64x48",
