@@ -22,7 +22,7 @@ from ridgeflow.golden.io.flowcolor import colour_wheel_legend, flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
 from ridgeflow.sim.errors import output_dir
 from ridgeflow.sim.evaluation import evaluate
-from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.flow_source import config_or_error, flow_fields, hdl_builds
 from ridgeflow.sim.sequences import BUNDLED, load_frames
 
 __all__ = ["demo"]
@@ -53,7 +53,9 @@ def demo(out, configs=None, hardware=False, log=print) -> list[dict]:
         (_, flow, valid), = flow_fields(frames[i - half:i + half + 1], cfg, "fixed")
         write_flo(out / f"yos9_{name}_fixed.flo", flow)
         save_rgb_png(out / f"yos9_{name}_fixed.png", flow_to_rgb(flow, scale))
-        if hardware:
+        if hardware and not hdl_builds(cfg):
+            log(f"{name:12s} hardware: none (hdl/ does not build this configuration)")
+        elif hardware:
             (_, hw, _), = flow_fields(frames[i - half:i + half + 1], cfg, "hdl", "verilator")
             rgb = flow_to_rgb(hw, scale)
             save_rgb_png(out / f"yos9_{name}_hardware.png", rgb)

@@ -14,7 +14,8 @@ from ridgeflow.golden.flow.model import FlowModel
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.harness.backends import BACKENDS
 
-__all__ = ["MODEL_CHOICES", "BACKEND_CHOICES", "flow_fields", "config_or_error"]
+__all__ = ["MODEL_CHOICES", "BACKEND_CHOICES", "flow_fields", "config_or_error",
+           "hdl_builds"]
 
 MODEL_CHOICES = ("float", "fixed", "hdl")
 BACKEND_CHOICES = BACKENDS
@@ -25,6 +26,12 @@ def config_or_error(name: str):
         return get_config(name)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+
+
+def hdl_builds(config) -> bool:
+    """Whether ``hdl/`` builds ``config``: its DER has no frame smoothing
+    (``frame_smoothing_taps`` other than ``(1,)``) and emits signed bytes."""
+    return tuple(config.frame_smoothing_taps) == (1,) and config.derivative_limit <= 127
 
 
 def flow_fields(frames, config, model="fixed", backend="pysim", **options):
@@ -38,6 +45,9 @@ def flow_fields(frames, config, model="fixed", backend="pysim", **options):
         return
     if model != "hdl":
         raise InputError(f"unknown model {model!r} (known: {', '.join(MODEL_CHOICES)})")
+    if not hdl_builds(config):
+        raise InputError(f"configuration {config.name!r} has no hardware: hdl/ builds no "
+                         f"frame smoothing in DER and only byte derivatives")
     if backend not in BACKEND_CHOICES:
         raise InputError(f"unknown backend {backend!r} "
                        f"(known: {', '.join(BACKEND_CHOICES)})")

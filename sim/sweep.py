@@ -98,6 +98,7 @@ def refit(cfg: FlowConfig, name: str | None = None, **changes) -> FlowConfig:
 
 def _candidates() -> list[tuple[str, FlowConfig, str]]:
     imp = CONFIGS["improved"]
+    low = CONFIGS["lownoise"]
     return [
         ("paper", CONFIGS["paper"], "Wei's algorithm 2"),
         ("algorithm1", CONFIGS["algorithm1"], "no temporal smoothing, no ridge"),
@@ -139,6 +140,21 @@ def _candidates() -> list[tuple[str, FlowConfig, str]]:
         ("improved_9bit", refit(imp, "improved_9bit", derivative_shift=6, derivative_limit=255),
          "improved with 9-bit derivatives (twice the gain, limit 255): NOT buildable "
          "as is, the derivative set is 3 signed bytes in hdl/"),
+        ("lownoise", low, "DER smooths the raw frames over time by [1 2 2 2 1] before "
+         "its derivatives (gt: the derivative mask convolved with it, 9 taps), one "
+         "11-bit derivative set straight into OFC (no temporal mask there, no stored "
+         "set): 9 frames, 8 stored raw frames read, 9 bytes per pixel at the port. NOT "
+         "buildable as is: hdl/ has no frame smoothing in DER"),
+        ("lownoise_s121", refit(low, "lownoise_s121", frame_smoothing_taps=(1, 2, 1),
+                                derivative_limit=508),
+         "lownoise with the frame smoothing [1 2 1] (7 frames, 7 bytes per pixel)"),
+        ("lownoise_s14641", refit(low, "lownoise_s14641", frame_smoothing_taps=(1, 4, 6, 4, 1),
+                                  derivative_shift=8),
+         "lownoise with the binomial frame smoothing [1 4 6 4 1] (gain 16, shift 8)"),
+        ("lownoise_d10", refit(low, "lownoise_d10", derivative_shift=8, derivative_limit=511),
+         "lownoise with 10-bit derivatives (half the gain, limit 511)"),
+        ("lownoise_d8", refit(low, "lownoise_d8", derivative_shift=10, derivative_limit=127),
+         "lownoise with byte derivatives (an eighth of the gain, limit 127)"),
     ]
 
 
@@ -207,9 +223,9 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     """What the flow core of ``cfg`` costs, mirroring ``hdl/`` (see the module doc).
 
     - ``line_buffers``: per vertical pass, ``rows`` (taps - 1) of ``bits`` per
-      pixel (the pass's input word: ``ridgeflow.hdl.stream.window.VerticalWindow``), ``bits x
+      pixel (DER's: the smoothed frame, 8 bits with no frame smoothing, and gt; the pass's input word: ``ridgeflow.hdl.stream.window.VerticalWindow``), ``bits x
       width`` in all, and BRAM18 at 1024 x 18.
-    - ``memory``: stored frames (8-bit pixels; ``len(derivative_taps) - 1``),
+    - ``memory``: stored frames (8-bit pixels; ``derivative_window - 1``),
       stored derivative sets (``derivative_sets - 1``, 3 derivatives of
       ``derivative_bits``), capacity and traffic in bits per pixel with external
       stores (read every stored value once per pixel, write the new frame and
@@ -238,9 +254,11 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     d_bits = iv["derivative"].bits
     set_bits = 3 * d_bits
     flow_bits = iv["flow"].bits
+    smoothed_bits = (255 * sum(abs(t) for t in cfg.frame_smoothing_taps)).bit_length()
     r = lambda taps: (len(taps) - 1) // 2  # noqa: E731
     passes = [
-        ("derivative_y", len(cfg.derivative_taps) - 1, 8 + d_bits, "pixel + gt"),
+        ("derivative_y", len(cfg.derivative_taps) - 1, smoothed_bits + d_bits,
+         "smoothed pixel + gt"),
         ("spatial_y", len(cfg.spatial_taps) - 1, 3 * cfg.spatial_bits_x, "3 x spatial_bits_x"),
         ("tensor_y", len(cfg.tensor_taps) - 1, 6 * cfg.tensor_bits_x, "6 x tensor_bits_x"),
         ("ridge_feedback", 1, 2 * flow_bits, "raw (u, v) of the row above"),
@@ -250,7 +268,7 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     lbs = [{"pass": n, "rows": rows, "bits_per_pixel": bits, "what": what,
             "bits": rows * bits * width, "bram18": _bram18(rows, bits, width)}
            for n, rows, bits, what in passes]
-    frames_stored = len(cfg.derivative_taps) - 1
+    frames_stored = cfg.derivative_window - 1
     sets_stored = cfg.derivative_sets - 1
     capacity = 8 * frames_stored + set_bits * sets_stored
     traffic = {"frames_read": 8 * frames_stored, "frame_write": 8,
@@ -272,7 +290,9 @@ def hardware_cost(cfg: FlowConfig, width: int = 640, height: int = 480) -> dict:
     # Constant taps that are not positive powers of two: shift-and-add logic in hdl/.
     def odd(taps):
         return sum(1 for t in taps if t and not (t > 0 and t & (t - 1) == 0))
-    const = {"derivative": 3 * odd(cfg.derivative_taps),
+    # DER: the frame smoothing (one channel), gx and gy on the smoothed frame, gt.
+    const = {"derivative": (odd(cfg.frame_smoothing_taps) + 2 * odd(cfg.derivative_taps)
+                            + odd(cfg.gt_taps)),
              "temporal": 3 * odd(cfg.temporal_taps),
              "spatial": 2 * 3 * odd(cfg.spatial_taps),
              "tensor": 2 * 6 * odd(cfg.tensor_taps),

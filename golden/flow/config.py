@@ -117,6 +117,28 @@ Named configurations
     would implement at about the same cost, scored 2.387 deg (integer
     model, with the 5-set mask, against 2.389 deg with edge replication): no
     reason to leave edge replication, the rule of every other pass.
+``lownoise``
+    ``improved`` with its temporal smoothing moved from OFC's derivative
+    sets to DER's raw frames: DER smooths the frames around the centre one by
+    [1 2 2 2 1] (``frame_smoothing_taps``; the smoothed frame is exact, 11
+    bits unsigned), takes gx and gy of the smoothed frame with ``improved``'s
+    mask (17 -136 0 136 -17)/2^7 and gt with that mask convolved with the
+    smoothing, (17 -102 -238 -102 0 102 238 102 -17)/2^7 over 9 raw frames,
+    and saturates each to +-1016 (11 bits, the range of ``improved_t5``'s
+    5-set temporal sum).  OFC takes that one derivative set straight from
+    DER (``temporal_taps`` (1,)): no derivative set is stored.  By linearity
+    this is ``improved_t5``'s [1 2 2 2 1] over derivative sets, with one
+    rounding of the derivatives instead of one per set; after the derivative
+    it is ``improved_t5`` (x pass /4 into 14 bits, products /2^15).  Yosemite
+    (9 frames, yos5..yos13 centred on yos9): integer model 2.368 deg (std
+    3.87, EPE 0.129 px), float reference 2.367 deg (``improved_t5``: 2.389);
+    at the frame stores' memory port 9 bytes per pixel (8 stored raw frames
+    read, the current one written; ``improved`` 17, ``improved_t5`` 25:
+    :mod:`ridgeflow.golden.flow.memory_traffic`).  With the frame smoothing
+    [1 2 1] (7 frames, 7 bytes per pixel): 2.880 deg; the binomial
+    [1 4 6 4 1]: 2.533 deg; 10-bit derivatives: 2.380 deg, bytes: 2.423 deg
+    (``ridgeflow sweep``).  ``hdl/`` does not build this configuration yet:
+    its DER has no frame smoothing and emits three signed bytes.
 """
 
 from __future__ import annotations
@@ -140,8 +162,14 @@ class FlowConfig:
     Fixed-point formats (``sN.F`` = N-bit two's complement, F fractional bits)
     ------------------------------------------------------------------------
     - pixels: unsigned 8 bit.
-    - derivatives gx, gy, gt: ``sum(taps * pixels)`` rounded by
-      ``derivative_shift``, saturated to +-``derivative_limit`` (symmetric).
+    - smoothed frame (DER): ``S = sum(frame_smoothing_taps * frames)`` over
+      the frames around the centre one, exact (``(1,)``: the centre frame).
+    - derivatives gx, gy, gt: gx, gy ``sum(derivative_taps * S)`` across
+      the columns and rows of ``S``; gt ``sum(gt_taps * frames)`` across the
+      frames, ``gt_taps`` the convolution of ``derivative_taps`` with
+      ``frame_smoothing_taps`` (the temporal derivative of ``S``); each
+      rounded by ``derivative_shift``, saturated to +-``derivative_limit``
+      (symmetric).
     - temporal sum: ``sum(temporal_taps * D)``, saturated to ``temporal_bits``.
     - spatial smoothing: x pass then y pass, each rounded by its shift and
       saturated to ``spatial_bits`` (only where a clip is possible).
@@ -159,6 +187,7 @@ class FlowConfig:
     derivative_taps: tuple = (1, -8, 0, 8, -1)
     derivative_shift: int = 3
     derivative_limit: int = 127
+    frame_smoothing_taps: tuple = (1,)
     temporal_taps: tuple = (1, 2, 1)
     temporal_bits: int = 9
     spatial_taps: tuple = (3, 3, 4, 3, 3)
@@ -188,8 +217,8 @@ class FlowConfig:
     output_frac_bits: int = 8
 
     def __post_init__(self):
-        for field in ("derivative_taps", "temporal_taps", "spatial_taps",
-                      "tensor_taps", "velocity_taps"):
+        for field in ("frame_smoothing_taps", "derivative_taps", "temporal_taps",
+                      "spatial_taps", "tensor_taps", "velocity_taps"):
             taps = getattr(self, field)
             if len(taps) % 2 != 1:
                 raise ValueError(f"{field} must have an odd number of taps, not {len(taps)}")
@@ -200,6 +229,9 @@ class FlowConfig:
                              f"{1 << self.velocity_shift}, not {sum(self.velocity_taps)}")
         if not any(self.temporal_taps):
             raise ValueError("temporal_taps must not be all zero")
+        if not (self.frame_smoothing_taps[0] and self.frame_smoothing_taps[-1]):
+            raise ValueError(f"frame_smoothing_taps must not start or end with 0, not "
+                             f"{self.frame_smoothing_taps!r}")
         if self.neighbour_frac_bits > self.flow_frac_bits:
             raise ValueError("neighbour_frac_bits must not exceed flow_frac_bits")
         if self.output_frac_bits > self.flow_frac_bits + 2 * self.velocity_shift:
@@ -217,6 +249,19 @@ class FlowConfig:
         return nz[0], nz[-1]
 
     @property
+    def derivative_window(self) -> int:
+        """Raw frames DER reads per derivative set (the centre frame's set)."""
+        return len(self.derivative_taps) + len(self.frame_smoothing_taps) - 1
+
+    @property
+    def gt_taps(self) -> tuple:
+        """The temporal derivative's mask over the ``derivative_window`` raw frames:
+        ``derivative_taps`` convolved with ``frame_smoothing_taps``."""
+        d, f = self.derivative_taps, self.frame_smoothing_taps
+        return tuple(sum(d[i] * f[j - i] for i in range(len(d)) if 0 <= j - i < len(f))
+                     for j in range(self.derivative_window))
+
+    @property
     def derivative_sets(self) -> int:
         """Number of derivative sets the flow pipeline reads per output."""
         a, b = self.temporal_support
@@ -225,7 +270,7 @@ class FlowConfig:
     @property
     def frames_needed(self) -> int:
         """Input frames per output flow field (output belongs to the centre one)."""
-        return self.derivative_sets + len(self.derivative_taps) - 1
+        return self.derivative_sets + self.derivative_window - 1
 
     @property
     def border(self) -> int:
@@ -270,7 +315,10 @@ class FlowConfig:
         """
         iv: dict[str, Interval] = {}
         pix = Interval(0, 255)
-        d = pix.dot(self.derivative_taps).round_shift(self.derivative_shift)
+        # gx, gy on the smoothed frame, and gt (the union of their ranges).
+        dxy = pix.dot(self.frame_smoothing_taps).dot(self.derivative_taps)
+        dt = pix.dot(self.gt_taps)
+        d = Interval(min(dxy.lo, dt.lo), max(dxy.hi, dt.hi)).round_shift(self.derivative_shift)
         iv["derivative_pre"] = d
         lim = self.derivative_limit
         iv["derivative"] = Interval(max(d.lo, -lim), min(d.hi, lim))
@@ -359,6 +407,19 @@ CONFIGS: dict[str, FlowConfig] = {
         spatial_taps=(1, 2, 4, 4, 4, 2, 1),
         spatial_shift_x=0, spatial_bits_x=14, spatial_shift_y=0, spatial_bits_y=18,
         product_shift=16, product_bits=18,
+        tensor_taps=(1, 2, 2, 4, 4, 4, 4, 4, 2, 2, 1),
+        tensor_shift_x=5, tensor_bits_x=18, tensor_shift_y=5, tensor_bits_y=18,
+        ridge=False, k_max=0,
+        velocity_taps=(2, 2, 2, 4, 4, 4, 4, 4, 2, 2, 2), velocity_shift=5,
+    ),
+    "lownoise": FlowConfig(
+        name="lownoise",
+        derivative_taps=(17, -136, 0, 136, -17), derivative_shift=7, derivative_limit=1016,
+        frame_smoothing_taps=(1, 2, 2, 2, 1),
+        temporal_taps=(1,), temporal_bits=11,
+        spatial_taps=(1, 2, 4, 4, 4, 2, 1),
+        spatial_shift_x=2, spatial_bits_x=14, spatial_shift_y=0, spatial_bits_y=18,
+        product_shift=15, product_bits=18,
         tensor_taps=(1, 2, 2, 4, 4, 4, 4, 4, 2, 2, 1),
         tensor_shift_x=5, tensor_bits_x=18, tensor_shift_y=5, tensor_bits_y=18,
         ridge=False, k_max=0,

@@ -111,14 +111,14 @@ class FlowModel:
 
     # -- single stages ---------------------------------------------------
     def derivatives(self, frames) -> np.ndarray:
-        """D of the centre of ``len(derivative_taps)`` frames (oldest first)."""
+        """D of the centre of ``derivative_window`` frames (oldest first)."""
         frames = [self._check_frame(f) for f in frames]
         return derivative_set(frames, self.config, self._arith())
 
     def derivative_sets(self, frames) -> dict[int, np.ndarray]:
         """``{frame index: D}`` for every frame of ``frames`` with a whole derivative
-        window (``len(derivative_taps) // 2`` frames on each side)."""
-        r = len(self.config.derivative_taps) // 2
+        window (``derivative_window // 2`` frames on each side)."""
+        r = self.config.derivative_window // 2
         return {j: self.derivatives(frames[j - r:j + r + 1]) for j in range(r, len(frames) - r)}
 
     def flow_from_derivatives(self, dsets) -> FlowStages:
@@ -152,7 +152,7 @@ class FlowModel:
         ``frames`` is any iterable of (H, W) uint8 arrays of one size.
         """
         cfg = self.config
-        nd = len(cfg.derivative_taps)
+        nd = cfg.derivative_window
         window: deque = deque(maxlen=nd)
         dsets: deque = deque(maxlen=cfg.derivative_sets)
         dclips: deque = deque(maxlen=cfg.derivative_sets)

@@ -26,19 +26,31 @@ TENSOR_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 def derivative_set(frames, cfg, ar) -> np.ndarray:
     """D(c) = (gx, gy, gt) of the centre frame of ``frames`` (oldest first).
 
-    ``len(frames) == len(cfg.derivative_taps)``.  gx, gy: the mask across the
-    centre frame's columns and rows; gt: across the frames.  Each sum is
-    shifted by ``derivative_shift`` (round half up) and saturated to
-    +-``derivative_limit``.  Latency in hardware: ``r`` rows + ``r`` pixels.
+    ``len(frames) == cfg.derivative_window``.  The smoothed centre frame
+    ``S = sum(frame_smoothing_taps * frames)`` (the frames around the centre;
+    with ``(1,)`` the centre frame itself) is exact; gx, gy: the derivative
+    mask across ``S``'s columns and rows; gt: ``cfg.gt_taps`` across the
+    frames (the derivative mask over time of ``S``).  Each sum is shifted by
+    ``derivative_shift`` (round half up) and saturated to
+    +-``derivative_limit``.  Latency in hardware: ``r`` rows + ``r`` pixels
+    (``r`` the derivative mask's radius).
     """
-    taps = cfg.derivative_taps
-    if len(frames) != len(taps):
-        raise ValueError(f"derivative set needs {len(taps)} frames, got {len(frames)}")
-    centre = np.asarray(frames[len(taps) // 2])
+    n = cfg.derivative_window
+    if len(frames) != n:
+        raise ValueError(f"derivative set needs {n} frames, got {len(frames)}")
+    taps, smooth = cfg.derivative_taps, cfg.frame_smoothing_taps
+    if len(smooth) == 1 and smooth[0] == 1:
+        centre = np.asarray(frames[n // 2])
+    else:
+        r = len(taps) // 2
+        centre = None
+        for s, f in zip(smooth, frames[r:r + len(smooth)]):
+            term = np.asarray(f).astype(np.int64) * s
+            centre = term if centre is None else centre + term
     gx = fir_axis(centre, taps, axis=1)
     gy = fir_axis(centre, taps, axis=0)
     gt = None
-    for t, f in zip(taps, frames):
+    for t, f in zip(cfg.gt_taps, frames):
         if t:
             term = np.asarray(f).astype(gx.dtype) * t
             gt = term if gt is None else gt + term
