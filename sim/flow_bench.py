@@ -6,7 +6,7 @@ of a set (``--seed-set``: ``tuning`` or ``held-out``; the same scenes as
 default ``build/obstacle-bench``, re-rendered only when their parameters
 change), each flow configuration (``--config``, repeatable: a named
 configuration or a candidate of ``ridgeflow sweep``; default
-:data:`DEFAULT_CONFIGS`) runs through the integer model (``--model fixed``,
+:data:`DEFAULT_CONFIGS`: every named configuration, then ``improved_t5``) runs through the integer model (``--model fixed``,
 the hardware's contract) or the float reference (``--model float``) over the
 whole sequence, and its flow fields are compared with the exact flow of their
 centre frames (``flow/frameNNNN.flo``, :func:`ridgeflow.golden.obstacle.scene.motion_field`).
@@ -17,8 +17,8 @@ frames_needed`` of the run; 12-frame scenes and a 9-frame configuration:
 frames 4..7), so adding a configuration with a longer window to a run scores
 the others on fewer frames.
 
-Scored pixels: those the core flags valid, at least :data:`BORDER` pixels from
-every edge (the border ``ridgeflow eval`` excludes), with a known exact flow.
+Scored pixels: those the core flags valid, at least :data:`BORDER` (8) pixels
+from every edge (the border ``ridgeflow eval`` excludes), with a known exact flow.
 Classes: floor and obstacle pixels by the scene's labels
 (:func:`ridgeflow.golden.obstacle.scene.pixel_geometry` of the centre frame),
 and ``floor_slow``, the floor pixels whose exact flow is at most
