@@ -2,29 +2,46 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from ridgeflow.golden.io.atomic import atomic_write
 from ridgeflow.golden.io.flo import write_flo
 from ridgeflow.golden.io.flowcolor import flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 
-from ridgeflow.sim.errors import output_dir
+from ridgeflow.sim.errors import InputError, check_not_input, output_dir
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
-from ridgeflow.sim.sequences import load_frames
+from ridgeflow.sim.sequences import load_frames, resolve_sequence
 
-__all__ = ["write_flows", "write_stage_outputs"]
+__all__ = ["write_flows", "write_stage_outputs", "check_max_flow"]
+
+
+def check_max_flow(max_flow):
+    """``max_flow`` (the colour wheel's full saturation, px/frame) or an
+    :class:`InputError`: a positive finite number, or None (per frame)."""
+    if max_flow is not None and not (math.isfinite(max_flow) and max_flow > 0):
+        raise InputError(f"--max-flow must be a positive number of pixels per frame, "
+                         f"not {max_flow:g}")
 
 
 def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
                 max_flow=None, invalid_black=False, quiet=False, **options) -> list[Path]:
+    """The flow fields of ``sequence`` written to ``out`` as ``<frame>.flo`` and
+    ``<frame>.png``; every argument is checked, and ``out`` refused when it is, holds
+    or lies inside the input (:func:`ridgeflow.sim.errors.check_not_input`), before the
+    first flow field is computed."""
     cfg = config_or_error(config)
+    check_max_flow(max_flow)
+    inputs = [resolve_sequence(sequence)]
+    check_not_input(out, inputs)
     frames, names = load_frames(sequence)
-    out = output_dir(out)
+    out = output_dir(out, inputs=inputs)
     n_out = max(0, len(frames) - cfg.frames_needed + 1)
     written = []
     bar = tqdm(total=n_out, unit="frame", desc="flow", disable=quiet or n_out < 2,
@@ -59,7 +76,8 @@ def write_stage_outputs(stage, got, names, cfg, out):
         if stage == "der":
             d = unpack(words, derivative_layout())
             arr = np.stack([d["gx"], d["gy"], d["gt"]], -1).astype(np.int8)
-            np.save(out / f"{stem}.der.npy", arr)
+            with atomic_write(out / f"{stem}.der.npy") as f:
+                np.save(f, arr)
             save_grey_png(out / f"{stem}.der.png",
                           np.hstack([(arr[..., k].astype(np.int16) + 128).astype(np.uint8)
                                      for k in range(3)]))

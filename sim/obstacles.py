@@ -55,6 +55,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from ridgeflow.golden.io.atomic import atomic_path, atomic_write
 from ridgeflow.golden.io.flo import read_flo, unknown_mask
 from ridgeflow.golden.io.images import (list_frames, load_grey, load_sequence, save_grey_png,
                                         save_rgb_png)
@@ -65,10 +66,11 @@ from ridgeflow.golden.obstacle.metrics import (KEYS, ObstacleScore, connected_in
                                      scene_params_from_camera)
 from ridgeflow.golden.obstacle.scene import LABEL_BOX0, LABEL_FLOOR
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, check_not_input
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 
 __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open_inputs",
+           "min_frame_size", "check_frame_size", "check_principal_point",
            "detect_scene", "obstacles", "score_frame", "frame_truth", "score_against",
            "write_animation", "ANIMATION_FRAMES"]
 
@@ -165,9 +167,49 @@ def _parse_size(text) -> tuple[int, int] | None:
     if text is None:
         return None
     w, sep, h = str(text).lower().partition("x")
-    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 8 or int(h) < 8:
-        raise InputError(f"--resize expects WxH (each at least 8), not {text!r}")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+        raise InputError(f"--resize expects WxH (two positive integers), not {text!r}")
     return int(w), int(h)
+
+
+def min_frame_size(cfg, params: ObstacleParams | None = None, model="fixed") -> tuple[int, int]:
+    """``(width, height)``: the smallest frames whose flow and obstacle mask have a
+    full window somewhere.  The flow core's window (``2 * cfg.border + 1`` both ways;
+    with ``model="hdl"`` at least the hardware's row loop's minimum width,
+    :func:`ridgeflow.hdl.flow.ridge.min_width`), the detector's spatial majority
+    (``spatial_width`` x ``spatial_size``) and its pre-filter of ``v``
+    (``len(prefilter_taps)`` both ways)."""
+    params = params or ObstacleParams()
+    flow = 2 * cfg.border + 1
+    taps = len(params.prefilter_taps)
+    width = max(flow, params.spatial_width, taps)
+    if model == "hdl":
+        from ridgeflow.hdl.flow.ridge import min_width
+        width = max(width, min_width(cfg))
+    return width, max(flow, params.spatial_size, taps)
+
+
+def check_frame_size(size, minimum, what) -> None:
+    """:class:`InputError` when ``size`` ``(w, h)`` is below ``minimum`` in either
+    dimension; ``what`` names the size, e.g. ``--resize 8x8`` or ``the frames of X
+    (16x16)``."""
+    (w, h), (mw, mh) = size, minimum
+    if w < mw or h < mh:
+        verb = "is" if what.startswith("--") else "are"
+        raise InputError(f"{what} {verb} smaller than the {mw}x{mh} that the flow core's and "
+                         f"the detector's windows need")
+
+
+def check_principal_point(camera: Camera, width: int, height: int, cam_path) -> None:
+    """:class:`InputError` unless the principal point ``(cx, cy)`` lies within one frame
+    size of the ``width`` x ``height`` image (``-width <= cx <= 2 width``, the same for
+    ``cy`` and ``height``): farther out, the camera file does not belong to the frames."""
+    for name, v, size in (("cx", camera.cx, width), ("cy", camera.cy, height)):
+        if not -size <= v <= 2 * size:
+            raise InputError(f"bad camera parameters in {cam_path}: field {name} {v:g} is "
+                             f"far outside the {width}x{height} frames (the principal point "
+                             f"must lie within one frame size of the image: {name} in "
+                             f"[{-size}, {2 * size}])")
 
 
 def _resized(seq: Sequence, size, cam_path) -> Sequence:
@@ -226,6 +268,8 @@ def open_inputs(directory, camera=None, resize=None, max_frames=None) -> list[Se
     for seq in seqs:
         cam_path = Path(camera) if camera is not None else seq.scene / "camera.json"
         _check_size(seq, cam_path)
+        h, w = seq.frames[0].shape
+        check_principal_point(seq.camera, w, h, cam_path)
         if size is not None:
             seq = _resized(seq, size, cam_path)
         out.append(seq)
@@ -268,25 +312,30 @@ def write_animation(out: Path, overlays, frame_ms=100) -> Path:
         anim.loop_count = 0
         path = out / "overlay.gif"
         try:
-            if cv2.imwriteanimation(str(path), anim):
-                return path
+            with atomic_path(path) as tmp:
+                if not cv2.imwriteanimation(str(tmp), anim):
+                    raise cv2.error("no GIF writer")
+            return path
         except cv2.error:
             pass
     path = out / "overlay.mp4"
     h, w = bgr[0].shape[:2]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 1000 / frame_ms, (w, h))
-    if not writer.isOpened():
-        raise InputError(f"cannot write an animation to {out}: OpenCV has no GIF or MP4 writer")
-    try:
-        for f in bgr:
-            writer.write(f)
-    finally:
-        writer.release()
+    with atomic_path(path) as tmp:
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), 1000 / frame_ms,
+                                 (w, h))
+        if not writer.isOpened():
+            raise InputError(f"cannot write an animation to {out}: OpenCV has no GIF or MP4 "
+                             f"writer")
+        try:
+            for f in bgr:
+                writer.write(f)
+        finally:
+            writer.release()
     return path
 
 
 def _write_ego_motion(path: Path, rows):
-    with open(path, "w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         wr = csv.writer(f)
         wr.writerow(["frame", "yaw_rad_per_frame", "speed_m_per_frame"])
         for name, yaw, speed in rows:
@@ -466,7 +515,17 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
     if out is None and not json_out:
         raise InputError("nothing to do: give --out OUTDIR and/or --json")
     cfg = config_or_error(config)
+    minimum = min_frame_size(cfg, params, model)
+    size = _parse_size(resize)
+    if size is not None:
+        check_frame_size(size, minimum, f"--resize {resize}")
+    inputs = [directory, camera, gt_masks]
+    if out is not None:
+        check_not_input(out, inputs)
     seqs = open_inputs(directory, camera, resize, max_frames)   # input errors before any bar
+    for q in seqs:
+        h, w = q.frames[0].shape
+        check_frame_size((w, h), minimum, f"the frames of {q.name} ({w}x{h})")
     path = Path(directory)
     many = len(seqs) > 1 or (path.is_dir() and seqs[0].scene is not None
                              and path.resolve() != seqs[0].scene.resolve())

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ridgeflow.golden.io.atomic import atomic_write
+
 __all__ = ["FLO_MAGIC", "UNKNOWN_THRESH", "MAX_SIDE", "read_flo", "write_flo",
            "unknown_mask"]
 
@@ -93,7 +95,9 @@ def write_flo(path: str | os.PathLike, flow: np.ndarray) -> None:
     Parameters
     ----------
     path : str or os.PathLike
-        Destination; missing parent directories are created.
+        Destination; missing parent directories are created.  The file is written
+        under a temporary name and renamed (:mod:`ridgeflow.golden.io.atomic`): an
+        interrupted write leaves no partial file.
     flow : array_like
         Real array of shape ``(H, W, 2)`` with ``(u, v)`` per pixel; stored as
         float32 (unknown markers such as ``1e10`` and non-finite values are
@@ -119,10 +123,9 @@ def write_flo(path: str | os.PathLike, flow: np.ndarray) -> None:
         raise ValueError(f"cannot write {path}: size {width}x{height} is out of range "
                          f"(width and height must be in 1..{MAX_SIDE})")
     header = _MAGIC_BYTES + np.array([width, height], dtype="<i4").tobytes()
-    path.parent.mkdir(parents=True, exist_ok=True)
     with np.errstate(over="ignore", invalid="ignore"):
         body = np.ascontiguousarray(flow, dtype="<f4").tobytes()
-    with open(path, "wb") as f:
+    with atomic_write(path) as f:
         f.write(header)
         f.write(body)
 

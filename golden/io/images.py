@@ -8,13 +8,18 @@ palette images are converted with OpenCV's standard BGR-to-grey conversion
 
 from __future__ import annotations
 
+import contextlib
 import operator
 import os
 import re
+import sys
+import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from ridgeflow.golden.io.atomic import write_atomic
 
 __all__ = ["IMAGE_EXTENSIONS", "natural_key", "list_frames", "load_grey",
            "load_sequence", "save_grey_png", "save_rgb_png"]
@@ -167,7 +172,49 @@ def _load_directory(directory: Path, start, stop) -> tuple[list[np.ndarray], lis
     return [load_grey(p) for p in paths], [p.name for p in paths]
 
 
+@contextlib.contextmanager
+def _native_stderr_held():
+    """File descriptor 2 redirected to a temporary file while the block runs: what
+    FFmpeg and OpenCV print from C (``moov atom not found``, ``[ WARN:0@...]``) cannot
+    reach the terminal.  Yields a list that receives the text printed, as one string,
+    when the block ends."""
+    held: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):       # no fd 2 to hold: nothing to keep apart
+        yield held
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield held
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            held.append(tmp.read().decode(errors="replace"))
+
+
+def _decoder_reason(text: str) -> str:
+    """The last message of the decoder's own output, without its ``[... @ 0x...]``
+    prefix ("" when it printed nothing)."""
+    lines = [re.sub(r"^(\[[^]]*\]\s*)+", "", ln).strip() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln]
+    return lines[-1] if lines else ""
+
+
 def _load_video(video: Path, start, stop) -> tuple[list[np.ndarray], list[str]]:
+    with _native_stderr_held() as held:
+        try:
+            return _read_video(video, start, stop)
+        except ValueError as exc:
+            failure = exc
+    reason = _decoder_reason(held[0]) if held else ""
+    raise ValueError(f"{failure}{f' ({reason})' if reason else ''}") from None
+
+
+def _read_video(video: Path, start, stop) -> tuple[list[np.ndarray], list[str]]:
     cap = cv2.VideoCapture(str(video))
     try:
         if not cap.isOpened():
@@ -217,7 +264,9 @@ def load_sequence(dir_or_video: str | os.PathLike, start: int | None = None,
         ``(H, W)`` uint8 frames, all the same size.
     names : list of str
         The frame file names; for a video, ``"<videostem>_%05d"`` with the
-        frame's index in the video.
+        frame's index in the video.  What the video decoder prints from C while
+        the video is read is held back from the terminal; when the video cannot
+        be read, its last message ends the error's text.
 
     Raises
     ------
@@ -246,8 +295,7 @@ def _write_png(path: Path, img: np.ndarray) -> None:
     ok, buf = cv2.imencode(".png", img)
     if not ok:
         raise OSError(f"cannot encode PNG for {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(buf.tobytes())
+    write_atomic(path, buf.tobytes())
 
 
 def save_grey_png(path: str | os.PathLike, img: np.ndarray) -> None:
@@ -256,7 +304,8 @@ def save_grey_png(path: str | os.PathLike, img: np.ndarray) -> None:
     Parameters
     ----------
     path : str or os.PathLike
-        Destination; missing parent directories are created.
+        Destination; missing parent directories are created; written under a
+        temporary name and renamed (:mod:`ridgeflow.golden.io.atomic`).
     img : numpy.ndarray
         ``(H, W)`` (or ``(H, W, 1)``) uint8 array.
 
@@ -281,7 +330,8 @@ def save_rgb_png(path: str | os.PathLike, rgb: np.ndarray) -> None:
     Parameters
     ----------
     path : str or os.PathLike
-        Destination; missing parent directories are created.
+        Destination; missing parent directories are created; written under a
+        temporary name and renamed (:mod:`ridgeflow.golden.io.atomic`).
     rgb : numpy.ndarray
         ``(H, W, 3)`` uint8 array in R, G, B order.
 

@@ -8,7 +8,10 @@ from __future__ import annotations
 import json
 
 from ridgeflow.sim.bench import machine, bench_golden, bench_sim
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_range
+from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.flow_source import config_or_error
+from ridgeflow.sim.sequences import parse_crop
 from ridgeflow.sim import bench
 
 __all__ = ["add_parser"]
@@ -28,8 +31,25 @@ def add_parser(sub):
     p.set_defaults(func=run_bench)
 
 
+def _sizes(text):
+    """The ``--sizes`` list ``WxH,WxH,...`` as ``[(w, h), ...]``."""
+    sizes = []
+    for s in text.split(","):
+        w, sep, h = s.strip().lower().partition("x")
+        if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+            raise InputError(f"--sizes expects WxH,WxH,... (positive integers), not {text!r}")
+        sizes.append((int(w), int(h)))
+    return sizes
+
+
 def run_bench(args):
+    config_or_error(args.config)
+    check_range("--frames", args.frames, 1)
     if args.what == "sim":
+        from ridgeflow.hdl.flow.stage_tops import STAGES
+        if args.stage not in STAGES:
+            raise InputError(f"unknown stage {args.stage!r} (known: {', '.join(STAGES)})")
+        parse_crop(args.crop)
         r = bench_sim(args.stage, args.config, args.crop, args.frames if args.frames != 5 else 7)
         if args.json:
             print(json.dumps({"machine": machine(), **r}))
@@ -42,11 +62,7 @@ def run_bench(args):
         print(f"  outputs identical: {r['outputs_match']}, statistics identical: "
               f"{r['stats_match']}")
         return
-    sizes = []
-    for s in args.sizes.split(","):
-        w, h = s.lower().split("x")
-        sizes.append((int(w), int(h)))
-    rows = bench_golden(args.config, args.frames, sizes)
+    rows = bench_golden(args.config, args.frames, _sizes(args.sizes))
     if args.json:
         print(json.dumps({"machine": machine(), "results": rows}))
         return

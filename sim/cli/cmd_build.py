@@ -27,7 +27,7 @@ import sys
 
 from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import config_or_error
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_data_width, check_range
 
 __all__ = ["add_parser", "run_build"]
 
@@ -66,12 +66,14 @@ def run_build(args):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name} must be positive, not {value}")
+    check_range("--seed", args.seed, 0)
+    check_data_width(args.data_width)
+    if args.clock_mhz <= 0 or args.clock_mhz != args.clock_mhz:
+        raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     if args.board is not None:
         return _run_board(args, cfg)
     from ridgeflow.sim.toolchain.build_plan import write_build_plan
     out = output_dir(args.out or f"build/plan_{args.device}", "plan folder")
-    if args.clock_mhz <= 0:
-        raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     try:
         files = write_build_plan(args.device, out, cfg, args.width or 640, args.height or 480,
                                  args.data_width, args.clock_mhz * 1e6)

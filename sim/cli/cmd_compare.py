@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.harness.vcd_compare import compare_vcd, load_sidecar, sidecar_path
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_range
 
 __all__ = ["add_parser", "run_compare"]
 
@@ -38,6 +38,7 @@ def add_parser(sub):
 
 
 def run_compare(args):
+    check_range("--max-listed", args.max_listed, 0)
     if not args.vcd.is_file():
         raise InputError(f"no waveform {args.vcd}")
     side_path = args.sidecar or sidecar_path(args.vcd)

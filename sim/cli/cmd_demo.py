@@ -8,6 +8,8 @@ from __future__ import annotations
 from ridgeflow.golden.flow.config import config_names
 from ridgeflow.sim.demo import demo
 from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.errors import check_not_input
+from ridgeflow.sim.sequences import BUNDLED
 from ridgeflow.sim import demo as demo_module
 
 __all__ = ["add_parser", "run_demo"]
@@ -25,4 +27,6 @@ def add_parser(sub):
 
 
 def run_demo(args):
+    yos = BUNDLED["yosemite"]
+    check_not_input(args.out, [yos["dir"], yos["gt"]])
     demo(args.out, args.config, args.hardware)

@@ -6,7 +6,7 @@ The command parses and prints; the work is :mod:`ridgeflow.sim.flow_files`.
 from __future__ import annotations
 
 from ridgeflow.sim.cli.options import add_model_arguments
-from ridgeflow.sim.flow_files import write_flows
+from ridgeflow.sim.flow_files import check_max_flow, write_flows
 from ridgeflow.sim.cli.options import add_command
 from ridgeflow.sim import flow_files
 
@@ -28,6 +28,7 @@ def add_parser(sub):
 
 
 def run_flow(args):
+    check_max_flow(args.max_flow)
     written = write_flows(args.sequence, args.out, args.model, args.config, args.backend,
                           args.max_flow, args.invalid_black, args.quiet)
     print(f"wrote {len(written) // 2} flow fields (.flo and .png) to {args.out}")

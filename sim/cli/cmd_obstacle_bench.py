@@ -10,7 +10,7 @@ import json
 from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_range
 from ridgeflow.sim.obstacle_bench import GROUNDS, obstacle_benchmark, parse_ceiling
 
 __all__ = ["add_parser"]
@@ -75,6 +75,8 @@ def run_obstacle_bench(args):
         if bad:
             raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
                              f"({allowed[0]}..{allowed[-1]})")
+    check_range("--frames", args.frames, 1)
+    check_range("--supersample", args.supersample, 1, 8)
     w, sep, h = args.size.lower().partition("x")
     if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
         raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")

@@ -24,9 +24,10 @@ import re
 import sys
 from pathlib import Path
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, check_not_input
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
+                                         check_range)
 
 __all__ = ["add_parser", "run_pnr", "format_pnr_report"]
 
@@ -133,6 +134,9 @@ def run_pnr(args):
         raise InputError(f"--target-mhz must be positive, not {args.target_mhz:g}")
     if args.timeout is not None and args.timeout <= 0:
         raise InputError(f"--timeout must be positive, not {args.timeout:g}")
+    check_range("--seed", args.seed, 0)
+    check_data_width(args.data_width)
+    check_camera_file(args.camera, args.width, args.height)
     design_parts(args.stage, args.store)            # option errors before the tools are looked for
     try:
         dev = get_ecp5(args.device)
@@ -147,6 +151,7 @@ def run_pnr(args):
     size = f"{args.width}x{args.height}"
     name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
     out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
+    check_not_input(out, [args.camera])
     try:
         result = pnr_stage(args.stage, cfg, args.width, args.height, out, store=args.store,
                            camera=args.camera, obstacles=not args.no_obstacles,

@@ -24,11 +24,13 @@ from tqdm import tqdm
 
 from ridgeflow.hdl.flow.stage_tops import STAGES, startup_frames
 
-from ridgeflow.sim.errors import InputError, output_dir
+from ridgeflow.sim.errors import InputError, output_dir, output_file
+from ridgeflow.sim.harness.vcd_compare import sidecar_path
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
-from ridgeflow.sim.sequences import crop_frames, load_frames, parse_crop, parse_slice
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.sequences import (crop_frames, load_frames, parse_crop, parse_slice,
+                                     resolve_sequence)
+from ridgeflow.sim.cli.options import add_command, check_range
 
 __all__ = ["add_parser"]
 
@@ -94,10 +96,13 @@ def run_sim(args):
                        "stage keeps its derivative store inside)")
     if args.vblank < 0:
         raise InputError(f"--vblank must be >= 0, not {args.vblank}")
+    check_range("--seed", args.seed, 0)
+    inputs = [resolve_sequence(args.sequence)]
     if args.out:                       # before a long run, not after it
-        output_dir(args.out)
+        output_dir(args.out, inputs=inputs)
     if args.vcd:
-        output_dir(Path(args.vcd).resolve().parent, "waveform folder")
+        output_file(args.vcd, "waveform", inputs)
+        output_file(sidecar_path(args.vcd), "waveform's sidecar", inputs)
     mem_options = {k: getattr(args, k) for k in SENSOR_DEFAULTS}
     if args.stage == "sensor":
         return _run_sensor(args, cfg, frames, names, a, b, mem_options)

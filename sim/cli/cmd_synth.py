@@ -25,7 +25,8 @@ from pathlib import Path
 
 from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
+                                         check_range)
 
 __all__ = ["add_parser", "resolve_target", "format_report"]
 
@@ -142,6 +143,10 @@ def run_synth(args):
     family, dev = resolve_target(args.family, args.device)
     if args.width < 1 or args.height < 1:
         raise InputError("--width and --height must be positive")
+    check_range("--timeout", args.timeout, 0, low_open=True, unit=" seconds")
+    check_range("--depth", args.depth, 0)
+    check_data_width(args.data_width)
+    check_camera_file(args.camera, args.width, args.height)
     design_parts(args.stage, args.store)            # option errors before Yosys is looked for
     try:
         cfg = get_config(args.config)
@@ -153,7 +158,8 @@ def run_synth(args):
         raise InputError(str(exc)) from None
     size = f"{args.width}x{args.height}"
     name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
-    out = output_dir(args.out or Path("build/synth") / f"{name}_{family}_{size}")
+    out = output_dir(args.out or Path("build/synth") / f"{name}_{family}_{size}",
+                     inputs=[args.camera])
     try:
         result = synthesise_stage(args.stage, family, dev.name, cfg, args.width, args.height,
                                   out, store=args.store, camera=args.camera,

@@ -43,6 +43,32 @@ COMMAND_MODULES = [
 class _OneLineErrors(argparse.ArgumentParser):
     """argparse with its usage errors as one line ``ridgeflow: error: ...``, status 2."""
 
+    def parse_known_args(self, args=None, namespace=None):
+        if args is not None:
+            args = self._values_joined(list(args))
+        return super().parse_known_args(args, namespace)
+
+    def _values_joined(self, args):
+        """``--opt VALUE`` as ``--opt=VALUE`` where VALUE starts with ``-`` but is not an
+        option (``--resize -10x20``, ``--box -0.5,2,...``): argparse would take VALUE for
+        an option; joined, it reaches the option's own check as a value."""
+        out, i = [], 0
+        while i < len(args):
+            a = args[i]
+            action = self._option_string_actions.get(a)
+            if (action is not None and action.nargs is None and i + 1 < len(args)
+                    and args[i + 1].startswith("-") and args[i + 1] != "--"
+                    and args[i + 1].split("=", 1)[0] not in self._option_string_actions):
+                out.append(f"{a}={args[i + 1]}")
+                i += 2
+                continue
+            out.append(a)
+            if a == "--":
+                out += args[i + 1:]
+                break
+            i += 1
+        return out
+
     def error(self, message):
         sub = self.prog.removeprefix("ridgeflow").strip()
         where = f"{sub}: " if sub else ""

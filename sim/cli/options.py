@@ -7,7 +7,61 @@ import textwrap
 
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, MODEL_CHOICES
 
-__all__ = ["add_model_arguments", "add_command", "plain"]
+__all__ = ["add_model_arguments", "add_command", "plain", "check_range", "check_data_width",
+           "check_camera_file", "AXI_DATA_WIDTHS"]
+
+#: The AXI4 data widths of the sensor's frame stores.
+AXI_DATA_WIDTHS = (64, 128, 256, 512)
+
+
+def check_range(option, value, low=None, high=None, low_open=False, unit=""):
+    """:class:`~ridgeflow.sim.errors.InputError` unless ``low <= value <= high``
+    (``low < value`` with ``low_open``; None: no bound; NaN never passes); None values
+    (an option not given) pass.  The message names the option, e.g. ``--timeout must be
+    a number > 0, not -1``."""
+    import math
+    from ridgeflow.sim.errors import InputError
+    if value is None:
+        return
+    ok = not (isinstance(value, float) and math.isnan(value))
+    if low is not None:
+        ok = ok and (value > low if low_open else value >= low)
+    if high is not None:
+        ok = ok and value <= high
+    if not ok:
+        if low is not None and high is not None:
+            want = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
+        elif low is not None:
+            want = f"{'>' if low_open else '>='} {low:g}"
+        else:
+            want = f"<= {high:g}"
+        kind = "an integer" if isinstance(value, int) else "a number"
+        raise InputError(f"{option} must be {kind} {want}{unit}, not {value:g}")
+
+
+def check_data_width(value, option="--data-width"):
+    """:class:`~ridgeflow.sim.errors.InputError` unless ``value`` (when given) is one of
+    :data:`AXI_DATA_WIDTHS`."""
+    from ridgeflow.sim.errors import InputError
+    if value is not None and value not in AXI_DATA_WIDTHS:
+        raise InputError(f"{option} must be {', '.join(map(str, AXI_DATA_WIDTHS[:-1]))} or "
+                         f"{AXI_DATA_WIDTHS[-1]}, not {value}")
+
+
+def check_camera_file(path, width, height):
+    """A ``--camera`` file for frames of ``width`` x ``height``: every field checked
+    (:func:`ridgeflow.sim.obstacles.read_camera_file`), its ``width`` / ``height`` when
+    given equal to the frames', its principal point near the image
+    (:func:`ridgeflow.sim.obstacles.check_principal_point`); None passes."""
+    if path is None:
+        return
+    from ridgeflow.sim.errors import InputError
+    from ridgeflow.sim.obstacles import check_principal_point, read_camera_file
+    camera, d = read_camera_file(path)
+    if "width" in d and "height" in d and (d["width"], d["height"]) != (width, height):
+        raise InputError(f"the camera parameters in {path} are for {d['width']}x{d['height']} "
+                         f"images, the core's frames are {width}x{height}")
+    check_principal_point(camera, width, height, path)
 
 
 def add_model_arguments(parser, hdl=True):

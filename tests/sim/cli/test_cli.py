@@ -107,7 +107,7 @@ def test_error_unreadable_frame(capsys, yos_copy):
 def test_error_frames_of_different_sizes(capsys, yos_copy):
     img = cv2.imread(str(yos_copy / "yos8.tif"), 0)
     cv2.imwrite(str(yos_copy / "yos8.tif"), img[:-2])
-    err = fail(capsys, "flow", str(yos_copy), "--out", str(yos_copy / "o"))
+    err = fail(capsys, "flow", str(yos_copy), "--out", str(yos_copy.parent / "o"))
     assert "yos8.tif is 316x250, expected 316x252" in err
 
 
