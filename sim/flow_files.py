@@ -19,7 +19,8 @@ from ridgeflow.sim.errors import InputError, check_not_input, output_dir
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 from ridgeflow.sim.sequences import load_frames, resolve_sequence
 
-__all__ = ["write_flows", "write_stage_outputs", "check_max_flow"]
+__all__ = ["write_flows", "write_stage_outputs", "check_max_flow", "min_flow_size",
+           "check_flow_size"]
 
 
 def check_max_flow(max_flow):
@@ -28,6 +29,28 @@ def check_max_flow(max_flow):
     if max_flow is not None and not (math.isfinite(max_flow) and max_flow > 0):
         raise InputError(f"--max-flow must be a positive number of pixels per frame, "
                          f"not {max_flow:g}")
+
+
+def min_flow_size(cfg, model="fixed") -> tuple[int, int]:
+    """``(width, height)``: the smallest frames with a full flow window somewhere, i.e.
+    one valid output pixel: ``2 * cfg.border + 1`` both ways; with ``model="hdl"`` the
+    width at least the hardware's row loop's minimum
+    (:func:`ridgeflow.hdl.flow.ridge.min_width`)."""
+    side = 2 * cfg.border + 1
+    width = side
+    if model == "hdl":
+        from ridgeflow.hdl.flow.ridge import min_width
+        width = max(width, min_width(cfg))
+    return width, side
+
+
+def check_flow_size(frames, cfg, model="fixed", what="the frames"):
+    """:class:`InputError` when the frames are smaller than :func:`min_flow_size`."""
+    h, w = frames[0].shape
+    mw, mh = min_flow_size(cfg, model)
+    if w < mw or h < mh:
+        raise InputError(f"{what} are {w}x{h}, smaller than the {mw}x{mh} that the flow "
+                         f"core's window needs (configuration {cfg.name})")
 
 
 def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
@@ -41,6 +64,7 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
     inputs = [resolve_sequence(sequence)]
     check_not_input(out, inputs)
     frames, names = load_frames(sequence)
+    check_flow_size(frames, cfg, model)
     out = output_dir(out, inputs=inputs)
     n_out = max(0, len(frames) - cfg.frames_needed + 1)
     written = []

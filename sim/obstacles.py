@@ -11,13 +11,17 @@ DIR is one of
 The camera file (``--camera``; for a scene directory its ``camera.json`` by
 default) is a JSON object with the numbers ``focal_px`` (focal length in
 pixels, > 0), ``cx`` and ``cy`` (principal point, in pixels, pixel centres
-at integer coordinates, column and row), ``height_m`` (camera height above
-the floor, metres, > 0) and ``pitch_deg`` (downward pitch of the optical
-axis, degrees, in (-90, 90)); optional ``width`` and ``height`` (the image
-size these are for: the frames must have it).  Other keys are ignored.  A
-missing or bad field is one error line naming it.  ``--resize WxH`` scales
-the frames (OpenCV's area filter) and the camera's focal length and
-principal point with them; ``--max-frames N`` keeps the first N frames.
+at integer coordinates, column and row; within one frame size of the image,
+``-W <= cx <= 2 W`` and ``-H <= cy <= 2 H``), ``height_m`` (camera height
+above the floor, metres, > 0) and ``pitch_deg`` (downward pitch of the
+optical axis, degrees, in (-90, 90)); optional ``width`` and ``height`` (the
+image size these are for: the frames must have it).  Other keys are
+ignored.  A missing or bad field is one error line naming it.  ``--resize
+WxH`` scales the frames (OpenCV's area filter) and the camera's focal length
+and principal point with them; ``--max-frames N`` keeps the first N frames.
+The frames (after ``--resize``) must be at least as large as the flow core's
+window and the detector's spatial majority window (:func:`min_frame_size`;
+33x17 for ``paper``); ``--resize`` takes at most 16384 pixels a side.
 
 The flow comes from ``--model`` (``float`` flow -> the float obstacle model;
 ``fixed`` -> the integer obstacle model; ``hdl`` -> the flow core and the
@@ -76,6 +80,9 @@ __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open
 
 #: The camera file's required fields.
 CAMERA_FIELDS = ("focal_px", "cx", "cy", "height_m", "pitch_deg")
+#: ``--resize`` takes at most this many pixels a side (the hardware's frame counters
+#: take 65535; a larger picture is a slip of the keyboard, and would fill the memory).
+MAX_RESIZE = 16384
 #: At most this many frames go into the animated overlay.
 ANIMATION_FRAMES = 600
 
@@ -169,6 +176,8 @@ def _parse_size(text) -> tuple[int, int] | None:
     w, sep, h = str(text).lower().partition("x")
     if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
         raise InputError(f"--resize expects WxH (two positive integers), not {text!r}")
+    if int(w) > MAX_RESIZE or int(h) > MAX_RESIZE:
+        raise InputError(f"--resize {text} is larger than {MAX_RESIZE} pixels a side")
     return int(w), int(h)
 
 
@@ -176,17 +185,15 @@ def min_frame_size(cfg, params: ObstacleParams | None = None, model="fixed") -> 
     """``(width, height)``: the smallest frames whose flow and obstacle mask have a
     full window somewhere.  The flow core's window (``2 * cfg.border + 1`` both ways;
     with ``model="hdl"`` at least the hardware's row loop's minimum width,
-    :func:`ridgeflow.hdl.flow.ridge.min_width`), the detector's spatial majority
+    :func:`ridgeflow.sim.flow_files.min_flow_size`), the detector's spatial majority
     (``spatial_width`` x ``spatial_size``) and its pre-filter of ``v``
     (``len(prefilter_taps)`` both ways)."""
+    from ridgeflow.sim.flow_files import min_flow_size
     params = params or ObstacleParams()
-    flow = 2 * cfg.border + 1
+    flow_w, flow_h = min_flow_size(cfg, model)
     taps = len(params.prefilter_taps)
-    width = max(flow, params.spatial_width, taps)
-    if model == "hdl":
-        from ridgeflow.hdl.flow.ridge import min_width
-        width = max(width, min_width(cfg))
-    return width, max(flow, params.spatial_size, taps)
+    return (max(flow_w, params.spatial_width, taps),
+            max(flow_h, params.spatial_size, taps))
 
 
 def check_frame_size(size, minimum, what) -> None:

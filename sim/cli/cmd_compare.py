@@ -48,6 +48,9 @@ def run_compare(args):
         side = load_sidecar(side_path)
     except (ValueError, OSError) as exc:
         raise InputError(f"cannot read the sidecar {side_path}: {exc}") from None
+    if not isinstance(side, dict):
+        raise InputError(f"the sidecar {side_path} is not one of a --vcd run (not a JSON "
+                         f"object)")
     try:
         from ridgeflow.sim.harness.stage_run import expected_frames_from_sidecar
     except ModuleNotFoundError as exc:

@@ -143,15 +143,15 @@ def run_pnr(args):
         cfg = get_config(args.config)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    size = f"{args.width}x{args.height}"
+    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
+    out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
+    check_not_input(out, [args.camera])
     try:
         ytool = find_yosys(args.yosys)
         ntool = find_nextpnr(args.nextpnr)
     except (SynthError, PnrError) as exc:
         raise InputError(str(exc)) from None
-    size = f"{args.width}x{args.height}"
-    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
-    out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
-    check_not_input(out, [args.camera])
     try:
         result = pnr_stage(args.stage, cfg, args.width, args.height, out, store=args.store,
                            camera=args.camera, obstacles=not args.no_obstacles,

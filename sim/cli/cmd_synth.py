@@ -23,7 +23,7 @@ import re
 import sys
 from pathlib import Path
 
-from ridgeflow.sim.errors import InputError, output_dir
+from ridgeflow.sim.errors import InputError, check_not_input, output_dir
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
 from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
                                          check_range)
@@ -152,14 +152,15 @@ def run_synth(args):
         cfg = get_config(args.config)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    size = f"{args.width}x{args.height}"
+    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
+    out = args.out or Path("build/synth") / f"{name}_{family}_{size}"
+    check_not_input(out, [args.camera])
     try:
         tool = find_yosys(args.yosys)
     except SynthError as exc:
         raise InputError(str(exc)) from None
-    size = f"{args.width}x{args.height}"
-    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
-    out = output_dir(args.out or Path("build/synth") / f"{name}_{family}_{size}",
-                     inputs=[args.camera])
+    out = output_dir(out, inputs=[args.camera])
     try:
         result = synthesise_stage(args.stage, family, dev.name, cfg, args.width, args.height,
                                   out, store=args.store, camera=args.camera,
