@@ -55,9 +55,9 @@ def check_not_input(path, inputs=(), what="output folder", folder=True):
     Raises
     ------
     InputError
-        An output folder that is an input, lies inside an input folder, or contains an
-        input (a folder or a file); an output file that is an input or lies inside an
-        input folder.  Paths are compared after resolving symbolic links, e.g. ``the
+        An output folder that is an input, lies inside an input (a folder; or a file,
+        a path that cannot be made), or contains an input (a folder or a file); an
+        output file that is an input or lies inside one.  Paths are compared after resolving symbolic links, e.g. ``the
         output folder a/frames is the input folder a/frames: write the outputs
         elsewhere``.
     """
@@ -66,7 +66,7 @@ def check_not_input(path, inputs=(), what="output folder", folder=True):
         kind = "input folder" if real.is_dir() else "input file"
         if out == real:
             problem = f"is the {kind} {given}"
-        elif real.is_dir() and real in out.parents:
+        elif real in out.parents:
             problem = f"is inside the {kind} {given}"
         elif folder and out in real.parents:
             problem = f"contains the {kind} {given}"

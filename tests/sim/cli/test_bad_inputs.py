@@ -1,7 +1,12 @@
 """Bad inputs over every command: one line ``ridgeflow: error: ...``, exit status 2, no
 traceback, and no input file changed (the sha256 of every file in the input tree, and of
-the bundled data, before and after).  Then, per command that writes files, an output
-folder equal to, inside or containing an input is refused, and a normal run still works.
+the bundled data, before and after).
+
+Then, per command that writes files, an output folder equal to, inside or containing an
+input is refused (nothing written, the inputs unchanged), and a normal run beside the
+inputs still works and leaves no temporary file.  synth, pnr and package read one input,
+``--camera``: their refusals are checked here, their normal runs (minutes of Yosys,
+nextpnr, Icarus) in tests/sim/toolchain.  scene, export and build read no input file.
 
 The commands run in-process (:func:`ridgeflow.sim.cli.main.main`); only the video cases,
 where the decoder prints from C on file descriptor 2, run as a subprocess."""
@@ -10,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import subprocess
 import sys
@@ -21,7 +25,9 @@ import numpy as np
 import pytest
 
 from ridgeflow.golden.io.bundled import DATA_DIR
+from ridgeflow.golden.io.images import list_frames, load_grey
 from ridgeflow.sim.cli.main import main
+from ridgeflow.sim.sequences import BUNDLED
 
 W, H = 32, 32                      # the plain frames: large enough for the flow core
 SCENE_W, SCENE_H = 64, 48          # the scene: large enough for the detector's windows
@@ -34,6 +40,7 @@ def _frames(directory, n=8, size=(W, H), ext="png", seed=0):
                             (5, 5), 1.5)
     for t in range(n):
         cv2.imwrite(str(directory / f"f{t:02d}.{ext}"), base[4:4 + size[1], t % 3:t % 3 + size[0]])
+    return directory
 
 
 def _camera(path, **changes):
@@ -327,3 +334,144 @@ def test_a_text_file_named_mp4_gives_only_our_line(argv, inputs, tmp_path):
     assert_one_error_line(rc, err, "cannot open video: .*text.mp4")
     assert "moov atom" not in err.split("(")[0]
     assert tree_digest(inputs) == before
+
+
+def _no_temporary_files(folder):
+    left = [p for p in folder.rglob(".*") if ".part" in p.name]
+    assert not left, left
+
+
+#: The three refused places of an output folder, for an input folder ``d``.
+PLACES = {"equal": lambda d: d, "inside": lambda d: d / "out", "containing": lambda d: d.parent}
+
+
+def refused(argv, capsys, *roots, message):
+    before = tree_digest(*roots)
+    rc, err = run_in_process([str(a) for a in argv], capsys)
+    assert_one_error_line(rc, err, message)
+    assert tree_digest(*roots) == before
+
+
+MESSAGES = {"equal": "is the input", "inside": "is inside the input",
+            "containing": "contains the input"}
+
+
+@pytest.mark.parametrize("ext", ["png", "pgm"])
+@pytest.mark.parametrize("place", PLACES)
+def test_flow_refuses_an_output_over_its_frames(ext, place, tmp_path, capsys):
+    frames = _frames(tmp_path / "seq" / "frames", ext=ext)
+    refused(["flow", frames, "--out", PLACES[place](frames), "--quiet"], capsys,
+            tmp_path, message=MESSAGES[place])
+    assert not (frames / "out").exists()
+
+
+@pytest.mark.parametrize("ext", ["png", "pgm"])
+def test_flow_beside_its_frames_and_twice(ext, tmp_path, capsys):
+    frames = _frames(tmp_path / "frames", ext=ext)
+    before = tree_digest(frames)
+    out = tmp_path / "flow"
+    for _ in range(2):                  # a second run sees the same frames, nothing more
+        assert main(["flow", str(frames), "--out", str(out), "--quiet"]) == 0
+        assert tree_digest(frames) == before
+        assert sorted(p.name for p in out.iterdir()) == ["f03.flo", "f03.png", "f04.flo",
+                                                         "f04.png"]
+    assert "wrote 2 flow fields" in capsys.readouterr().out
+    _no_temporary_files(out)
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_sim_refuses_an_output_or_waveform_over_its_frames(place, tmp_path, capsys):
+    frames = _frames(tmp_path / "seq" / "frames")
+    base = ["sim", frames, "--stage", "der", "--quiet"]
+    refused(base + ["--out", PLACES[place](frames)], capsys, tmp_path,
+            message=MESSAGES[place])
+    if place != "containing":           # a waveform is one file: inside or over a frame
+        vcd = frames / "f00.png" if place == "equal" else frames / "w.vcd"
+        refused(base + ["--vcd", vcd], capsys, tmp_path,
+                message="is the input|is inside the input")
+
+
+def test_sim_beside_its_frames(tmp_path, capsys):
+    frames = _frames(tmp_path / "frames")
+    before = tree_digest(frames)
+    out = tmp_path / "der"
+    assert main(["sim", str(frames), "--stage", "der", "--frames", "0:5", "--crop", "16x16",
+                 "--out", str(out), "--quiet"]) == 0
+    assert tree_digest(frames) == before
+    assert sorted(p.name for p in out.iterdir()) == ["f02.der.npy", "f02.der.png"]
+    assert np.load(out / "f02.der.npy").shape == (16, 16, 3)
+    _no_temporary_files(out)
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    root = tmp_path_factory.mktemp("scenes") / "near"
+    assert main(["scene", "--out", str(root), "--name", "near_obstacle", "--width", "64",
+                 "--height", "48", "--frames", "8", "--supersample", "1", "--quiet"]) == 0
+    return root
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_obstacles_refuses_an_output_over_its_scene(place, scene, capsys):
+    refused(["obstacles", scene, "--out", PLACES[place](scene), "--quiet"], capsys,
+            scene.parent, message=MESSAGES[place])
+
+
+@pytest.mark.parametrize("what", ["camera", "gt-masks"])
+def test_obstacles_refuses_an_output_over_its_camera_or_masks(what, scene, tmp_path, capsys):
+    if what == "camera":
+        cam = tmp_path / "cam" / "camera.json"
+        cam.parent.mkdir()
+        cam.write_text((scene / "camera.json").read_text())
+        argv = ["--camera", cam, "--out", cam.parent]
+    else:
+        argv = ["--json", "--gt-masks", scene / "masks", "--out", scene / "masks"]
+    refused(["obstacles", scene, *argv, "--quiet"], capsys, scene.parent, tmp_path,
+            message="contains the input|inside the input")
+
+
+def test_obstacles_beside_its_scene(scene, tmp_path, capsys):
+    before = tree_digest(scene)
+    out = tmp_path / "result"
+    assert main(["obstacles", str(scene), "--out", str(out), "--quiet"]) == 0
+    assert tree_digest(scene) == before
+    masks = [p.name for p in list_frames(out / "masks")]
+    assert masks == ["frame0003.png", "frame0004.png"]
+    assert load_grey(out / "masks" / masks[0]).shape == (48, 64)
+    assert (out / "ego_motion.csv").read_text().startswith("frame,yaw_rad_per_frame")
+    assert (out / "overlay.gif").exists() or (out / "overlay.mp4").exists()
+    _no_temporary_files(out)
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_demo_refuses_an_output_over_the_bundled_data(place, capsys):
+    refused(["demo", "--out", PLACES[place](BUNDLED["yosemite"]["dir"]), "--config", "paper"],
+            capsys, DATA_DIR, message=MESSAGES[place])
+
+
+def test_demo_beside_the_bundled_data(tmp_path, capsys):
+    before = tree_digest(DATA_DIR)
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--config", "paper"]) == 0
+    assert tree_digest(DATA_DIR) == before
+    assert json.loads((out / "scores.json").read_text())[0]["config"] == "paper"
+    assert (out / "yos9_paper_fixed.flo").exists()
+    _no_temporary_files(out)
+
+
+@pytest.mark.parametrize("command", [
+    ["synth", "--stage", "obstacles"],
+    ["pnr", "--stage", "obstacles"],
+    ["package"],
+])
+@pytest.mark.parametrize("place", PLACES)
+def test_hardware_commands_refuse_an_output_over_their_camera(command, place, tmp_path,
+                                                              capsys):
+    cam = tmp_path / "board" / "camera" / "camera.json"
+    cam.parent.mkdir(parents=True)
+    cam.write_text(json.dumps({"focal_px": 50.0, "cx": 31.5, "cy": 23.5, "height_m": 0.45,
+                               "pitch_deg": 12.0}))
+    out = {"equal": cam, "inside": cam / "x", "containing": cam.parent}[place]
+    message = MESSAGES[place] + " file"
+    refused([*command, "--width", "64", "--height", "48", "--camera", cam, "--out", out],
+            capsys, tmp_path, message=message)
