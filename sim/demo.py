@@ -17,6 +17,7 @@ import numpy as np
 
 from ridgeflow.golden.flow.config import config_names
 from ridgeflow.golden.flow.metrics import yosemite_mask
+from ridgeflow.golden.io.atomic import write_atomic
 from ridgeflow.golden.io.flo import read_flo, write_flo
 from ridgeflow.golden.io.flowcolor import colour_wheel_legend, flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
@@ -62,6 +63,6 @@ def demo(out, configs=None, hardware=False, log=print) -> list[dict]:
                          np.concatenate([rgb, gap, flow_to_rgb(gt, scale)], axis=1))
             log(f"{name:12s} hardware (Verilator): bit-exact with the integer model, "
                   f"pictured in yos9_{name}_hardware_vs_truth.png")
-    (out / "scores.json").write_text(json.dumps(scores, indent=2))
+    write_atomic(out / "scores.json", json.dumps(scores, indent=2))
     log(f"pictures, flow fields and scores.json written to {out}/")
     return scores

@@ -1168,9 +1168,8 @@ def write_scene(out_dir: str | os.PathLike, params: SceneParams, *,
     out = Path(out_dir)
     (out / "flow").mkdir(parents=True, exist_ok=True)
     (out / "masks").mkdir(parents=True, exist_ok=True)
-    with open(out / "camera.json", "w") as f:
-        json.dump(camera_info(params), f, indent=2)
-        f.write("\n")
+    from ridgeflow.golden.io.atomic import write_atomic
+    write_atomic(out / "camera.json", json.dumps(camera_info(params), indent=2) + "\n")
     frames: Iterable = enumerate(iter_scene(params))
     if progress is not None:
         frames = progress(frames, params.frames)

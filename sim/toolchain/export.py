@@ -333,12 +333,13 @@ def verilog_text(top, name, family="generic", info=None):
 
 
 def export_verilog(top, name, out_dir, family="generic", info=None) -> list[Path]:
+    from ridgeflow.golden.io.atomic import write_atomic
     """Write ``<out_dir>/<name>.v`` (see the module docstring); return the files written."""
     out_dir = Path(out_dir)
     text = verilog_text(top, name, family, info)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{name}.v"
-    path.write_text(text)
+    write_atomic(path, text)
     return [path]
 
 

@@ -92,6 +92,7 @@ def export_sensor(name, out_dir, config, max_width, max_height, store="external"
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{name}.v"
-    path.write_text(sensor_verilog(name, config, max_width, max_height, store, data_width,
-                                   family, camera, reset))
+    from ridgeflow.golden.io.atomic import write_atomic
+    write_atomic(path, sensor_verilog(name, config, max_width, max_height, store, data_width,
+                                      family, camera, reset))
     return [path]
