@@ -51,6 +51,11 @@ def check_flow_size(frames, cfg, model="fixed", what="the frames"):
     if w < mw or h < mh:
         raise InputError(f"{what} are {w}x{h}, smaller than the {mw}x{mh} that the flow "
                          f"core's window needs (configuration {cfg.name})")
+    if model == "hdl":
+        from ridgeflow.hdl.stream.line_buffer import MAX_WIDTH_LIMIT
+        if max(w, h) > MAX_WIDTH_LIMIT:
+            raise InputError(f"{what} are {w}x{h}: the hardware takes at most "
+                             f"{MAX_WIDTH_LIMIT} pixels a side (its line buffers' depth)")
 
 
 def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",

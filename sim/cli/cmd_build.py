@@ -27,7 +27,8 @@ import sys
 
 from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import config_or_error
-from ridgeflow.sim.cli.options import add_command, check_data_width, check_range
+from ridgeflow.sim.cli.options import (add_command, check_data_width, check_frame_side,
+                                         check_range)
 
 __all__ = ["add_parser", "run_build"]
 
@@ -66,6 +67,7 @@ def run_build(args):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name} must be positive, not {value}")
+    check_frame_side(args.width, args.height)
     check_range("--seed", args.seed, 0)
     check_data_width(args.data_width)
     if args.clock_mhz <= 0 or args.clock_mhz != args.clock_mhz:

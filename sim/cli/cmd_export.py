@@ -20,7 +20,7 @@ from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.toolchain.designs import build_design
 from ridgeflow.sim.toolchain.export import (FAMILIES, LINT_WAIVERS, ToolError, export_verilog,
                                             iverilog_compile, lint)
-from ridgeflow.sim.cli.options import add_command, check_data_width
+from ridgeflow.sim.cli.options import add_command, check_data_width, check_frame_side
 
 __all__ = ["add_parser", "run_export", "STAGES"]
 
@@ -72,6 +72,7 @@ def run_export(args):
     if args.stage != "sensor" and args.data_width is not None:
         raise InputError("--data-width applies to --stage sensor only")
     check_data_width(args.data_width)
+    check_frame_side(args.width, args.height)
     try:
         store = args.store or ("onchip" if args.stage in ("flow", "obstacles") else "external")
         if args.stage == "sensor":

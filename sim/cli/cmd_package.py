@@ -22,7 +22,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError, check_not_input
-from ridgeflow.sim.cli.options import add_command, check_camera_file, check_data_width
+from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
+                                         check_frame_side)
 
 __all__ = ["add_parser", "run_package"]
 
@@ -73,6 +74,7 @@ def run_package(args):
         raise InputError(f"--tb-frames must be 0 or more, not {args.tb_frames}")
     if args.no_obstacles and args.camera:
         raise InputError("--camera and --no-obstacles exclude each other")
+    check_frame_side(args.width, args.height)
     check_data_width(args.data_width)
     check_camera_file(args.camera, args.width, args.height)
     check_not_input(args.out, [args.camera])

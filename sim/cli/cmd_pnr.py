@@ -27,7 +27,7 @@ from pathlib import Path
 from ridgeflow.sim.errors import InputError, check_not_input
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
 from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
-                                         check_range)
+                                         check_frame_side, check_range)
 
 __all__ = ["add_parser", "run_pnr", "format_pnr_report"]
 
@@ -134,6 +134,7 @@ def run_pnr(args):
         raise InputError(f"--target-mhz must be positive, not {args.target_mhz:g}")
     if args.timeout is not None and args.timeout <= 0:
         raise InputError(f"--timeout must be positive, not {args.timeout:g}")
+    check_frame_side(args.width, args.height)
     check_range("--seed", args.seed, 0)
     check_data_width(args.data_width)
     check_camera_file(args.camera, args.width, args.height)

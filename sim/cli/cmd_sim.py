@@ -29,7 +29,7 @@ from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
 from ridgeflow.sim.sequences import (crop_frames, load_frames, parse_crop, parse_slice,
                                      resolve_sequence)
-from ridgeflow.sim.cli.options import add_command, check_range
+from ridgeflow.sim.cli.options import add_command, check_frame_side, check_range
 
 __all__ = ["add_parser"]
 
@@ -185,6 +185,8 @@ def _check_size(args, cfg, frames, flow=True):
     if max_size[0] < w or max_size[1] < h:
         raise InputError(f"--max-width/--max-height {max_size[0]}x{max_size[1]} are smaller "
                        f"than the {w}x{h} frames")
+    check_frame_side(*max_size, options=("the frame width (--max-width)",
+                                         "the frame height (--max-height)"))
     return w, h, max_size
 
 

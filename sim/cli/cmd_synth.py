@@ -26,7 +26,7 @@ from pathlib import Path
 from ridgeflow.sim.errors import InputError, check_not_input, output_dir
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
 from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
-                                         check_range)
+                                         check_frame_side, check_range)
 
 __all__ = ["add_parser", "resolve_target", "format_report"]
 
@@ -143,6 +143,7 @@ def run_synth(args):
     family, dev = resolve_target(args.family, args.device)
     if args.width < 1 or args.height < 1:
         raise InputError("--width and --height must be positive")
+    check_frame_side(args.width, args.height)
     check_range("--timeout", args.timeout, 0, low_open=True, unit=" seconds")
     check_range("--depth", args.depth, 0)
     check_data_width(args.data_width)

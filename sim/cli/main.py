@@ -90,6 +90,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_unused_elaboratables():
+    """The program ends on a user's error: Amaranth's ``created but never used``
+    warnings of the abandoned design, printed at exit, would follow the one error
+    line; silence them, as Amaranth itself does when a program ends on an exception.
+    Only for the program (``argv`` None), not for callers of :func:`main` in-process,
+    whose later designs keep their warnings."""
+    unused = sys.modules.get("amaranth._unused")
+    if unused is not None:
+        unused.MustUse._MustUse__silence = True
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -97,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         result = args.func(args)
     except InputError as exc:
         print(f"ridgeflow: error: {exc}", file=sys.stderr)
+        if argv is None:
+            _silence_unused_elaboratables()
         return 2
     except KeyboardInterrupt:
         print("ridgeflow: interrupted", file=sys.stderr)

@@ -8,7 +8,7 @@ import textwrap
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, MODEL_CHOICES
 
 __all__ = ["add_model_arguments", "add_command", "plain", "check_range", "check_data_width",
-           "check_camera_file", "AXI_DATA_WIDTHS"]
+           "check_camera_file", "check_frame_side", "AXI_DATA_WIDTHS"]
 
 #: The AXI4 data widths of the sensor's frame stores.
 AXI_DATA_WIDTHS = (64, 128, 256, 512)
@@ -37,6 +37,19 @@ def check_range(option, value, low=None, high=None, low_open=False, unit=""):
             want = f"<= {high:g}"
         kind = "an integer" if isinstance(value, int) else "a number"
         raise InputError(f"{option} must be {kind} {want}{unit}, not {value:g}")
+
+
+def check_frame_side(width, height, options=("--width", "--height")):
+    """:class:`~ridgeflow.sim.errors.InputError` unless the hardware's frame size
+    ``width`` x ``height`` (None: not given) is at most the line buffers' depth,
+    :data:`ridgeflow.hdl.stream.line_buffer.MAX_WIDTH_LIMIT`, each way (at least 1 is
+    each command's own check)."""
+    from ridgeflow.hdl.stream.line_buffer import MAX_WIDTH_LIMIT
+    from ridgeflow.sim.errors import InputError
+    for option, value in zip(options, (width, height)):
+        if value is not None and value > MAX_WIDTH_LIMIT:
+            raise InputError(f"{option} {value} is larger than the hardware's largest frame "
+                             f"side, {MAX_WIDTH_LIMIT} (the depth of its line buffers)")
 
 
 def check_data_width(value, option="--data-width"):

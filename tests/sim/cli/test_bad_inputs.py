@@ -246,6 +246,14 @@ CASES = [
      "--out {in}/scene/masks", "is inside the input folder"),
     # hardware commands: numbers, cameras, configurations (all before any tool runs)
     ("export-width", "export --out {out} --width 0", "frame width must be a positive"),
+    ("export-width-huge", "export --out {out} --stage der --width 70000 --height 16",
+     "--width 70000 is larger than the hardware's largest frame side, 4096"),
+    ("synth-height-huge", "synth --out {out} --stage der --height 5000",
+     "--height 5000 is larger than"),
+    ("package-width-huge", "package --out {out} --width 8192", "--width 8192 is larger than"),
+    ("sim-max-width-huge", "sim {in}/png --stage der --max-width 5000",
+     "--max-width\\) 5000 is larger than"),
+    ("flow-hdl-too-narrow", "flow {in}/tiny --out {out} --model hdl", "smaller than the 27x17"),
     ("export-data-width", "export --out {out} --data-width 100",
      "--data-width must be 64, 128, 256 or 512"),
     ("export-unknown-config", "export --out {out} --config nope", "unknown configuration"),
@@ -324,14 +332,20 @@ def test_bad_input(argv, message, inputs, tmp_path, capsys):
     assert tree_digest(inputs, DATA_DIR) == before
 
 
-@pytest.mark.parametrize("argv", [
-    "flow {in}/text.mp4 --out {out} --quiet",
-    "obstacles {in}/text.mp4 --camera {in}/scene/camera.json --out {out} --quiet",
-])
-def test_a_text_file_named_mp4_gives_only_our_line(argv, inputs, tmp_path):
+@pytest.mark.parametrize("argv, message", [
+    ("flow {in}/text.mp4 --out {out} --quiet", "cannot open video: .*text.mp4"),
+    ("obstacles {in}/text.mp4 --camera {in}/scene/camera.json --out {out} --quiet",
+     "cannot open video: .*text.mp4"),
+    # no Amaranth "created but never used" warnings after the line, printed at exit
+    ("export --out {out} --stage der --width 70000 --height 16", "--width 70000 is larger"),
+    ("export --out {out} --stage sensor --width 16 --height 16", "max_width must be at least"),
+], ids=["flow-text-mp4", "obstacles-text-mp4", "export-too-wide", "export-too-narrow"])
+def test_only_our_line_reaches_stderr(argv, message, inputs, tmp_path):
+    """In a process of its own: what FFmpeg and OpenCV print from C, and warnings printed
+    at exit, would reach this stderr."""
     before = tree_digest(inputs)
     rc, err = run_subprocess(_argv(argv, inputs, tmp_path / "out"))
-    assert_one_error_line(rc, err, "cannot open video: .*text.mp4")
+    assert_one_error_line(rc, err, message)
     assert "moov atom" not in err.split("(")[0]
     assert tree_digest(inputs) == before
 
