@@ -45,7 +45,9 @@ def min_flow_size(cfg, model="fixed") -> tuple[int, int]:
 
 
 def check_flow_size(frames, cfg, model="fixed", what="the frames"):
-    """:class:`InputError` when the frames are smaller than :func:`min_flow_size`."""
+    """:class:`InputError` when the frames are smaller than :func:`min_flow_size`, or,
+    for ``model="hdl"``, larger than the hardware's line buffers take
+    (:data:`ridgeflow.hdl.stream.line_buffer.MAX_WIDTH_LIMIT` a side)."""
     h, w = frames[0].shape
     mw, mh = min_flow_size(cfg, model)
     if w < mw or h < mh:
