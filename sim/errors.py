@@ -57,9 +57,10 @@ def check_not_input(path, inputs=(), what="output folder", folder=True):
     InputError
         An output folder that is an input, lies inside an input (a folder; or a file,
         a path that cannot be made), or contains an input (a folder or a file); an
-        output file that is an input or lies inside one.  Paths are compared after resolving symbolic links, e.g. ``the
-        output folder a/frames is the input folder a/frames: write the outputs
-        elsewhere``.
+        output file that is an input or lies inside one.  Paths are compared after
+        resolving symbolic links.  E.g. ``the output folder a/frames is the input
+        folder a/frames: write the outputs elsewhere (no command writes over or into
+        its inputs)``.
     """
     out = _real(path)
     for given, real in _existing_inputs(inputs):

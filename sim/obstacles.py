@@ -71,6 +71,7 @@ from ridgeflow.golden.obstacle.metrics import (KEYS, ObstacleScore, connected_in
 from ridgeflow.golden.obstacle.scene import LABEL_BOX0, LABEL_FLOOR
 
 from ridgeflow.sim.errors import InputError, check_not_input
+from ridgeflow.sim.flow_files import check_flow_size, min_flow_size
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
 
 __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open_inputs",
@@ -80,8 +81,8 @@ __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open
 
 #: The camera file's required fields.
 CAMERA_FIELDS = ("focal_px", "cx", "cy", "height_m", "pitch_deg")
-#: ``--resize`` takes at most this many pixels a side (the hardware's frame counters
-#: take 65535; a larger picture is a slip of the keyboard, and would fill the memory).
+#: ``--resize`` takes at most this many pixels a side: larger frames would fill the
+#: memory (and the hardware, ``--model hdl``, takes at most 4096).
 MAX_RESIZE = 16384
 #: At most this many frames go into the animated overlay.
 ANIMATION_FRAMES = 600
@@ -188,7 +189,6 @@ def min_frame_size(cfg, params: ObstacleParams | None = None, model="fixed") -> 
     :func:`ridgeflow.sim.flow_files.min_flow_size`), the detector's spatial majority
     (``spatial_width`` x ``spatial_size``) and its pre-filter of ``v``
     (``len(prefilter_taps)`` both ways)."""
-    from ridgeflow.sim.flow_files import min_flow_size
     params = params or ObstacleParams()
     flow_w, flow_h = min_flow_size(cfg, model)
     taps = len(params.prefilter_taps)
@@ -533,6 +533,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
     for q in seqs:
         h, w = q.frames[0].shape
         check_frame_size((w, h), minimum, f"the frames of {q.name} ({w}x{h})")
+        check_flow_size(q.frames, cfg, model, f"the frames of {q.name}")  # hdl: the largest
     path = Path(directory)
     many = len(seqs) > 1 or (path.is_dir() and seqs[0].scene is not None
                              and path.resolve() != seqs[0].scene.resolve())
