@@ -63,6 +63,7 @@ def run_package(args):
     from ridgeflow.golden.obstacle.model import ObstacleParams
     from ridgeflow.sim.toolchain.designs import load_camera
     from ridgeflow.sim.toolchain.export import ToolError
+    from ridgeflow.sim.toolchain.export import _check_name as check_module_name
     from ridgeflow.sim.toolchain.package import package
     if args.config not in CONFIGS:
         raise InputError(f"unknown configuration {args.config!r} (known: "
@@ -75,6 +76,10 @@ def run_package(args):
     if args.no_obstacles and args.camera:
         raise InputError("--camera and --no-obstacles exclude each other")
     check_frame_side(args.width, args.height)
+    try:
+        check_module_name(args.name)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     check_data_width(args.data_width)
     check_camera_file(args.camera, args.width, args.height)
     check_not_input(args.out, [args.camera])

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -96,12 +97,15 @@ def run_sim(args):
     if args.vblank < 0:
         raise InputError(f"--vblank must be >= 0, not {args.vblank}")
     check_range("--seed", args.seed, 0)
+    check_range("--max-width", args.max_width, 1)
+    check_range("--max-height", args.max_height, 1)
     inputs = [resolve_sequence(args.sequence)]
     if args.out:                       # before a long run, not after it
         output_dir(args.out, inputs=inputs)
     if args.vcd:
         output_file(args.vcd, "waveform", inputs)
         output_file(sidecar_path(args.vcd), "waveform's sidecar", inputs)
+        output_file(Path(args.vcd).with_suffix(".gtkw"), "waveform's GTKWave file", inputs)
     mem_options = {k: getattr(args, k) for k in SENSOR_DEFAULTS}
     if args.stage == "sensor":
         return _run_sensor(args, cfg, frames, names, a, b, mem_options)

@@ -98,7 +98,8 @@ def write_sidecar(vcd, params, backend, signals, data_width, gtkw=None, pattern=
     if gtkw is not None:
         side["gtkw"] = Path(gtkw).name
     path = sidecar_path(vcd)
-    path.write_text(json.dumps(side, indent=1, default=_jsonable) + "\n")
+    from ridgeflow.golden.io.atomic import write_atomic
+    write_atomic(path, json.dumps(side, indent=1, default=_jsonable) + "\n")
     return path
 
 

@@ -278,6 +278,10 @@ CASES = [
     ("pnr-camera-text", "pnr --stage obstacles --width 64 --height 48 --out {out} "
      "--camera {in}/cameras/text_field.json", "focal_px must be a finite number"),
     ("pnr-table-junk", "pnr --table {in}/bad.json", "not a report.json|cannot read"),
+    ("package-name", "package --out {out} --name a-b --no-obstacles --tb-frames 0",
+     "Module name must be a Verilog identifier"),
+    ("sim-max-width-zero", "sim {in}/png --stage der --max-width 0",
+     "--max-width must be an integer >= 1"),
     ("package-width", "package --out {out} --width 0", "frame width must be an integer"),
     ("package-tb-frames", "package --out {out} --tb-frames -1", "--tb-frames must be 0"),
     ("package-data-width", "package --out {out} --data-width 9", "--data-width must be"),
