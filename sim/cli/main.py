@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from ridgeflow.sim.errors import InputError
@@ -40,6 +41,10 @@ COMMAND_MODULES = [
 ]
 
 
+#: An option value that argparse would take for an option: ``-`` then a digit or ``.``.
+_NEGATIVE_LOOKING = re.compile(r"-[0-9.]")
+
+
 class _OneLineErrors(argparse.ArgumentParser):
     """argparse with its usage errors as one line ``ridgeflow: error: ...``, status 2."""
 
@@ -49,16 +54,17 @@ class _OneLineErrors(argparse.ArgumentParser):
         return super().parse_known_args(args, namespace)
 
     def _values_joined(self, args):
-        """``--opt VALUE`` as ``--opt=VALUE`` where VALUE starts with ``-`` but is not an
-        option (``--resize -10x20``, ``--box -0.5,2,...``): argparse would take VALUE for
-        an option; joined, it reaches the option's own check as a value."""
+        """``--opt VALUE`` as ``--opt=VALUE`` where VALUE looks negative, ``-`` then a
+        digit or a point (``--resize -10x20``, ``--box -0.5,2,...``, ``--frames -5:``):
+        argparse would take VALUE for an option; joined, it reaches the option's own
+        check as a value.  Anything else after ``-`` (a mistyped option) stays an
+        option."""
         out, i = [], 0
         while i < len(args):
             a = args[i]
             action = self._option_string_actions.get(a)
             if (action is not None and action.nargs is None and i + 1 < len(args)
-                    and args[i + 1].startswith("-") and args[i + 1] != "--"
-                    and args[i + 1].split("=", 1)[0] not in self._option_string_actions):
+                    and _NEGATIVE_LOOKING.match(args[i + 1])):
                 out.append(f"{a}={args[i + 1]}")
                 i += 2
                 continue
