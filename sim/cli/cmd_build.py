@@ -23,6 +23,7 @@ board's pins and clock constraint.
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from ridgeflow.sim.errors import InputError, output_dir
@@ -70,7 +71,7 @@ def run_build(args):
     check_frame_side(args.width, args.height)
     check_range("--seed", args.seed, 0)
     check_data_width(args.data_width)
-    if args.clock_mhz <= 0 or args.clock_mhz != args.clock_mhz:
+    if not (math.isfinite(args.clock_mhz) and args.clock_mhz > 0):
         raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     if args.board is not None:
         return _run_board(args, cfg)

@@ -20,6 +20,7 @@ and the obstacle pipeline (1080p60 needs 148.5 MHz at one pixel per clock),
 from __future__ import annotations
 
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -130,9 +131,10 @@ def run_pnr(args):
         return _table(args.table, args.json)
     if args.width < 1 or args.height < 1:
         raise InputError("--width and --height must be positive")
-    if args.target_mhz is not None and args.target_mhz <= 0:
+    if args.target_mhz is not None and not (math.isfinite(args.target_mhz)
+                                            and args.target_mhz > 0):
         raise InputError(f"--target-mhz must be positive, not {args.target_mhz:g}")
-    if args.timeout is not None and args.timeout <= 0:
+    if args.timeout is not None and not args.timeout > 0:
         raise InputError(f"--timeout must be positive, not {args.timeout:g}")
     check_frame_side(args.width, args.height)
     check_range("--seed", args.seed, 0)

@@ -277,6 +277,10 @@ CASES = [
     ("pnr-seed", "pnr --stage der --out {out} --seed -1", "--seed must be"),
     ("pnr-timeout", "pnr --stage der --out {out} --timeout 0", "--timeout must be positive"),
     ("pnr-target", "pnr --stage der --out {out} --target-mhz -1", "--target-mhz must be"),
+    ("pnr-target-nan", "pnr --stage der --out {out} --target-mhz nan", "--target-mhz must be"),
+    ("pnr-timeout-nan", "pnr --stage der --out {out} --timeout nan", "--timeout must be"),
+    ("build-clock-inf", "build --device xc4vfx60 --out {out} --clock-mhz inf",
+     "--clock-mhz must be positive"),
     ("pnr-data-width", "pnr --out {out} --data-width 5", "--data-width must be"),
     ("pnr-camera-text", "pnr --stage obstacles --width 64 --height 48 --out {out} "
      "--camera {in}/cameras/text_field.json", "focal_px must be a finite number"),
