@@ -8,8 +8,8 @@ Without ``--name`` and without custom options every ready-made scene is
 written, one sub-directory of ``--out`` per scene.  ``--name`` writes one
 ready-made scene straight into ``--out``; the custom options
 (``--height-m``, ``--pitch-deg``, ``--speed``, ``--yaw``, ``--box``) then
-override its values (``--box`` replaces its boxes; write ``--box=-0.5,2,...``
-when the first number is negative).  Custom options without
+override its values (``--box`` replaces its boxes; ``--box -0.5,2,...``
+with a negative X too).  Custom options without
 ``--name`` build a custom scene from the defaults (0.45 m, 12 deg, 0.012
 m/frame, no yaw, no boxes) in ``--out``.
 
@@ -63,8 +63,7 @@ def add_parser(sub):
                    help="radians per frame, positive = turning right")
     g.add_argument("--box", action="append", default=None, metavar="X,Z,W,D,H",
                    help="obstacle: centre X (right) and Z (forward), width, depth, "
-                        "height in metres; repeatable; write --box=X,... when X "
-                        "is negative")
+                        "height in metres; repeatable")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_scene)
 

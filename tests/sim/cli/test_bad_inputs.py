@@ -500,3 +500,12 @@ def test_hardware_commands_refuse_an_output_over_their_camera(command, place, tm
     message = MESSAGES[place] + " file"
     refused([*command, "--width", "64", "--height", "48", "--camera", cam, "--out", out],
             capsys, tmp_path, message=message)
+
+
+def test_a_negative_looking_value_is_the_option_s_value(tmp_path, capsys):
+    out = tmp_path / "scene"
+    assert main(["scene", "--out", str(out), "--box", "-0.5,2,0.3,0.3,0.3", "--frames", "1",
+                 "--width", "16", "--height", "16", "--supersample", "1", "--quiet"]) == 0
+    box = json.loads((out / "camera.json").read_text())["obstacles"][0]
+    assert box["x_m"] == -0.5 and box["z_m"] == 2.0
+    capsys.readouterr()
