@@ -20,13 +20,15 @@ and the obstacle pipeline (1080p60 needs 148.5 MHz at one pixel per clock),
 from __future__ import annotations
 
 import json
+import math
 import re
 import sys
 from pathlib import Path
 
-from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.errors import InputError, check_not_input
 from ridgeflow.sim.toolchain.designs import STAGES, design_parts
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
+                                         check_frame_side, check_range)
 
 __all__ = ["add_parser", "run_pnr", "format_pnr_report"]
 
@@ -129,24 +131,30 @@ def run_pnr(args):
         return _table(args.table, args.json)
     if args.width < 1 or args.height < 1:
         raise InputError("--width and --height must be positive")
-    if args.target_mhz is not None and args.target_mhz <= 0:
+    if args.target_mhz is not None and not (math.isfinite(args.target_mhz)
+                                            and args.target_mhz > 0):
         raise InputError(f"--target-mhz must be positive, not {args.target_mhz:g}")
-    if args.timeout is not None and args.timeout <= 0:
+    if args.timeout is not None and not args.timeout > 0:
         raise InputError(f"--timeout must be positive, not {args.timeout:g}")
+    check_frame_side(args.width, args.height)
+    check_range("--seed", args.seed, 0)
+    check_data_width(args.data_width)
+    check_camera_file(args.camera, args.width, args.height)
     design_parts(args.stage, args.store)            # option errors before the tools are looked for
     try:
         dev = get_ecp5(args.device)
         cfg = get_config(args.config)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    size = f"{args.width}x{args.height}"
+    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
+    out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
+    check_not_input(out, [args.camera])
     try:
         ytool = find_yosys(args.yosys)
         ntool = find_nextpnr(args.nextpnr)
     except (SynthError, PnrError) as exc:
         raise InputError(str(exc)) from None
-    size = f"{args.width}x{args.height}"
-    name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
-    out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
     try:
         result = pnr_stage(args.stage, cfg, args.width, args.height, out, store=args.store,
                            camera=args.camera, obstacles=not args.no_obstacles,
