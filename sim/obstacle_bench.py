@@ -3,7 +3,7 @@
 For every family (:mod:`ridgeflow.golden.obstacle.families`) and every seed
 of a set (``--seed-set``: ``held-out``, the default, or ``tuning``), the
 scene is rendered once into a cache (``--cache``, default
-``build/obstacle-bench``: ``scenes/<family>-<seed>/`` as ``ridgeflow scene``
+``$RIDGEFLOW_CACHE_DIR/obstacle-bench``, else ``build/obstacle-bench``: ``scenes/<family>-<seed>/`` as ``ridgeflow scene``
 writes it, re-rendered only when its parameters change; ``--size``,
 ``--frames`` and ``--supersample`` draw smaller scenes, into their own
 sub-directory), the flow core's
@@ -71,6 +71,7 @@ from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
 from ridgeflow.golden.obstacle.prefilter import parse_prefilter
 from ridgeflow.golden.obstacle.scene import camera_info, write_scene
 
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
 from ridgeflow.sim.obstacles import frame_truth, score_against
@@ -247,7 +248,7 @@ def _targets(overall: dict, empty: dict | None) -> dict:
 
 
 def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "improved"),
-                       flow="estimated", cache="build/obstacle-bench", params=(),
+                       flow="estimated", cache=None, params=(),
                        obstacle_model_kind="fixed", seeds=None, quiet=False,
                        old_design=False, size=(320, 240), frames=None,
                        supersample=None, ceiling=(), ground="detector") -> dict:
@@ -271,7 +272,7 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
     if ceiling and not p.sky_fit:
         raise InputError("--ceiling needs the noise-tied design (sky_fit): the old design "
                          "thresholds its rows without floor by another rule")
-    cache = Path(cache)
+    cache = cache_dir("obstacle-bench") if cache is None else Path(cache)
     if not frames and frames is not None:
         raise InputError("--frames must be at least 1")
     jobs = [(f, s) for f in families for s in family_seeds(seed_set, f)

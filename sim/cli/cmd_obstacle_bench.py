@@ -41,8 +41,9 @@ def add_parser(sub):
                    help="override an ObstacleParams field (repeatable)")
     p.add_argument("--old-design", action="store_true",
                    help="start from the detector before issue 14 (ObstacleParams.old_design)")
-    p.add_argument("--cache", default="build/obstacle-bench",
-                   help="rendered scenes and flow fields (default build/obstacle-bench)")
+    p.add_argument("--cache", default=None,
+                   help="rendered scenes and flow fields (default "
+                        "$RIDGEFLOW_CACHE_DIR/obstacle-bench, else build/obstacle-bench)")
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="frame size of the drawn scenes (default 320x240)")
     p.add_argument("--frames", type=int, default=None,

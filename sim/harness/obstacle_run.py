@@ -44,14 +44,15 @@ def decode_outputs(words, k_bits) -> dict:
 
 
 def run_obstacles_hdl(fields, camera, params: ObstacleParams | None = None, backend="pysim",
-                      stall=0.0, seed=0, vblank=10, build_dir="build/verilator"):
+                      stall=0.0, seed=0, vblank=10, build_dir=None):
     """Simulate the obstacle pipeline on ``fields`` (a list of ``(v s4.8, valid)``).
 
     Returns ``(result, frames)``: ``result`` has ``mismatches`` (mask pixels
     plus estimates that differ from the integer model), ``first_mismatches``,
     ``pixels_per_clock``, ``input_stall_cycles``, ``cycles``, ``frames``,
     ``backend``, ``wall_seconds``; ``frames`` the decoded outputs
-    (:func:`decode_outputs`), one per field.
+    (:func:`decode_outputs`), one per field.  ``build_dir``: the Verilator model cache
+    (default ``$RIDGEFLOW_CACHE_DIR/verilator``, else ``build/verilator``).
     """
     from ridgeflow.hdl.obstacle.top import ObstacleTop
 

@@ -58,6 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.harness.expected import (compare_sensor_frames, compare_sensor_masks,
                                             sensor_expected_words)
 from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frames_from_words,
@@ -138,16 +139,17 @@ def _export_key(config_name, max_width, max_height, data_width):
 
 
 def sensor_verilog_file(cfg, max_width, max_height, data_width=256,
-                        build_dir="build/verilator"):
+                        build_dir=None):
     """``(path, module name)`` of the sensor's Verilog (external stores), exported once.
 
-    Cached in ``build_dir/src`` under a hash of the parameters and of the sources
+    Cached in ``build_dir/src`` (default: the Verilator cache,
+    :func:`~ridgeflow.sim.harness.cache_dir.cache_dir` ``("verilator")``) under a hash of the parameters and of the sources
     (``hdl/*.py``, ``golden/*.py``, ``sim/toolchain/export_sensor.py``): exporting the sensor
     takes seconds, the file is reused by every run of the same design.
     """
     from ridgeflow.sim.toolchain.export_sensor import export_sensor
     name = f"ridgeflow_sensor_{cfg.name}_{max_width}x{max_height}_d{data_width}"
-    src_dir = Path(build_dir) / "src"
+    src_dir = (cache_dir("verilator") if build_dir is None else Path(build_dir)) / "src"
     src_dir.mkdir(parents=True, exist_ok=True)
     path = src_dir / f"{name}-{_export_key(cfg.name, max_width, max_height, data_width)}.v"
     if path.exists():
@@ -207,7 +209,7 @@ SIGNED_REGISTERS = ("yaw", "translation")
 
 def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8,
                mem_stall=0.0, mem_seed=1, stall=0.0, seed=0, vblank=10, max_size=None,
-               build_dir="build/verilator", progress=None, timeout_factor=20, vcd=None,
+               build_dir=None, progress=None, timeout_factor=20, vcd=None,
                reset_cycles=2, mask_drain=None):
     """Run the sensor on ``frames`` in Verilator; compare with the golden model.
 
@@ -233,8 +235,9 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
         Elaboration maxima (default: the frame size); the harness writes the
         ``frame_size`` register when the frames are smaller (not with the
         obstacle pipeline, which takes frames of the maxima only).
-    build_dir : path
-        Model and Verilog cache.
+    build_dir : path or None
+        Model and Verilog cache (default: ``$RIDGEFLOW_CACHE_DIR/verilator``, else
+        ``build/verilator``; :mod:`ridgeflow.sim.harness.cache_dir`).
     progress : callable or None
         ``progress(outputs done, total)``, called as the run goes.
     timeout_factor : int

@@ -11,7 +11,9 @@ same output frames and the same :data:`MODEL_COUNTERS` (``cycles``,
 initial value, the state Amaranth's simulator starts in (it asserts no
 reset); those cycles are not counted.  At most 64 bits of data per pixel.
 
-Models are cached in ``build_dir``: one directory per design, keyed by a hash
+Models are cached in ``build_dir`` (default
+:func:`~ridgeflow.sim.harness.cache_dir.cache_dir` ``("verilator")``:
+``$RIDGEFLOW_CACHE_DIR/verilator``, else ``build/verilator``): one directory per design, keyed by a hash
 of the Verilog text, the harness sources, the Verilator version, the build
 flags and the trace flag; a file lock makes parallel test workers build each
 model once.  Verilator's runtime library (``verilated*.o``, most of a small
@@ -60,6 +62,7 @@ from typing import Callable
 import numpy as np
 
 from ridgeflow.sim.toolchain.export import LINT_WAIVERS, ToolError, verilog_text
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.harness.pysim_backend import split_frames
 from ridgeflow.sim.harness.verilator_source import SOURCE_VERSION, patch_ico, verilator_source
 
@@ -265,7 +268,7 @@ class Harness:
 STAGE_HARNESS = Harness("stage_harness.cpp", _check_ports, _stage_defines)
 
 
-def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
+def build_model(verilog, name=None, build_dir=None, trace=False,
                 harness=STAGE_HARNESS, rewrite=True) -> Model:
     """Verilate and compile the exported top in file ``verilog`` with ``harness``
     (a :class:`Harness`, by default the stage testbench; cached, see module doc).
@@ -284,7 +287,7 @@ def build_model(verilog, name=None, build_dir="build/verilator", trace=False,
     harness.check_ports(ports, name)
     vtext = verilator_source(text) if rewrite else text
     key = _key(vtext, trace, harness.sources, rewrite)
-    build_dir = Path(build_dir)
+    build_dir = _build_dir(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     tag = f"{name}-{key[:16]}" + ("-trace" if trace else "") + ("" if rewrite else "-plain")
     mdir = build_dir / tag
@@ -517,12 +520,17 @@ def _pattern_args(pattern):
     return ["--p-in", p_in.hex(), "--p-out", p_out.hex(), "--seed", str(seed & _MASK64)]
 
 
+def _build_dir(build_dir):
+    """``build_dir`` as a path; None: the Verilator cache (:func:`cache_dir`)."""
+    return cache_dir("verilator") if build_dir is None else Path(build_dir)
+
+
 def _verilog_of(top_or_verilog, name, build_dir):
     if isinstance(top_or_verilog, (str, os.PathLike)):
         return Path(top_or_verilog), None
     name = name or "stage_top"
     text = verilog_text(top_or_verilog, name)
-    src_dir = Path(build_dir) / "src"
+    src_dir = _build_dir(build_dir) / "src"
     src_dir.mkdir(parents=True, exist_ok=True)
     path = src_dir / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.v"
     if not path.exists():
@@ -533,7 +541,7 @@ def _verilog_of(top_or_verilog, name, build_dir):
 
 
 def run_frames(top_or_verilog, frames, pattern, vblank=10, vcd=None, name=None,
-               build_dir="build/verilator", gtkw=None, traces=(), timeout_factor=20,
+               build_dir=None, gtkw=None, traces=(), timeout_factor=20,
                progress=None, vcd_params=None, reset_cycles=2):
     """Stream ``frames`` (list of (H, W) arrays of data words) through the exported top.
 
@@ -582,7 +590,7 @@ def run_frames(top_or_verilog, frames, pattern, vblank=10, vcd=None, name=None,
 
 
 def bench_cycles_per_s(top, frames, pattern=None, vblank=10, name="bench_top",
-                       build_dir="build/verilator"):
+                       build_dir=None):
     """Simulation speed of both backends on the same design and frames.
 
     Returns ``{"cycles", "pysim_cycles_per_s", "verilator_cycles_per_s",

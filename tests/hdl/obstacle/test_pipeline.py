@@ -1,7 +1,6 @@
 """The Amaranth obstacle pipeline against the integer model, bit for bit."""
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,10 +13,10 @@ from ridgeflow.hdl.obstacle.pipeline import ObstaclePipeline
 from ridgeflow.hdl.arith.round_divider import RoundDivider
 from ridgeflow.hdl.obstacle.spatial_majority import SpatialMajority
 from ridgeflow.hdl.obstacle.temporal_vote import TemporalVote
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.harness.obstacle_run import run_obstacles_hdl
 
-ROOT = Path(__file__).resolve().parents[3]
-BUILD = ROOT / "build" / "verilator"
+BUILD = cache_dir("verilator")
 needs_verilator = pytest.mark.skipif(
     not all(shutil.which(t) for t in ("verilator", "g++", "make")),
     reason="verilator, g++ or make missing")

@@ -1,7 +1,7 @@
 """The exported sensor Verilog under cocotb on Icarus, with cocotbext-axi's models.
 
 The sensor (:class:`ridgeflow.hdl.sensor.top.SensorTop`, external frame stores) is exported
-once per configuration and size into ``build/cocotb/`` (cached: the key covers the
+once per configuration and size into ``$RIDGEFLOW_CACHE_DIR/cocotb/`` (cached: the key covers the
 parameters and the sources the Verilog comes from), compiled with cocotb's Icarus
 runner, and each cocotb test of ``tests/sim/cocotb/sensor_tb.py`` runs in its own
 simulator process (so pytest-xdist spreads them over the cores).  A pytest item
@@ -29,9 +29,11 @@ from pathlib import Path
 
 import pytest
 
+from ridgeflow.sim.harness.cache_dir import cache_dir
+
 ROOT = Path(__file__).resolve().parents[3]
 TB_DIR = Path(__file__).resolve().parent
-BUILD = ROOT / "build" / "cocotb"
+BUILD = cache_dir("cocotb")
 TOP = "ridgeflow_sensor"
 
 CONFIG = "paper"

@@ -1,7 +1,7 @@
 """The whole sensor in Verilator with the C++ AXI4 memory (``ridgeflow sim --stage sensor``).
 
 One small sensor (192x48 frames: rows longer than the obstacle pipeline's per-row
-solver step, about 162 clocks, so the sensor keeps one pixel per clock) is built once into ``build/verilator`` (cached like the other models:
+solver step, about 162 clocks, so the sensor keeps one pixel per clock) is built once into the Verilator cache (``$RIDGEFLOW_CACHE_DIR/verilator``, like the other models:
 about 20-60 s the first time, nothing afterwards); each run of 9 Yosemite frames
 takes a second or two.  With the obstacle pipeline in the sensor its mask stream
 is compared with the golden model as well.

@@ -3,7 +3,7 @@
 
 One small stage top (a vertical [1, 2, 1] / 4 filter with line buffers, a
 struct output and an error port) is exported once; its Verilator models (plain
-and trace) are built once into ``build/verilator`` and reused across tests and
+and trace) are built once into the Verilator cache (``$RIDGEFLOW_CACHE_DIR/verilator``) and reused across tests and
 runs (the cache is keyed by the Verilog and harness sources).
 """
 
@@ -32,9 +32,10 @@ from ridgeflow.sim.harness.stall import StallPattern
 from ridgeflow.sim.harness.vcd_compare import (compare_vcd, load_sidecar, read_frames, read_transfers,
                              read_vcd_header)
 from ridgeflow.sim.harness.backends import run_frames as run_backend
+from ridgeflow.sim.harness.cache_dir import cache_dir
 
 ROOT = Path(__file__).resolve().parents[3]
-BUILD = ROOT / "build" / "verilator"
+BUILD = cache_dir("verilator")
 HAVE_TOOLS = all(shutil.which(t) for t in ("verilator", "iverilog", "g++", "make"))
 needs_tools = pytest.mark.skipif(not HAVE_TOOLS, reason="verilator, iverilog, g++ or make missing")
 

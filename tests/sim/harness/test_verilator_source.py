@@ -11,12 +11,12 @@ exported.
 """
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ridgeflow.sim.harness import verilator_backend as vb
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.harness.verilator_source import (clock_next_values, fold_resets, patch_ico,
                                                     replicate_concat_runs, verilator_source)
 from ridgeflow.sim.toolchain.export import export_verilog
@@ -296,7 +296,7 @@ def test_rewritten_model_gives_the_same_outputs(tmp_path):
     assert "initial begin" in text and "initial begin" not in fast
     assert fast.count("always @*") < text.count("always @*") / 2
     assert "{2{" in fast and "{2{" not in text
-    build = Path(__file__).resolve().parents[3] / "build" / "verilator"
+    build = cache_dir("verilator")
     plain = vb.build_model(verilog, build_dir=build, rewrite=False)
     model = vb.build_model(verilog, build_dir=build)
     assert plain.directory != model.directory
