@@ -231,15 +231,23 @@ def test_spatial_majority_parameters_are_checked():
             SpatialMajority(lay, 5, 21, 64, 48).cols) == (33, 5)
 
 
-def family_fields(family, seed, width, height, frames):
+def family_fields(family, seed, width, height, frames, camera=None):
     """A scene of a family (tuning seed) at a small size, its camera, and the ``paper``
     flow core's fixed-point ``v`` and ``valid`` on it: the flow-core noise, textures and
-    obstacles the detector sees in the benchmark."""
+    obstacles the detector sees in the benchmark.  ``camera`` ``(height_m, pitch_deg,
+    hfov_deg)`` pins the family's camera ranges to one point (the rest of the scene is
+    drawn from the family's ranges as before)."""
+    import dataclasses
     from ridgeflow.golden.flow.config import CONFIGS
     from ridgeflow.golden.flow.model import FlowModel
-    from ridgeflow.golden.obstacle.families import draw_scene
+    from ridgeflow.golden.obstacle.families import FAMILIES, draw_scene
     from ridgeflow.golden.obstacle.scene import render_image
-    p = draw_scene(family, seed, width=width, height=height, frames=frames, supersample=1)
+    fam = FAMILIES[family]
+    if camera is not None:
+        h, pitch, hfov = camera
+        fam = dataclasses.replace(fam, height_m=(h, h), pitch_deg=(pitch, pitch),
+                                  hfov_deg=(hfov, hfov))
+    p = draw_scene(fam, seed, width=width, height=height, frames=frames, supersample=1)
     images = [render_image(p, t) for t in range(p.frames)]
     fields = [(st.flow[..., 1].astype(np.int64), st.valid.copy())
               for _, st in FlowModel(CONFIGS["paper"], "fixed").run(images)]
@@ -255,17 +263,24 @@ def test_pysim_matches_integer_model_on_family_scenes(family, seed):
 
 
 BUSY_PARAMS = ObstacleParams(spatial_min=100, noise_scale=1.0, sky_noise_scale=1.0)
+#: One camera inside the ranges of every family but geometry's: 0.4 m, pitched 18 deg,
+#: a 56 deg field of view.  The families' scenes drawn with it share one Verilator model
+#: (the camera is an elaboration parameter: each camera is a build of its own).
+SHARED_CAMERA = (0.4, 18.0, 56.0)
 
 
 @needs_verilator
-@pytest.mark.parametrize("family,seed", [("reference", 3), ("geometry", 1), ("texture", 4),
-                                         ("clutter", 2), ("noise", 5), ("empty", 0)])
-def test_verilator_design_params_match_on_family_scenes_with_stalls(family, seed):
+@pytest.mark.parametrize("family,seed,camera", [
+    ("reference", 3, SHARED_CAMERA), ("geometry", 1, None), ("texture", 4, SHARED_CAMERA),
+    ("clutter", 2, SHARED_CAMERA), ("noise", 5, SHARED_CAMERA), ("empty", 0, SHARED_CAMERA)])
+def test_verilator_design_params_match_on_family_scenes_with_stalls(family, seed, camera):
     """The design's 17x33 majority on the scene families' flow, with input gaps and
     output back-pressure.  At 160x120 the design's thresholds leave the masks almost
     empty; a lower noise scale and majority count keep them busy (hundreds to thousands
-    of pixels a frame), so the comparison sees every stage's arithmetic."""
-    camera, fields = family_fields(family, seed, 160, 120, 12)
+    of pixels a frame), so the comparison sees every stage's arithmetic.  The geometry
+    family (wide camera ranges) keeps its own camera; the others are drawn with
+    :data:`SHARED_CAMERA`."""
+    camera, fields = family_fields(family, seed, 160, 120, 12, camera)
     r, got = run_obstacles_hdl(fields, camera, BUSY_PARAMS, "verilator", stall=0.3,
                                seed=seed, build_dir=BUILD)
     assert r["mismatches"] == 0, r["first_mismatches"]
