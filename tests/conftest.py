@@ -40,8 +40,15 @@ def _test_cache_root() -> str:
     raise RuntimeError(f"no writable cache folder for the tests: set {CACHE_ENV}")
 
 
-if not os.environ.get(CACHE_ENV):
+CACHE_FROM_USER = bool(os.environ.get(CACHE_ENV))
+if not CACHE_FROM_USER:
     os.environ[CACHE_ENV] = _test_cache_root()
+
+
+@pytest.fixture
+def cache_from_user():
+    """Whether ``RIDGEFLOW_CACHE_DIR`` came from the environment (not from this file)."""
+    return CACHE_FROM_USER
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -1,9 +1,9 @@
 """RowSolver against the integer model's per-row values, in a loop with its neighbours'
 references, with gaps on its inputs and back-pressure on its outputs.
 
-The solver's neighbours are played by the bench with the references of
-``test_row_gate.py`` and ``test_threshold.py`` (the integer model's gate and threshold
-for one row): each gate the solver sends makes that row's sums, each row result it
+The solver's neighbours are played by the bench with the integer model's gate and
+threshold of one row (the references of ``test_row_gate.py`` and ``test_threshold.py``,
+:func:`gate_sums` and :func:`threshold_noise` here): each gate the solver sends makes that row's sums, each row result it
 sends makes that row's residual noise sums, in the order and at the earliest the
 pipeline can give them.  What the solver sends is compared with the integer model's own
 values (:class:`ridgeflow.golden.obstacle.model.IntegerObstacleModel`'s ``rows``): the

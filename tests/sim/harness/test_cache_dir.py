@@ -1,5 +1,6 @@
 """The caches' folder: RIDGEFLOW_CACHE_DIR, else build/ of the working directory."""
 
+import os
 from pathlib import Path
 
 from ridgeflow.sim.harness import verilator_backend as vb
@@ -18,11 +19,15 @@ def test_cache_dir_follows_the_environment(tmp_path, monkeypatch):
     assert cache_dir("obstacle-bench") == Path("build") / "obstacle-bench"
 
 
-def test_the_tests_cache_outside_the_source_tree():
-    """tests/conftest.py sets the variable; nothing the tests build lands in the checkout."""
+def test_the_tests_cache_outside_the_source_tree(cache_from_user):
+    """tests/conftest.py sets the variable (unless it is set): nothing the tests build
+    lands in the checkout."""
     root = Path(__file__).resolve().parents[3]
     cache = cache_dir("verilator").resolve()
-    assert cache.is_absolute() and root not in cache.parents
+    if cache_from_user:
+        assert cache == Path(os.environ[CACHE_ENV]).expanduser().resolve() / "verilator"
+    else:
+        assert cache.is_absolute() and root not in cache.parents
 
 
 def test_exported_verilog_goes_to_the_cache(tmp_path, monkeypatch):
