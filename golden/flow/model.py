@@ -44,10 +44,30 @@ class FlowStages:
     products: np.ndarray         # (H, W, 6)
     tensor_x: np.ndarray         # (H, W, 6)
     tensor: np.ndarray           # (H, W, 6)
-    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid
+    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid, clamped
     flow: np.ndarray             # (H, W, 2): integer units 2^-output_frac_bits, or px
     valid: np.ndarray            # (H, W) bool
     saturation: dict = field(default_factory=dict)
+
+    @property
+    def clamped(self) -> np.ndarray:
+        """(H, W) bool: the pixel's raw flow was limited by the clamp to
+        [flow_min, flow_max] (:func:`ridgeflow.golden.flow.ridge.clamp_hit`; every
+        pixel of the frame, border included).  The flow core's output carries it
+        with the centre tap of velocity smoothing, so it is the same array at the
+        output."""
+        return self.ridge["clamped"]
+
+    @property
+    def clamped_count(self) -> int:
+        """Pixels of the field whose raw flow was clamped: the sensor's
+        ``flow_clamped`` register for this frame."""
+        return int(np.count_nonzero(self.ridge["clamped"]))
+
+    @property
+    def clamped_share(self) -> float:
+        """:attr:`clamped_count` over the field's pixels (0..1)."""
+        return self.clamped_count / self.ridge["clamped"].size
 
     @property
     def raw(self) -> np.ndarray:

@@ -13,8 +13,9 @@ and ``det = a1*a2 - t4^2``::
 
     u = (t6*t4 - t5*a2) / det,  v = (t5*t4 - t6*a1) / det,
 
-clamped to ``[flow_min, flow_max]``.  Where ``det <= 0`` (flat texture, a
-zero determinant without ridge) the data say nothing: the pixel keeps the
+clamped to ``[flow_min, flow_max]``; a pixel whose u or v the clamp
+limited is flagged ``clamped`` (the range guard).  Where ``det <= 0`` (flat
+texture, a zero determinant without ridge) the data say nothing: the pixel keeps the
 raw flow of the pixel above (full precision; (0, 0) on row 0, so a flat frame
 gives zero flow) with valid = 0.  Measured on Yosemite (paper): 6.36 deg against 6.56
 deg with flow (0, 0) there.
@@ -38,32 +39,51 @@ Integer contract (:func:`ridge_flow_fixed`), all on the 16-bit tensor T
   ``r = (q + 1) >> 1`` (round half up of the magnitude), then the sign, and
   the clamp to ``[flow_min, flow_max] * 2^F``.  F = flow_frac_bits.
 - ``D <= 0``: ``(U, V)`` = the raw flow above ((0, 0) on row 0), valid = 0.
+- clamped (:func:`clamp_hit`): ``D > 0`` and, for U or V, the rounded
+  magnitude ``r`` exceeds the clamp's bound (``flow_max * 2^F`` for ``N >=
+  0``, ``-flow_min * 2^F`` for ``N < 0``), i.e. the division's result was
+  limited.  A saturated quotient (``q = 2^Q - 1``) is always limited, since
+  ``2^Q - 1 > 2 * max(-flow_min, flow_max) * 2^F``; a result exactly at the
+  bound is not clamped.  0 where ``D <= 0`` (the pixel divides nothing, even
+  when the raw flow it takes from above was clamped).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["divide_clamp", "ridge_flow_fixed", "ridge_flow_float", "RidgeResult"]
+__all__ = ["divide_clamp", "clamp_hit", "ridge_flow_fixed", "ridge_flow_float", "RidgeResult"]
 
 
 class RidgeResult(dict):
     """Per-pixel results: ``det_tensor``, ``gate``, ``rss``, ``k``, ``det``,
-    ``raw`` (H, W, 2), ``valid`` (H, W) bool."""
+    ``raw`` (H, W, 2), ``valid`` (H, W) bool, ``clamped`` (H, W) bool (the clamp
+    limited u or v)."""
 
     __getattr__ = dict.__getitem__
 
 
-def divide_clamp(n: np.ndarray, d: np.ndarray, cfg) -> np.ndarray:
-    """The divider's contract: round(n / d) in 2^-F units, clamped; 0 where d <= 0."""
+def _divide(n: np.ndarray, d: np.ndarray, cfg):
+    """(rounded and clamped result, whether the clamp limited it), both 0 where d <= 0."""
     f = cfg.flow_frac_bits
     ok = d > 0
     dd = np.where(ok, d, 1)
     q = np.minimum((np.abs(n) << (f + 1)) // dd, (1 << cfg.quotient_bits) - 1)
     r = (q + 1) >> 1
-    out = np.where(n < 0, -np.minimum(r, (-cfg.flow_min) << f),
-                   np.minimum(r, cfg.flow_max << f))
-    return np.where(ok, out, 0)
+    bound = np.where(n < 0, (-cfg.flow_min) << f, cfg.flow_max << f)
+    out = np.where(n < 0, -np.minimum(r, bound), np.minimum(r, bound))
+    return np.where(ok, out, 0), ok & (r > bound)
+
+
+def divide_clamp(n: np.ndarray, d: np.ndarray, cfg) -> np.ndarray:
+    """The divider's contract: round(n / d) in 2^-F units, clamped; 0 where d <= 0."""
+    return _divide(n, d, cfg)[0]
+
+
+def clamp_hit(n: np.ndarray, d: np.ndarray, cfg) -> np.ndarray:
+    """Where :func:`divide_clamp` limits its result: ``d > 0`` and the rounded
+    magnitude exceeds the clamp's bound of the result's sign (bool)."""
+    return _divide(n, d, cfg)[1]
 
 
 def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
@@ -79,6 +99,7 @@ def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
     rss = np.zeros((H, W), np.int64)
     k = np.zeros((H, W), np.int64)
     det = np.zeros((H, W), np.int64)
+    clamped = np.zeros((H, W), bool)
     t3s = T3 << (2 * fn)
     for y in range(H):
         if y == 0:
@@ -100,10 +121,13 @@ def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
         nu = T6[y] * T4[y] - T5[y] * a2
         nv = T5[y] * T4[y] - T6[y] * a1
         ok = det[y] > 0
-        raw[y, :, 0] = np.where(ok, divide_clamp(nu, det[y], cfg), above_u)
-        raw[y, :, 1] = np.where(ok, divide_clamp(nv, det[y], cfg), above_v)
+        qu, hit_u = _divide(nu, det[y], cfg)
+        qv, hit_v = _divide(nv, det[y], cfg)
+        raw[y, :, 0] = np.where(ok, qu, above_u)
+        raw[y, :, 1] = np.where(ok, qv, above_v)
+        clamped[y] = hit_u | hit_v
     return RidgeResult(det_tensor=det_t, gate=gate, rss=rss, k=k, det=det,
-                       raw=raw, valid=det > 0)
+                       raw=raw, valid=det > 0, clamped=clamped)
 
 
 def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
@@ -118,6 +142,7 @@ def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
     rss = np.zeros((H, W))
     k = np.zeros((H, W))
     det = np.zeros((H, W))
+    clamped = np.zeros((H, W), bool)
     for y in range(H):
         if y == 0:
             above_u = above_v = np.zeros(W)
@@ -143,5 +168,7 @@ def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
         v = (t5[y] * t4[y] - t6[y] * a1) / dd
         raw[y, :, 0] = np.where(ok, np.clip(u, cfg.flow_min, cfg.flow_max), above_u)
         raw[y, :, 1] = np.where(ok, np.clip(v, cfg.flow_min, cfg.flow_max), above_v)
+        clamped[y] = ok & ((u < cfg.flow_min) | (u > cfg.flow_max)
+                           | (v < cfg.flow_min) | (v > cfg.flow_max))
     return RidgeResult(det_tensor=det_t, gate=gate, rss=rss, k=k, det=det,
-                       raw=raw, valid=det > 0)
+                       raw=raw, valid=det > 0, clamped=clamped)
