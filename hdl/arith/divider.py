@@ -7,6 +7,9 @@ It computes exactly :func:`ridgeflow.golden.flow.ridge.divide_clamp`::
     out = n < 0 ? -min(r, -flow_min * 2^F) : min(r, flow_max * 2^F)
     out = 0 where d <= 0
 
+and, as :func:`ridgeflow.golden.flow.ridge.clamp_hit`, whether the clamp limited
+the result (``clamped``: ``d > 0`` and ``r`` above the bound of its sign).
+
 Only the ``Q`` quotient bits that the clamp can produce are computed (11 for
 the ``paper`` configuration: 4 integer bits, 6 fraction bits and one rounding
 bit), one per pipeline stage, so the divider never needs the full quotient of
@@ -59,6 +62,8 @@ class FlowDivider(wiring.Component):
     d : In(signed(d_bits))
     q : Out(signed(out_bits))
         The result, :attr:`latency` enabled steps after ``n``, ``d``.
+    clamped : Out(1)
+        With ``q``: the clamp limited it (0 where ``d <= 0``).
     """
 
     def __init__(self, n_bits, d_bits, frac_bits, quotient_bits, flow_min, flow_max):
@@ -83,6 +88,7 @@ class FlowDivider(wiring.Component):
             "n": In(signed(n_bits)),
             "d": In(signed(d_bits)),
             "q": Out(signed(self.out_bits)),
+            "clamped": Out(1),
         })
 
     @property
@@ -149,8 +155,10 @@ class FlowDivider(wiring.Component):
         qs = Mux(ovf, Const((1 << Q) - 1, Q), q)
         r = (qs + 1) >> 1
         neg_r = (-qs) >> 1
-        pos = Mux(qs > 2 * self.hi_mag, self.hi_mag, r)
-        negv = Mux(qs > 2 * self.lo_mag, -self.lo_mag, neg_r)
+        over_hi, over_lo = qs > 2 * self.hi_mag, qs > 2 * self.lo_mag
+        pos = Mux(over_hi, self.hi_mag, r)
+        negv = Mux(over_lo, -self.lo_mag, neg_r)
         with m.If(self.ce):
-            m.d.sync += self.q.eq(Mux(~ok, 0, Mux(neg, negv, pos)))
+            m.d.sync += [self.q.eq(Mux(~ok, 0, Mux(neg, negv, pos))),
+                         self.clamped.eq(ok & Mux(neg, over_lo, over_hi))]
         return m

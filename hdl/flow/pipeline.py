@@ -13,9 +13,14 @@ flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives
 4. tensor smoothing: FIR1D x then y (six channels);
 5. :class:`~ridgeflow.hdl.flow.ridge.RidgeFlow` (ridge estimator, divisions, row feedback);
 6. velocity smoothing: FIR1D x (exact sums) then y (one rounding), the raw
-   flow's valid flag carried with the centre tap, then the output valid flag
-   (PixelMap: interior of the frame, ``config.border`` pixels, and the raw
-   flow's own flag).
+   flow's valid and clamped flags carried with the centre tap, then the output
+   valid flag (PixelMap: interior of the frame, ``config.border`` pixels, and
+   the raw flow's own flag).
+
+The output's ``clamped`` flag is the range guard: the ridge stage's clamp to
+[flow_min, flow_max] limited the pixel's raw u or v
+(:func:`ridgeflow.golden.flow.ridge.clamp_hit`, every pixel of the frame,
+border included; :attr:`ridgeflow.golden.flow.model.FlowStages.clamped`).
 
 Latency: 6 rows plus 91 clocks for ``paper`` (first input to first output of
 ``ridgeflow sim --stage ofc``, 88 measured at 64-pixel rows before the three
@@ -53,8 +58,10 @@ CHANNELS = ("gx", "gy", "gt")
 
 
 def flow_layout(cfg):
-    """Output pixel: u, v in s4.output_frac_bits (16-bit fields) and valid."""
-    return data.StructLayout({"u": signed(16), "v": signed(16), "valid": 1})
+    """Output pixel: u, v in s4.output_frac_bits (16-bit fields), valid, and
+    clamped (the pixel's raw flow was limited to [flow_min, flow_max]): bits 15:0,
+    31:16, 32 and 33 of the word."""
+    return data.StructLayout({"u": signed(16), "v": signed(16), "valid": 1, "clamped": 1})
 
 
 def input_layout(cfg):
@@ -83,7 +90,7 @@ class FlowPipeline(wiring.Component):
     def __init__(self, config, max_width, max_height):
         self.config = config
         self.max_width, self.max_height = max_width, max_height
-        self._ridge = RidgeFlow(config, max_width, max_height)
+        self._ridge = RidgeFlow(config, max_width, max_height, clamped=True)
         self.min_width = self._ridge.min_width
         super().__init__({
             "i": In(pixel_signature(input_layout(config))),
@@ -135,23 +142,26 @@ class FlowPipeline(wiring.Component):
         blocks.append(("ridge", self._ridge))
 
         # Velocity smoothing: exact sums in both passes, one rounding; the raw flow's valid
-        # flag travels with the centre tap.  FIR1D's registered adder trees, not one flat
-        # sum per channel (a carry-save tree: about 1,000 LUTs per 11-term sum on Virtex-4).
+        # and clamped flags travel with the centre tap.  FIR1D's registered adder trees, not
+        # one flat sum per channel (a carry-save tree: about 1,000 LUTs per 11-term sum on
+        # Virtex-4).
         vt = cfg.velocity_taps
-        vx = FIR1D(vt, raw_flow_layout(cfg), 0, iv["velocity_x"].bits, "x", W, H,
-                   saturate=False, centre=("valid",))
+        flags = ("valid", "clamped")
+        vx = FIR1D(vt, raw_flow_layout(cfg, clamped=True), 0, iv["velocity_x"].bits, "x",
+                   W, H, saturate=False, centre=flags)
         vy = FIR1D(vt, vx.out_shape, cfg.output_shift, flow_layout(cfg).members["u"].width,
-                   "y", W, H, saturate=False, centre=("valid",))
+                   "y", W, H, saturate=False, centre=flags)
         blocks += [("velocity_x", vx), ("velocity_y", vy)]
         B = cfg.border
 
         def border_tests(p, pos):
-            return {"u": p.u, "v": p.v, "valid": p.valid,
+            return {"u": p.u, "v": p.v, "valid": p.valid, "clamped": p.clamped,
                     "inside": Cat(pos.x >= B, pos.y >= B, pos.x + B < pos.width,
                                   pos.y + B < pos.height)}
 
         def output(r):
-            return {"u": r["u"], "v": r["v"], "valid": r["valid"] & r["inside"].all()}
+            return {"u": r["u"], "v": r["v"], "valid": r["valid"] & r["inside"].all(),
+                    "clamped": r["clamped"]}
         blocks.append(("velocity_border", PixelMap(vy.out_shape, flow_layout(cfg),
                                                    [border_tests, output], position=True,
                                                    max_width=W, max_height=H)))

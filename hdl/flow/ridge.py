@@ -26,7 +26,12 @@ the ridge term K (:func:`ridge_k`) is built from shifts and adds instead.
 
 Fixed-point formats: T signed 16 bit (3 fraction bits); thetaN s4.4; RSS 34
 bit; K unsigned 16 bit; A1, A2 18 bit; det 36 bit; numerators 34 bit; raw
-flow s4.6 (:attr:`raw_layout`).
+flow s4.6 (:func:`raw_flow_layout`).
+
+Range guard: with ``clamped=True`` each output pixel also carries the flag
+``clamped`` of :func:`ridgeflow.golden.flow.ridge.clamp_hit` (the clamp to
+[flow_min, flow_max] limited u or v), from the dividers' own compares with
+the bounds: no logic but an OR and one register bit more.
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
@@ -122,10 +127,14 @@ def tensor_layout(cfg):
     return data.ArrayLayout(signed(cfg.tensor_bits_y), 6)
 
 
-def raw_flow_layout(cfg):
-    """Raw flow (u, v) in s4.F and its valid flag."""
+def raw_flow_layout(cfg, clamped=False):
+    """Raw flow (u, v) in s4.F and its valid flag; with ``clamped``, also the flag
+    that the clamp limited u or v."""
     bits = cfg.intervals["flow"].bits
-    return data.StructLayout({"u": signed(bits), "v": signed(bits), "valid": 1})
+    fields = {"u": signed(bits), "v": signed(bits), "valid": 1}
+    if clamped:
+        fields["clamped"] = 1
+    return data.StructLayout(fields)
 
 
 class RidgeFlow(wiring.Component):
@@ -136,11 +145,13 @@ class RidgeFlow(wiring.Component):
     config : ridgeflow.golden.flow.config.FlowConfig
     max_width, max_height : int
         Elaboration maxima; ``max_width`` must be at least :attr:`min_width`.
+    clamped : bool
+        Output the per-pixel ``clamped`` flag too (default False).
 
     Members
     -------
     i : In(pixel_signature(tensor_layout(config)))
-    o : Out(pixel_signature(raw_flow_layout(config)))
+    o : Out(pixel_signature(raw_flow_layout(config, clamped)))
     height : In(range(max_height + 1))
         Run-time frame height (the last row feeds nothing back).
     width : In(range(max_width + 1))
@@ -152,9 +163,10 @@ class RidgeFlow(wiring.Component):
         feedback would pair the wrong pixels).
     """
 
-    def __init__(self, config, max_width, max_height):
+    def __init__(self, config, max_width, max_height, clamped=False):
         self.config = config
         self.max_width, self.max_height = max_width, max_height
+        self.clamped = bool(clamped)
         iv = config.intervals
         self._bits = {k: iv[k].bits for k in ("rss", "a", "det", "numerator", "neighbour")}
         self.loop_latency = loop_latency(config)
@@ -164,7 +176,7 @@ class RidgeFlow(wiring.Component):
                              f"feedback loop's latency), not {max_width}")
         super().__init__({
             "i": In(pixel_signature(tensor_layout(config))),
-            "o": Out(pixel_signature(raw_flow_layout(config))),
+            "o": Out(pixel_signature(raw_flow_layout(config, self.clamped))),
             "width": In(range(max_width + 1)),
             "height": In(range(max_height + 1)),
             "error": Out(1),
@@ -402,5 +414,7 @@ class RidgeFlow(wiring.Component):
                 self.o.payload.sof.eq(keep["sof"]),
                 self.o.payload.eol.eq(keep["eol"]),
             ]
+            if self.clamped:        # the dividers' flags are 0 where det <= 0
+                m.d.sync += self.o.payload.data.clamped.eq(div_u.clamped | div_v.clamped)
         return m
 

@@ -9,9 +9,10 @@ Amaranth's simulator (``tests/hdl/sensor``) and in cocotb (``tests/sim/cocotb``)
 
 Stage words (``ridgeflow sim --stage der|ofc|flow``): a derivative set is
 ``{gx, gy, gt}`` of :func:`ridgeflow.hdl.flow.derivatives.derivative_layout`, a flow
-word ``{u, v, valid}`` of :func:`ridgeflow.hdl.flow.pipeline.flow_layout`.  The
+word ``{u, v, valid, clamped}`` of :func:`ridgeflow.hdl.flow.pipeline.flow_layout`.  The
 sensor's ``m_axis_flow_tdata`` carries the same flow word (``valid`` at bit
-:data:`FLOW_VALID_BIT`), its ``m_axis_mask_tdata`` bit 0 obstacle, bit 1 valid.
+:data:`FLOW_VALID_BIT`, ``clamped`` at bit :data:`FLOW_CLAMPED_BIT`), its
+``m_axis_mask_tdata`` bit 0 obstacle, bit 1 valid.
 """
 
 from __future__ import annotations
@@ -27,13 +28,16 @@ from ridgeflow.hdl.flow.pipeline import flow_layout
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 from ridgeflow.sim.payload_codec import pack, unpack
 
-__all__ = ["FLOW_VALID_BIT", "derivative_words", "flow_words", "decode_flow",
+__all__ = ["FLOW_VALID_BIT", "FLOW_CLAMPED_BIT", "derivative_words", "flow_words",
+           "decode_flow", "decode_clamped",
            "stage_input_frames", "expected_frames", "compare_frames",
            "sensor_expected_words", "sensor_expected_words_of_stream",
            "compare_sensor_frames", "compare_sensor_masks", "mask_words"]
 
 #: Bit of ``valid`` in a flow word (``m_axis_flow_tdata``).
 FLOW_VALID_BIT = 32
+#: Bit of ``clamped`` in a flow word: the pixel's raw flow was limited to the clamp range.
+FLOW_CLAMPED_BIT = 33
 
 
 def derivative_words(d) -> np.ndarray:
@@ -43,9 +47,10 @@ def derivative_words(d) -> np.ndarray:
 
 def flow_words(stages, cfg) -> np.ndarray:
     """Words of a flow field (:class:`~ridgeflow.golden.flow.model.FlowStages`: its
-    integer ``flow`` and ``valid``) as the flow core emits them (uint64)."""
+    integer ``flow``, ``valid`` and ``clamped``) as the flow core emits them (uint64)."""
     return np.asarray(pack({"u": stages.flow[..., 0], "v": stages.flow[..., 1],
-                            "valid": stages.valid.astype(np.int64)}, flow_layout(cfg)),
+                            "valid": stages.valid.astype(np.int64),
+                            "clamped": stages.clamped.astype(np.int64)}, flow_layout(cfg)),
                       np.uint64)
 
 
@@ -55,6 +60,11 @@ def decode_flow(words, cfg):
     scale = float(1 << cfg.output_frac_bits)
     flow = np.stack([f["u"], f["v"]], -1).astype(np.float32) / scale
     return flow, f["valid"].astype(bool)
+
+
+def decode_clamped(words, cfg) -> np.ndarray:
+    """(H, W) bool from flow words: the pixels whose raw flow the flow core clamped."""
+    return unpack(words, flow_layout(cfg))["clamped"].astype(bool)
 
 
 def stage_input_frames(stage, frames, cfg, store="onchip"):
