@@ -16,7 +16,10 @@ The frame stores are either :class:`~ridgeflow.hdl.memory.axi_frame_store.Extern
 needs) or the on-chip stores of :mod:`ridgeflow.hdl.flow.stage_tops` (small frames).  An
 AXI4-Lite register block (:data:`REGISTERS`, described in SystemRDL in
 ``registers.rdl``) sets the run-time frame size and enable, and reports
-status, frame counters and the obstacle pipeline's ego-motion estimate.
+status, frame counters, the obstacle pipeline's ego-motion estimate and the
+range guard: ``flow_clamped``, the pixels of the last flow frame whose raw flow
+the flow core clamped (the ``clamped`` flags of the flow stream, counted as the
+frame leaves the core and latched at its last pixel).
 
 Bad input never hangs the core: the guard enforces the frame size, marks
 damaged frames, and :class:`~ridgeflow.hdl.sensor.frame_validity.FrameValidity` clears the
@@ -246,7 +249,29 @@ class Sensor(wiring.Component):
                                             + guard.bad_frames.bit_select(prev_num, 1))]
         with m.If(self.flow.valid & self.flow.ready & self.flow.payload.sof):
             m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
+        self._count_clamped(m, regs.flow_clamped, height)
         return m
+
+    def _count_clamped(self, m, register, height):
+        """The range guard: count the flow stream's ``clamped`` pixels per frame and
+        latch the count into ``register`` with the frame's last pixel (the end of its
+        row ``height - 1``, the height sampled with the frame's first pixel)."""
+        H = self.max_height
+        flow = self.flow
+        take = flow.valid & flow.ready
+        p = flow.payload
+        count = Signal(range(self.max_width * H + 1), name="clamped_count")
+        next_row = Signal(range(H + 1), name="clamped_next_row")
+        frame_h = Signal.like(height, name="clamped_frame_height")
+        row = Mux(p.sof, 0, next_row)
+        rows = Mux(p.sof, height, frame_h)
+        total = Mux(p.sof, 0, count) + p.data.clamped
+        with m.If(take):
+            m.d.sync += [count.eq(total), next_row.eq(Mux(p.eol, row + 1, row))]
+            with m.If(p.sof):
+                m.d.sync += frame_h.eq(height)
+            with m.If(p.eol & (row + 1 == rows)):
+                m.d.sync += register.eq(total)
 
     def _register(self, name):
         return next(r for r in self.registers if r.name == name)

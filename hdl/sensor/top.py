@@ -12,7 +12,11 @@ module's ports read as a Xilinx IP's do::
 
 TUSER is the start of frame, TLAST the end of line.  ``m_axis_flow_tdata``
 is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
-pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
+pixels per frame for ``paper``), ``valid`` in bit 32, ``clamped`` in bit 33
+(the range guard: the flow core's raw u or v left the clamp range
+[flow_min, flow_max], -8..7 px/frame for the bundled configurations, and was
+limited to it; the register ``flow_clamped`` counts these pixels per frame),
+the rest 0.
 ``m_axis_mask_tdata`` is 8 bits: bit 0 obstacle (0 where not valid), bit 1
 valid, the rest 0; the mask ports exist when the sensor has the obstacle
 pipeline (``camera``: the obstacle model's

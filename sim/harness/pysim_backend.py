@@ -40,11 +40,13 @@ def _flag_offsets(stream):
 
 
 def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
-               timeout_factor=20, progress=None):
+               timeout_factor=20, progress=None, extra_setup=None):
     """Stream ``frames`` (list of (H, W) arrays of data words) through ``top``.
 
     Returns ``(outputs, stats)``: ``outputs`` is the list of output frames
     ((H, W) uint64 arrays of data words), split by the output's sof/eol.
+    ``extra_setup(sim, top)``, if given, is called before the run (background
+    testbenches that watch internal signals).
     """
     d_off, d_w, sof_off, eol_off = _flag_offsets(top.i)
     d_mask = (1 << d_w) - 1
@@ -64,7 +66,7 @@ def run_frames(top, frames, pattern, vblank=10, vcd=None, gtkw=None, traces=(),
     ends = {e: (vblank * w, sizes[i + 1] if i + 1 < len(sizes) else None)
             for i, (e, (w, h)) in enumerate(zip(frame_end, sizes))}
     return _simulate(top, words, ends, len(words), pattern, sizes[0] if sizes else None,
-                     vcd, gtkw, traces, timeout_factor, progress)
+                     vcd, gtkw, traces, timeout_factor, progress, extra_setup)
 
 
 def run_words(top, pixels, n_out, pattern=None, vblank_after=0, timeout_factor=20):
@@ -85,7 +87,7 @@ def run_words(top, pixels, n_out, pattern=None, vblank_after=0, timeout_factor=2
 
 
 def _simulate(top, words, ends, n_out, pattern, first_size, vcd, gtkw, traces,
-              timeout_factor, progress):
+              timeout_factor, progress, extra_setup=None):
     """The cycle loop: ``ends[k] = (blank cycles, next frame size)`` after input ``k``."""
     od_off, od_w, osof_off, oeol_off = _flag_offsets(top.o)
     od_mask = (1 << od_w) - 1
@@ -148,6 +150,8 @@ def _simulate(top, words, ends, n_out, pattern, first_size, vcd, gtkw, traces,
     sim = Simulator(top)
     sim.add_clock(1e-8)
     sim.add_testbench(bench)
+    if extra_setup is not None:
+        extra_setup(sim, top)
     t0 = time.perf_counter()
     if vcd is not None:
         with sim.write_vcd(vcd, gtkw_file=gtkw, traces=list(traces)):

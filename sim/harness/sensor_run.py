@@ -17,7 +17,12 @@ The registers keep their reset values (the frame size resets to the elaboration
 maxima), except that the harness writes ``frame_size`` over AXI4-Lite before the
 first pixel when the frames are smaller than the maxima (only without the
 obstacle pipeline, which is calibrated for one frame size); after the run it
-reads ``status``, the frame counters and the ego-motion registers back.
+reads ``status``, the frame counters, the ego-motion registers and
+``flow_clamped`` back.  ``flow_clamped`` (the clamped pixels of the last flow
+frame) must equal the integer model's count for the last frame
+(:attr:`ridgeflow.golden.flow.model.FlowStages.clamped_count`, the ``clamped``
+bits of its expected words; result keys
+``flow_clamped_expected``, ``register_mismatches``, counted in ``mismatches``).
 
 Every output frame is compared with the golden integer models
 (:func:`ridgeflow.sim.harness.expected.sensor_expected_words`, as
@@ -59,7 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from ridgeflow.sim.harness.expected import (compare_sensor_frames, compare_sensor_masks,
-                                            sensor_expected_words)
+                                            decode_clamped, sensor_expected_words)
 from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frames_from_words,
                                                     require_data_width, require_ports,
                                                     run_model, _pattern_args)
@@ -308,13 +313,20 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     if exp_masks is not None:
         mask_mismatches, mask_first = compare_sensor_masks(masks, exp_masks)
         first = (first + mask_first)[:10]
-    mismatches = flow_mismatches + (mask_mismatches or 0)
+    regs = {k: (v - (1 << 32) if k in SIGNED_REGISTERS and v is not None and v >> 31 else v)
+            for k, v in raw["registers"].items()}
+    last = items[-1]["flow"] if items else None          # the last flow frame's words
+    clamped_expected = None if last is None else int(decode_clamped(last, cfg).sum())
+    register_mismatches = int(clamped_expected is not None
+                              and regs.get("flow_clamped") != clamped_expected)
+    if register_mismatches:
+        first = [{"register": "flow_clamped", "got": regs.get("flow_clamped"),
+                  "expected": clamped_expected}] + first[:9]
+    mismatches = flow_mismatches + (mask_mismatches or 0) + register_mismatches
     span = raw["last_in"] - raw["first_in"] + 1 - raw["blank_cycles"] \
         if raw["first_in"] is not None else 0
     frame_ppc = [(int(f.size) / (b - a + 1)) if a is not None else 0.0
                  for f, a, b in zip(frames, raw["frame_first_in"], raw["frame_last_in"])]
-    regs = {k: (v - (1 << 32) if k in SIGNED_REGISTERS and v is not None and v >> 31 else v)
-            for k, v in raw["registers"].items()}
     flags = _status_flags(regs.get("status"))
     mem = raw["mem"]
     latency = raw["first_out"] - raw["first_in"] if raw["first_out"] is not None else None
@@ -331,6 +343,7 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
         "output_hold_cycles": raw["output_hold_cycles"],
         "mismatches": mismatches, "first_mismatches": first,
         "flow_mismatches": flow_mismatches, "mask_mismatches": mask_mismatches,
+        "register_mismatches": register_mismatches, "flow_clamped_expected": clamped_expected,
         "latency_clocks": latency,
         "latency_lines": round(latency / w, 2) if latency is not None else None,
         "stall": stall, "seed": seed, "vblank": vblank,

@@ -8,8 +8,9 @@
 // counters.  The AXI4 master m_axi_* is served by ridgeflow::AxiMemory (axi_memory.h):
 // read latency, outstanding bursts, optional random stalls, the 4 KB rule and the other
 // protocol checks.  The AXI4-Lite port s_axi_ctrl_* is driven by a small master: before
-// cycle 0 it can write the frame size (--frame-size); after the run it reads the status
-// and counter registers (ridgeflow.hdl.sensor.core.REGISTERS), which are reported.
+// cycle 0 it can write the frame size (--frame-size); after the run it reads the status,
+// counter and range-guard registers (ridgeflow.hdl.sensor.core.REGISTERS), which are
+// reported.
 //
 //   rf_sim --in FRAMES.bin --out FLOW.bin [--mask-out MASK.bin] --vblank N --p-in P
 //          --p-out P --seed N --limit CYCLES --mem-bytes N [--mem-latency N]
@@ -62,7 +63,7 @@ enum : int { kExitAxiError = 4 };
 struct RegName { const char* name; uint32_t addr; };
 const RegName kReadBack[] = {
     {"status", 0x10}, {"frames_in", 0x14}, {"frames_flow", 0x18}, {"frames_bad", 0x1C},
-    {"frames_mask", 0x20}, {"yaw", 0x24}, {"translation", 0x28},
+    {"frames_mask", 0x20}, {"yaw", 0x24}, {"translation", 0x28}, {"flow_clamped", 0x2C},
 };
 const uint32_t kFrameSize = 0x0C;
 

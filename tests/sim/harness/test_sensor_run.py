@@ -167,3 +167,31 @@ def test_sensor_bit_exact_on_family_scenes_with_stalls(capsys, tmp_path, family,
     assert r["has_mask"] is True and r["mask_frames"] == 10 and r["mask_mismatches"] == 0
     assert r["input_frames"] == 10 and r["input_stall_cycles"] > 0
     assert r["mask_valid_pixels"] > 10000 and r["flow_mismatches"] == 0
+
+
+@needs_tools
+def test_sensor_range_guard_bit_exact(capsys, tmp_path):
+    """A texture moving 11 px/frame through the sensor: the ``clamped`` bit (33) of every
+    flow word and the ``flow_clamped`` register (read over AXI4-Lite after the run) as
+    the integer model; the JSON's clamped share and the warning on stderr."""
+    import cv2
+    import numpy as np
+    from ridgeflow.golden.io.images import save_grey_png
+    rng = np.random.default_rng(5)
+    base = cv2.GaussianBlur(rng.uniform(0, 255, (248, W + 200)), (0, 0), 6.0)
+    base = (base - base.min()) / np.ptp(base) * 230 + 10
+    frames = tmp_path / "fast"
+    frames.mkdir()
+    for k in range(9):
+        f = cv2.warpAffine(base, np.float32([[1, 0, 11.0 * k - 100], [0, 1, -100]]), (W, 48))
+        save_grey_png(frames / f"f{k}.png", np.clip(f, 0, 255).astype(np.uint8))
+    rc = main(["sim", str(frames), "--stage", "sensor", "--backend", "verilator",
+               "--stall", "0.2", "--seed", "2", "--json", "--quiet"])
+    out, err = capsys.readouterr()
+    r = json.loads(out)
+    assert r["mismatches"] == 0 and rc == 0, r["first_mismatches"]
+    assert r["frames"] == 3 and r["register_mismatches"] == 0
+    assert r["registers"]["flow_clamped"] == r["flow_clamped_expected"] > 0.05 * W * 48
+    assert r["clamped_share"] > 0.05
+    assert sum(line.startswith("ridgeflow: warning: the flow core clamped")
+               for line in err.splitlines()) == 1
