@@ -15,6 +15,7 @@ from ridgeflow.golden.flow.metrics import score, yosemite_mask
 
 from ridgeflow.sim.errors import InputError, read_error
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.range_guard import RangeGuard
 from ridgeflow.sim.sequences import BUNDLED, load_frames, resolve_sequence
 
 __all__ = ["evaluate"]
@@ -59,7 +60,8 @@ def evaluate(sequence, gt_path=None, at=None, border=None, sky=False,
         raise InputError(f"ground truth {gt_path} is {gt.shape[1]}x{gt.shape[0]} but the "
                        f"frames are {w}x{h}")
     t0 = time.perf_counter()
-    outputs = list(flow_fields(frames, cfg, model, backend, **options))
+    guard = RangeGuard(cfg)
+    outputs = list(flow_fields(frames, cfg, model, backend, guard=guard, **options))
     seconds = time.perf_counter() - t0
     assert len(outputs) == 1 and outputs[0][0] == half, "one centred output expected"
     _, flow, valid = outputs[0]
@@ -73,5 +75,7 @@ def evaluate(sequence, gt_path=None, at=None, border=None, sky=False,
         "backend": backend if model == "hdl" else None,
         "sequence": sequence, "frame": at, "frames_used": used,
         "border": border, "sky_excluded": sky, "seconds": round(seconds, 3),
+        **guard.report(),
     })
+    guard.warn()
     return result

@@ -15,6 +15,7 @@ from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 
 from ridgeflow.sim.errors import output_dir
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.range_guard import RangeGuard
 from ridgeflow.sim.sequences import load_frames
 
 __all__ = ["write_flows", "write_stage_outputs"]
@@ -29,7 +30,8 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
     written = []
     bar = tqdm(total=n_out, unit="frame", desc="flow", disable=quiet or n_out < 2,
                file=sys.stderr)
-    for centre, flow, valid in flow_fields(frames, cfg, model, backend, **options):
+    guard = RangeGuard(cfg)
+    for centre, flow, valid in flow_fields(frames, cfg, model, backend, guard=guard, **options):
         stem = Path(names[centre]).stem
         write_flo(out / f"{stem}.flo", flow)
         shown = flow.copy()
@@ -39,6 +41,7 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
         written += [out / f"{stem}.flo", out / f"{stem}.png"]
         bar.update(1)
     bar.close()
+    guard.warn()
     return written
 
 

@@ -3,7 +3,9 @@
 :func:`flow_fields` yields, for a sequence of frames, ``(index of the frame the
 flow belongs to, flow in px/frame (H, W, 2) float32, valid (H, W) bool)``.
 ``model`` is ``float`` or ``fixed`` (the golden models) or ``hdl`` (the
-simulated hardware, with ``backend`` ``pysim`` or ``verilator``).
+simulated hardware, with ``backend`` ``pysim`` or ``verilator``).  With
+``guard`` (a :class:`ridgeflow.sim.range_guard.RangeGuard`), each field's
+``clamped`` flags are observed too.
 """
 
 from __future__ import annotations
@@ -27,13 +29,16 @@ def config_or_error(name: str):
         raise InputError(str(exc)) from None
 
 
-def flow_fields(frames, config, model="fixed", backend="pysim", **options):
-    """Yield (centre index, flow px, valid) for each output of the sequence."""
+def flow_fields(frames, config, model="fixed", backend="pysim", guard=None, **options):
+    """Yield (centre index, flow px, valid) for each output of the sequence; ``guard``
+    observes each output's clamped pixels."""
     if len(frames) < config.frames_needed:
         raise InputError(f"configuration {config.name!r} needs at least "
                        f"{config.frames_needed} frames, got {len(frames)}")
     if model in ("float", "fixed"):
         for centre, st in FlowModel(config, model).run(frames):
+            if guard is not None:
+                guard.observe(st.clamped)
             yield centre, st.flow_px, st.valid
         return
     if model != "hdl":
@@ -42,4 +47,4 @@ def flow_fields(frames, config, model="fixed", backend="pysim", **options):
         raise InputError(f"unknown backend {backend!r} "
                        f"(known: {', '.join(BACKEND_CHOICES)})")
     from ridgeflow.sim.harness.hdl_flow import flow_fields as hdl_flow_fields
-    yield from hdl_flow_fields(frames, config, backend, **options)
+    yield from hdl_flow_fields(frames, config, backend, guard=guard, **options)

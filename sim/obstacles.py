@@ -40,6 +40,11 @@ empty until the detector has an estimate); for a directory of scenes, under
 (``--gt-masks``, default each scene's ``masks/``) with
 :mod:`ridgeflow.golden.obstacle.metrics` and prints one JSON object.  At
 least one of ``--out`` and ``--json`` is required.
+
+When the flow core clamps more than 1 % of a flow field's pixels (the scene moves
+beyond its range, docs/envelope.md), one warning line on stderr says so and what to
+do (``--resize`` to a smaller size, a higher frame rate); the JSON's
+``clamped_share`` is the largest share of any field.
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ from ridgeflow.golden.obstacle.scene import LABEL_BOX0, LABEL_FLOOR
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.range_guard import RESIZE_ADVICE, RangeGuard
 
 __all__ = ["CAMERA_FIELDS", "Sequence", "find_scenes", "read_camera_file", "open_inputs",
            "detect_scene", "obstacles", "score_frame", "frame_truth", "score_against",
@@ -296,11 +302,12 @@ def _write_ego_motion(path: Path, rows):
 
 def detect_scene(seq: Sequence, model="fixed", config="paper", backend="pysim",
                  flow="estimated", out=None, gt_masks=None, score=False, bar=None,
-                 params: ObstacleParams | None = None) -> dict:
+                 params: ObstacleParams | None = None, guard: RangeGuard | None = None) -> dict:
     """Detect obstacles in one sequence; write outputs and/or score.
 
     Returns ``{"frames": n, "score": ObstacleScore or None, "written": [...],
-    "hardware": ...}``.
+    "hardware": ...}``; ``guard`` (a :class:`~ridgeflow.sim.range_guard.RangeGuard`)
+    observes the clamped pixels of the flow core's fields.
     """
     cfg = config_or_error(config)
     camera, cam, frames, names, scene = seq.camera, seq.cam, seq.frames, seq.names, seq.scene
@@ -313,7 +320,7 @@ def detect_scene(seq: Sequence, model="fixed", config="paper", backend="pysim",
                              f"not {seq.name}")
         source = _gt_flow_fields(scene, names, (h, w), cfg.border)
     else:
-        source = flow_fields(frames, cfg, model, backend)
+        source = flow_fields(frames, cfg, model, backend, guard=guard)
     mask_dir = None
     if score:
         if gt_masks is None and scene is None:
@@ -481,6 +488,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
     frames = 0
     hw = []
     motion = {}
+    guard = RangeGuard(cfg)
     try:
         for q in seqs:
             sub_out = None if out is None else (Path(out) / q.name if many else Path(out))
@@ -488,7 +496,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
             if gt_masks is not None:
                 sub_gt = Path(gt_masks) / q.name if many else Path(gt_masks)
             r = detect_scene(q, model, config, backend, flow, sub_out, sub_gt, json_out, bar,
-                             params)
+                             params, guard)
             frames += r["frames"]
             if r["hardware"] is not None:
                 hw.append(r["hardware"])
@@ -498,9 +506,11 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
                                      if k in KEYS or k in ("instances", "frames_scored")}
     finally:
         bar.close()
+    guard.warn(RESIZE_ADVICE)
     result = {"frames": frames, "scenes": [q.name for q in seqs], "model": model,
               "flow": flow, "config": cfg.name,
-              "obstacle_model": {"float": "float", "hdl": "hdl"}.get(model, "fixed")}
+              "obstacle_model": {"float": "float", "hdl": "hdl"}.get(model, "fixed"),
+              **guard.report()}
     if hw:      # the obstacle pipeline's simulations, all scenes together
         result["hardware"] = {
             "backend": backend, "mismatches": sum(h["mismatches"] for h in hw),

@@ -12,6 +12,11 @@ memory model (``--mem-latency``, ``--mem-outstanding``, ``--mem-stall``,
 ``--data-width``; see :mod:`ridgeflow.sim.harness.sensor_run`); it also fails (exit status 1)
 when the sensor's status register reports a fault (a pipeline error, an AXI
 error, a frame store out of step).
+
+For the stages with flow output (``ofc``, ``flow``, ``sensor``), the JSON has
+``clamped_share``, the largest share of pixels whose flow the core clamped in
+any output frame (from the ``clamped`` bit of its words), and a warning comes on
+stderr when it exceeds :data:`ridgeflow.sim.range_guard.CLAMPED_SHARE_LIMIT`.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from ridgeflow.hdl.flow.stage_tops import STAGES, startup_frames
 from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
+from ridgeflow.sim.range_guard import RangeGuard
 from ridgeflow.sim.sequences import crop_frames, load_frames, parse_crop, parse_slice
 from ridgeflow.sim.cli.options import add_command
 
@@ -129,6 +135,8 @@ def run_sim(args):
     result["sequence"] = args.sequence
     result["crop"] = args.crop
     result["frames_slice"] = [a, b]
+    if args.stage != "der":
+        result.update(_range_guard(got, cfg, startup_frames(args.stage, cfg)))
     if args.out:
         result["written"] = [str(p) for p in write_stage_outputs(args.stage, got, names, cfg, args.out)]
     if args.vcd:
@@ -144,6 +152,17 @@ def run_sim(args):
               f"{result['input_stall_cycles']} input stall cycles, latency "
               f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
     return 1 if result["mismatches"] else 0
+
+
+def _range_guard(got, cfg, first):
+    """The clamped share of the output frames ``got`` from frame ``first`` on (the start-up
+    frames before it carry no flow); warns on stderr above the limit; the JSON keys."""
+    guard = RangeGuard(cfg)
+    for n, words in sorted(got.items()):
+        if n >= first:
+            guard.observe_words(words, cfg)
+    guard.warn()
+    return guard.report()
 
 
 #: What the progress bar says until the first pixel comes out of a Verilator run.
@@ -234,6 +253,7 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
     result["sequence"] = args.sequence
     result["crop"] = args.crop
     result["frames_slice"] = [a, b]
+    result.update(_range_guard(got, cfg, cfg.frames_needed - 1))
     if args.out:
         result["written"] = [str(p) for p in write_stage_outputs("flow", got, names, cfg, args.out)]
     if args.json:
