@@ -20,7 +20,9 @@ flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives
 The output's ``clamped`` flag is the range guard: the ridge stage's clamp to
 [flow_min, flow_max] limited the pixel's raw u or v
 (:func:`ridgeflow.golden.flow.ridge.clamp_hit`, every pixel of the frame,
-border included; :attr:`ridgeflow.golden.flow.model.FlowStages.clamped`).
+border included; :attr:`ridgeflow.golden.flow.model.FlowStages.clamped`).  It
+costs one bit more in the velocity passes' windows, delay registers and line
+buffers (``len(velocity_taps) - 1`` rows of one bit in the y pass).
 
 Latency: 6 rows plus 91 clocks for ``paper`` (first input to first output of
 ``ridgeflow sim --stage ofc``, 88 measured at 64-pixel rows before the three

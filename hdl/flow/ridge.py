@@ -31,7 +31,8 @@ flow s4.6 (:func:`raw_flow_layout`).
 Range guard: with ``clamped=True`` each output pixel also carries the flag
 ``clamped`` of :func:`ridgeflow.golden.flow.ridge.clamp_hit` (the clamp to
 [flow_min, flow_max] limited u or v), from the dividers' own compares with
-the bounds: no logic but an OR and one register bit more.
+the bounds (``FlowDivider.clamped``): one register bit in each divider's
+last stage and one in the output register, and an OR.
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
