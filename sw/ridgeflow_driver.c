@@ -106,3 +106,8 @@ void ridgeflow_read_ego_motion(ridgeflow_dev *dev, ridgeflow_ego_motion *ego)
     ego->rho = to_signed(GET(YAW, RHO, rd(dev, REG(yaw))));
     ego->k = to_signed(GET(TRANSLATION, K, rd(dev, REG(translation))));
 }
+
+uint32_t ridgeflow_flow_clamped(ridgeflow_dev *dev)
+{
+    return GET(FLOW_CLAMPED, COUNT, rd(dev, REG(flow_clamped)));
+}

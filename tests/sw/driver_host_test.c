@@ -39,6 +39,7 @@ int main(void)
     ridgeflow_ego_motion e;
     OFF(id); OFF(max_size); OFF(control); OFF(frame_size); OFF(status); OFF(frames_in);
     OFF(frames_flow); OFF(frames_bad); OFF(frames_mask); OFF(yaw); OFF(translation);
+    OFF(flow_clamped);
     ridgeflow_bind(&dev, model_read, model_write, NULL);
     CHECK(ridgeflow_init(&dev) == RIDGEFLOW_ERR_ID && writes == 0);   /* nothing there */
     regs[offsetof(ridgeflow_t, id) / 4] = RIDGEFLOW__ID__ID_reset;
@@ -70,6 +71,8 @@ int main(void)
     regs[offsetof(ridgeflow_t, translation) / 4] = 0x80000000u;       /* INT32_MIN */
     ridgeflow_read_ego_motion(&dev, &e);
     CHECK(e.rho == -200 && e.k == INT32_MIN);
+    regs[offsetof(ridgeflow_t, flow_clamped) / 4] = 3072;
+    CHECK(ridgeflow_flow_clamped(&dev) == 3072);
     ridgeflow_stop(&dev);
     CHECK(regs[offsetof(ridgeflow_t, control) / 4] == 0);
     printf("driver: ok\n");
