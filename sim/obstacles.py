@@ -41,7 +41,7 @@ empty until the detector has an estimate); for a directory of scenes, under
 :mod:`ridgeflow.golden.obstacle.metrics` and prints one JSON object.  At
 least one of ``--out`` and ``--json`` is required.
 
-When the flow core clamps more than 1 % of a flow field's pixels (the scene moves
+When the flow core clamps more than 4 % of a flow field's pixels (the scene moves
 beyond its range, docs/envelope.md), one warning line on stderr says so and what to
 do (``--resize`` to a smaller size, a higher frame rate); the JSON's
 ``clamped_share`` is the largest share of any field.

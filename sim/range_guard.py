@@ -14,7 +14,7 @@ pixels / all pixels of the field, border included: the register's count over
 ``width * height``) and, when the largest share exceeds
 :data:`CLAMPED_SHARE_LIMIT`, prints one line on stderr::
 
-    ridgeflow: warning: the flow core clamped 31.2 % of the pixels (more than 1 % in
+    ridgeflow: warning: the flow core clamped 31.2 % of the pixels (more than 4 % in
     3 of 3 flow fields): the motion exceeds its range of -8..7 px/frame and the
     flow there is wrong; scale the frames down (...) or record at a higher frame rate
 
@@ -32,11 +32,13 @@ import numpy as np
 
 __all__ = ["CLAMPED_SHARE_LIMIT", "RangeGuard", "RESIZE_ADVICE", "SCALE_ADVICE"]
 
-#: Largest share of clamped pixels in a flow field that passes without a warning.  A
-#: texture moving within the accurate range gives at most 0.5 % (stray ill-conditioned
-#: pixels); a ground camera whose floor flow passes the clamp at the bottom rows, 1 to
-#: 4 %; a smooth texture moving beyond the range, 2 to 30 % (docs/envelope.md).
-CLAMPED_SHARE_LIMIT = 0.01
+#: Largest share of clamped pixels in a flow field that passes without a warning.
+#: Ill-conditioned pixels (flat texture, the sky) clamp too: the bundled sequences, all
+#: within the range, reach 2.1 % (``paper``, Yosemite) and 3.2 % (``algorithm1``); a ground
+#: camera whose floor moves 14-21 px/frame at the bottom rows gives 9-13 % with ``paper``
+#: (largest field), a smooth texture translating beyond the range 6-32 %; ``improved``
+#: clamps much less (docs/envelope.md).
+CLAMPED_SHARE_LIMIT = 0.04
 
 #: What to do, for a command with ``--resize`` (``ridgeflow obstacles``).
 RESIZE_ADVICE = ("give --resize WxH with a smaller size (halving the width and height "

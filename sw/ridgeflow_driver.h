@@ -88,7 +88,7 @@ void ridgeflow_clear_status(ridgeflow_dev *dev, uint32_t flags);
 void ridgeflow_read_counters(ridgeflow_dev *dev, ridgeflow_counters *counters);
 void ridgeflow_read_ego_motion(ridgeflow_dev *dev, ridgeflow_ego_motion *ego);
 /* The range guard: pixels of the last flow frame whose flow the core clamped (its raw
- * flow left -8..7 px/frame); more than 1 % of width x height means motion beyond what
+ * flow left -8..7 px/frame); more than 4 % of width x height means motion beyond what
  * the sensor measures (smaller frames or a higher frame rate bring it back). */
 uint32_t ridgeflow_flow_clamped(ridgeflow_dev *dev);
 

@@ -41,8 +41,8 @@ def test_guard_threshold_and_report(capsys):
     assert g.report() == {"clamped_share": None} and g.message() is None
     assert g.observe(np.zeros((10, 10), bool)) == 0.0
     edge = np.zeros((10, 10), bool)
-    edge.flat[:1] = True                                   # exactly the limit: no warning
-    assert g.observe(edge) == CLAMPED_SHARE_LIMIT == 0.01
+    edge.flat[:4] = True                                   # exactly the limit: no warning
+    assert g.observe(edge) == CLAMPED_SHARE_LIMIT == 0.04
     assert not g.warn() and capsys.readouterr().err == ""
     many = np.zeros((10, 10), bool)
     many.flat[:31] = True
@@ -62,7 +62,7 @@ def test_flow_command_warns_on_fast_motion_only(tmp_path, capsys):
     assert main(["flow", str(fast), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
     out, err = capsys.readouterr()
     (line,) = warnings(err)
-    assert "of the pixels (more than 1 % in 2 of 2 flow fields)" in line
+    assert "of the pixels (more than 4 % in 2 of 2 flow fields)" in line
     assert "scale the frames down" in line and "higher frame rate" in line
     assert out.startswith("wrote 2 flow fields")
 
