@@ -17,6 +17,7 @@ from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 
 from ridgeflow.sim.errors import InputError, check_not_input, output_dir
 from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.range_guard import RangeGuard
 from ridgeflow.sim.sequences import load_frames, resolve_sequence
 
 __all__ = ["write_flows", "write_stage_outputs", "check_max_flow", "min_flow_size",
@@ -77,7 +78,8 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
     written = []
     bar = tqdm(total=n_out, unit="frame", desc="flow", disable=quiet or n_out < 2,
                file=sys.stderr)
-    for centre, flow, valid in flow_fields(frames, cfg, model, backend, **options):
+    guard = RangeGuard(cfg)
+    for centre, flow, valid in flow_fields(frames, cfg, model, backend, guard=guard, **options):
         stem = Path(names[centre]).stem
         write_flo(out / f"{stem}.flo", flow)
         shown = flow.copy()
@@ -87,6 +89,7 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
         written += [out / f"{stem}.flo", out / f"{stem}.png"]
         bar.update(1)
     bar.close()
+    guard.warn()
     return written
 
 
