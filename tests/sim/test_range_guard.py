@@ -55,8 +55,8 @@ def test_guard_threshold_and_report(capsys):
 
 
 def test_flow_command_warns_on_fast_motion_only(tmp_path, capsys):
-    fast = frame_dir(tmp_path / "fast", texture(8, 16, 40, 11.0))
-    slow = frame_dir(tmp_path / "slow", texture(8, 16, 40, 1.5, -0.5))
+    fast = frame_dir(tmp_path / "fast", texture(8, 20, 40, 11.0))
+    slow = frame_dir(tmp_path / "slow", texture(8, 20, 40, 1.5, -0.5))
     assert main(["flow", str(slow), "--out", str(tmp_path / "o1"), "--quiet"]) == 0
     assert warnings(capsys.readouterr().err) == []
     assert main(["flow", str(fast), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
@@ -68,9 +68,9 @@ def test_flow_command_warns_on_fast_motion_only(tmp_path, capsys):
 
 
 def test_eval_json_has_the_clamped_share(tmp_path, capsys):
-    fast = frame_dir(tmp_path / "fast", texture(7, 16, 40, 11.0))
+    fast = frame_dir(tmp_path / "fast", texture(7, 20, 40, 11.0))
     gt = tmp_path / "gt.flo"
-    write_flo(gt, np.tile(np.float32([11.0, 0.0]), (16, 40, 1)))
+    write_flo(gt, np.tile(np.float32([11.0, 0.0]), (20, 40, 1)))
     assert main(["eval", str(fast), "--gt", str(gt), "--at", "f003.png", "--border", "2",
                  "--json"]) == 0
     out, err = capsys.readouterr()
