@@ -55,7 +55,8 @@ from ridgeflow.sim.toolchain.synth import (SynthError, YosysTool, export_design,
 __all__ = ["EcpDevice", "ECP5_DEVICES", "DEFAULT_ECP5", "PnrError", "NextpnrTool",
            "get_ecp5", "ROUTERS", "find_nextpnr", "pnr_install_hint", "yosys_script", "nextpnr_args",
            "parse_nextpnr_report", "critical_path", "signal_of_cell", "module_of_signal",
-           "ecp5_utilisation", "place_and_route", "combine_pnr_reports", "pnr_stage",
+           "ecp5_utilisation", "NextpnrProgress", "place_and_route",
+           "combine_pnr_reports", "pnr_stage",
            "default_target_mhz", "FRAME_CLOCKS", "frame_rates", "timing_row",
            "markdown_table", "does_not_fit"]
 
@@ -284,10 +285,43 @@ _PROGRESS = re.compile(r"(Running (?:placer|router|pre-routing)|Placing|Routing|
                        r"Running main analytical placer|Running simulated annealing|"
                        r"Max frequency for clock|Setting up routing|Running router2|"
                        r"iter #\d+: temp|routing done|place.*done)", re.I)
+_FMAX = re.compile(r"Max frequency for clock '([^']*)': ([\d.]+) MHz")
+_ROUTING = re.compile(r"Routing\.\.|Setting up routing|Running router2")
 
 
-def _run_logged(cmd, cwd, timeout, log, what):
-    """Run ``cmd``; lines of its stderr/stdout that mark progress go to ``log``."""
+class NextpnrProgress:
+    """What nextpnr's log lines say as progress lines.
+
+    nextpnr reports the clocks' frequencies twice: after placement (an estimate from
+    the placer's delay model) and after routing (the figure of ``--report``, the
+    result).  Called with each line of the log, in order, it returns the progress text
+    of a line that marks progress (``Info:`` / ``Warning:`` dropped, a frequency
+    labelled ``estimate after placement`` or ``after routing``), or None; ``urgent``
+    is true after a frequency line (it is always shown, however soon after the last).
+    """
+
+    def __init__(self):
+        self.routing = False
+        self.urgent = False
+
+    def __call__(self, line):
+        text = line.strip()
+        self.urgent = False
+        if _ROUTING.search(text):
+            self.routing = True
+        if not _PROGRESS.search(text):
+            return None
+        text = re.sub(r"^(Info|Warning): ", "", text)
+        if _FMAX.search(text):
+            self.urgent = True
+            return f"{text} [{'after routing' if self.routing else 'estimate after placement'}]"
+        return text
+
+
+def _run_logged(cmd, cwd, timeout, log, what, label=None):
+    """Run ``cmd``; lines of its stderr/stdout that mark progress go to ``log``, at most
+    one per 5 s (``label``: a :class:`NextpnrProgress`, which gives the text and the
+    lines always shown; default: the lines as they are)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, errors="replace")
@@ -297,8 +331,13 @@ def _run_logged(cmd, cwd, timeout, log, what):
         for line in proc.stdout:
             tail = (tail + [line.rstrip()])[-30:]
             now = time.perf_counter() - t0
-            if log is not None and _PROGRESS.search(line) and now - last > 5:
-                log(f"{what} {now:6.0f} s: {line.strip().removeprefix('Info: ')[:120]}")
+            if label is not None:
+                text, urgent = label(line), label.urgent
+            else:
+                text = line.strip().removeprefix("Info: ") if _PROGRESS.search(line) else None
+                urgent = False
+            if log is not None and text is not None and (urgent or now - last > 5):
+                log(f"{what} {now:6.0f} s: {text[:120]}")
                 last = now
             if timeout is not None and now > timeout:
                 proc.kill()
@@ -372,7 +411,8 @@ def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mh
             f"{cells.get('TRELLIS_FF', 0):,} FF, {cells.get('CCU2C', 0):,} CCU2C); "
             f"nextpnr ({ntool.kind} {ntool.version}) for {dev.name} at {target_mhz:g} MHz ...")
     args = nextpnr_args(dev, top_name, target_mhz, seed, router=router)
-    rc, tail, t_pnr = _run_logged([*ntool.argv, *args], out_dir, timeout, log, "nextpnr")
+    rc, tail, t_pnr = _run_logged([*ntool.argv, *args], out_dir, timeout, log, "nextpnr",
+                                  label=NextpnrProgress())
     ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     report_path = out_dir / "pnr_report.json"
     if rc != 0 or not report_path.exists():
@@ -384,6 +424,10 @@ def place_and_route(top_or_verilog, top_name, out_dir, *, device=None, target_mh
                            f"(log {out_dir / 'pnr.log'})")
         raise PnrError(f"nextpnr failed ({rc}), log {out_dir / 'pnr.log'}:\n" + "\n".join(tail))
     parsed = parse_nextpnr_report(report_path.read_text(), dev)
+    if log is not None and parsed["fmax_mhz"] is not None:
+        log(f"pnr: nextpnr done in {t_pnr:.0f} s: {parsed['fmax_mhz']:.2f} MHz after routing "
+            f"(clock {parsed['worst_clock']}; the target {target_mhz:g} MHz "
+            f"{'met' if parsed['fmax_mhz'] >= target_mhz else 'missed'})")
     worst = parsed["critical_paths"]
     crit = next((p for p in worst if p["from_clock"] == p["to_clock"]), worst[0] if worst
                 else None)
