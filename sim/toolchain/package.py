@@ -7,8 +7,13 @@
     <name>.core           FuseSoC CAPI2 core: lint, sim, synth targets
                           (:mod:`ridgeflow.sim.toolchain.fusesoc_core`)
     tb/<name>_tb.v        the self-checking bench and its golden vectors (tb/*.hex), when
-                          ``vectors`` are given
+                          ``bench_frames`` > 0
+    tb/<name>_<W>x<H>.v   the bench's own build of the IP, when the bench's frames are
+                          smaller than the core's (same configuration, data width, reset;
+                          the camera scaled to the bench's frame)
     sw/ridgeflow_regs.h   C header of the registers (PeakRDL-cheader)
+    sw/registers.rdl      the SystemRDL source of the registers (its parameters' defaults
+                          set to the core's maxima: the header's source)
     sw/ridgeflow_driver.[ch]  the C driver (copied from the repository's sw/)
     doc/registers/index.html  the register map as HTML (PeakRDL-html)
 
@@ -19,17 +24,35 @@ interfaces, registers and fields must be the design's own, or
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
 from ridgeflow.sim.toolchain.export import ToolError
 
-__all__ = ["package", "check_component", "SW_DIR", "DRIVER_FILES"]
+__all__ = ["package", "check_component", "register_source", "SW_DIR", "DRIVER_FILES",
+           "RDL_NAME"]
 
 #: The C driver's sources in the repository (not part of an installed wheel).
 SW_DIR = Path(__file__).resolve().parents[2] / "sw"
 DRIVER_FILES = ("ridgeflow_driver.h", "ridgeflow_driver.c")
 VERSION = "0.1.0"
+#: The SystemRDL source's name in the package's ``sw/``.
+RDL_NAME = "registers.rdl"
+
+
+def register_source(max_width, max_height) -> str:
+    """The SystemRDL source of the register map (``hdl/sensor/registers.rdl``) with the
+    defaults of its parameters ``MAX_WIDTH`` and ``MAX_HEIGHT`` set to these maxima, so
+    that PeakRDL run on it gives the package's header."""
+    from ridgeflow.hdl.sensor.register_map import RDL_PATH
+    text = RDL_PATH.read_text()
+    for param, value in (("MAX_WIDTH", max_width), ("MAX_HEIGHT", max_height)):
+        text, n = re.subn(rf"(longint unsigned {param} = )\d+", rf"\g<1>{int(value)}", text,
+                          count=1)
+        if n != 1:
+            raise ToolError(f"{RDL_PATH} has no parameter {param} with a default")
+    return text
 
 
 def check_component(path, top, registers) -> list[str]:
@@ -69,24 +92,30 @@ def check_component(path, top, registers) -> list[str]:
 
 
 def package(out_dir, config="paper", max_width=640, max_height=480, data_width=256,
-            camera="default", reset="aresetn", name="ridgeflow_sensor", vectors=None,
-            progress=print) -> dict:
+            camera="default", reset="aresetn", name="ridgeflow_sensor", bench_frames=0,
+            bench_size=None, progress=print) -> dict:
     """Write the IP directory (see the module docstring); return a summary:
-    ``{"files": [paths], "ports", "interfaces", "registers", "parameters",
-    "memory_bytes"}`` (``memory_bytes``: the region the frame stores address on
-    ``m_axi``, from 0).
+    ``{"files": [paths], "bytes", "ports", "interfaces", "registers", "parameters",
+    "memory_bytes", "bench"}`` (``bytes``: the size of everything written, the register pages' scripts
+    and styles included; ``memory_bytes``: the
+    region the frame stores address on ``m_axi``, from 0; ``bench``: None without a
+    bench, else ``{"frames", "width", "height", "module", "verilog"}``, the module the
+    bench simulates and its file).
 
-    ``vectors``: the golden stream of the test bench
-    (:func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors` at
-    ``max_width x max_height``), or None for no bench and no ``sim`` target.
+    ``bench_frames``: frames of the test bench's golden stream
+    (:func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors`), 0 for no bench
+    and no ``sim`` target.  ``bench_size``: ``(width, height)`` of the bench's frames
+    (default: the core's); when smaller than the core's, the bench simulates the IP
+    generated at that size (the camera of
+    :func:`ridgeflow.sim.harness.testbench_vectors.bench_camera`), since the obstacle
+    pipeline takes frames of the one size it is calibrated for.
     """
     from amaranth.back import verilog as _verilog  # noqa: F401  (fail early without it)
     from ridgeflow.hdl.sensor.core import sensor_stores
     from ridgeflow.hdl.sensor.top import FLOW_TDATA_BITS, MASK_TDATA_BITS, SensorTop
     from ridgeflow.sim.toolchain.designs import sensor_camera
     from ridgeflow.sim.toolchain.export_sensor import sensor_verilog
-    from ridgeflow.sim.toolchain.fusesoc_core import (TB_NAME, core_file, testbench_verilog,
-                                                      write_hex_vectors)
+    from ridgeflow.sim.toolchain.fusesoc_core import core_file
     from ridgeflow.sim.toolchain.ipxact import component_xml
     from ridgeflow.sim.toolchain.register_docs import (HEADER_NAME, write_register_header,
                                                        write_register_html)
@@ -106,7 +135,9 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
 
     sw = out / "sw"
     files.append(write_register_header(sw / HEADER_NAME, max_width, max_height))
-    sw_files = [(f"sw/{HEADER_NAME}", "cSource", True)]
+    (sw / RDL_NAME).write_text(register_source(max_width, max_height))
+    files.append(sw / RDL_NAME)
+    sw_files = [(f"sw/{HEADER_NAME}", "cSource", True), (f"sw/{RDL_NAME}", "unknown", False)]
     for f in DRIVER_FILES:
         if (SW_DIR / f).exists():
             shutil.copyfile(SW_DIR / f, sw / f)
@@ -117,16 +148,13 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     # The memory region the frame stores address on m_axi (from 0).
     mem = sensor_stores(top.sensor.config, max_width, max_height, data_width,
                         obstacles=obstacles, elaborate=False).memory_bytes
-    tb_files, vec_files = [], []
-    if vectors is not None:
-        regs = top.sensor.registers
-        tb = out / "tb"
-        vec_files = write_hex_vectors(vectors, tb)
-        tb_path = tb / f"{TB_NAME}.v"
-        tb_path.write_text(testbench_verilog(
-            name, top, regs, max_width, max_height, vectors["frames"], len(vectors["flow"]),
-            len(vectors["mask"] or []), mem))
-        tb_files = [tb_path]
+    tb_files, vec_files, bench = [], [], None
+    if bench_frames:
+        bench = _write_bench(out, name, top, config, camera, max_width, max_height,
+                             data_width, reset, bench_frames, bench_size or (max_width,
+                                                                             max_height),
+                             mem, progress)
+        tb_files, vec_files = bench.pop("tb_files"), bench.pop("vector_files")
         files += tb_files + vec_files
 
     description = (f"ridgeflow optical-flow sensor ({cfg_name}, up to {max_width}x{max_height}"
@@ -136,7 +164,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     core.write_text(core_file(name, VERSION, vpath.name,
                               [p.relative_to(out).as_posix() for p in tb_files],
                               [p.relative_to(out).as_posix() for p in vec_files], description,
-                              sim=vectors is not None))
+                              sim=bench is not None, bench=bench))
     files.append(core)
 
     parameters = {"CONFIG": cfg_name, "MAX_WIDTH": max_width, "MAX_HEIGHT": max_height,
@@ -158,6 +186,52 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
              f"{len(top.interfaces())} interfaces, {len(top.sensor.registers)} registers "
              f"match the design")
     progress(f"package: the frame stores address {mem:,} bytes on m_axi, from 0")
-    return {"files": files, "ports": len(top.signature.members),
+    html = [f for f in (out / "doc" / "registers").rglob("*") if f.is_file()]
+    return {"files": files, "bytes": sum(f.stat().st_size for f in {*files, *html}),
+            "ports": len(top.signature.members),
             "interfaces": len(top.interfaces()), "registers": len(top.sensor.registers),
-            "parameters": parameters, "memory_bytes": mem}
+            "parameters": parameters, "memory_bytes": mem, "bench": bench}
+
+
+def _write_bench(out, name, top, config, camera, max_width, max_height, data_width, reset,
+                 frames, size, mem, progress) -> dict:
+    """The bench (``tb/``): its golden vectors, its Verilog and, for frames smaller than
+    the core's, the IP generated at the bench's size; the ``bench`` summary of
+    :func:`package` with ``tb_files`` and ``vector_files``."""
+    from ridgeflow.hdl.sensor.core import sensor_stores
+    from ridgeflow.hdl.sensor.top import SensorTop
+    from ridgeflow.sim.harness.testbench_vectors import bench_camera, testbench_vectors
+    from ridgeflow.sim.toolchain.export_sensor import sensor_verilog
+    from ridgeflow.sim.toolchain.fusesoc_core import (TB_NAME, testbench_verilog,
+                                                      write_hex_vectors)
+    bw, bh = size
+    if not (1 <= bw <= max_width and 1 <= bh <= max_height):
+        raise ValueError(f"the test bench's frames ({bw}x{bh}) must fit the core's "
+                         f"{max_width}x{max_height}")
+    tb = out / "tb"
+    tb.mkdir(parents=True, exist_ok=True)
+    tb_files = []
+    dut, dut_name, dut_mem, cam = top, name, mem, camera
+    if (bw, bh) != (max_width, max_height):
+        cam = bench_camera(camera, max_width, max_height, bw, bh)
+        dut_name = f"{name}_{bw}x{bh}"
+        dut = SensorTop(config, bw, bh, "external", data_width, cam, reset=reset)
+        progress(f"package: exporting the bench's {dut_name} (the same IP at {bw}x{bh}) ...")
+        dut_path = tb / f"{dut_name}.v"
+        dut_path.write_text(sensor_verilog(dut_name, config, bw, bh, "external", data_width,
+                                           camera=cam, reset=reset, top=dut))
+        tb_files.append(dut_path)
+        dut_mem = sensor_stores(dut.sensor.config, bw, bh, data_width,
+                                obstacles=cam is not None, elaborate=False).memory_bytes
+    progress(f"package: golden stream of {frames} frames of {bw}x{bh} for the test bench ...")
+    vectors = testbench_vectors(top.sensor.config, bw, bh, cam, frames)
+    vec_files = write_hex_vectors(vectors, tb)
+    tb_path = tb / f"{TB_NAME}.v"
+    tb_path.write_text(testbench_verilog(
+        dut_name, dut, dut.sensor.registers, bw, bh, vectors["frames"], len(vectors["flow"]),
+        len(vectors["mask"] or []), dut_mem))
+    tb_files.append(tb_path)
+    return {"frames": frames, "width": bw, "height": bh, "module": dut_name,
+            "verilog": (tb_files[0] if dut is not top else out / f"{name}.v").relative_to(
+                out).as_posix(),
+            "tb_files": tb_files, "vector_files": vec_files}

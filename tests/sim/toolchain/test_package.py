@@ -4,12 +4,17 @@ lint and sim targets from a local library.
 One small core (32x24, 128-bit AXI4, obstacle pipeline, aclk / aresetn) is packaged once
 per module; the component's ports are compared with the Verilog module's own port
 declarations, its interfaces with the top's, its registers with the SystemRDL source.
+The default package (640x480, its bench the same IP at 32x24) is made once too: FuseSoC
+runs its lint and sim targets (Icarus: about a minute of CPU for the bench's 11 frames).
 """
 
+import contextlib
+import io
 import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -31,6 +36,17 @@ def packaged(tmp_path_factory):
     assert main(["package", "--out", str(out), "--width", str(W), "--height", str(H),
                  "--data-width", str(DW)]) == 0
     return out
+
+
+@pytest.fixture(scope="module")
+def default_package(tmp_path_factory):
+    """``ridgeflow package --out DIR`` with every default: (directory, its stdout)."""
+    from ridgeflow.sim.cli.main import main
+    out = tmp_path_factory.mktemp("ip_default")
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        assert main(["package", "--out", str(out)]) == 0
+    return out, text.getvalue()
 
 
 def verilog_ports(text, module):
@@ -123,23 +139,126 @@ needs_tools = pytest.mark.skipif(
 
 @needs_tools
 @pytest.mark.slow
-def test_fusesoc_lint_and_sim_from_a_local_library(packaged, tmp_path):
+def test_fusesoc_lint_and_sim_of_the_default_package(default_package, tmp_path):
+    """What a user gets without options: lint of the 640x480 core, and the small bench
+    (11 frames of 32x24 on the IP generated at that size) passing in Icarus."""
+    packaged, _ = default_package
     lib = _fusesoc(tmp_path, "library", "add", "ridgeflow", str(packaged))
     assert lib.returncode == 0, lib.stdout + lib.stderr
     lint = _fusesoc(tmp_path, "run", "--target", "lint", VLNV)
     assert lint.returncode == 0, lint.stdout[-3000:] + lint.stderr[-3000:]
+    t0 = time.perf_counter()
     sim = _fusesoc(tmp_path, "run", "--target", "sim", VLNV)
+    seconds = time.perf_counter() - t0
     out = sim.stdout + sim.stderr
     assert sim.returncode == 0, out[-4000:]
     m = re.search(r"PASS: (\d+) frames of 32x24, (\d+) flow words and (\d+) mask words "
                   r"bit-exact", out)
     assert m, out[-4000:]
-    assert int(m.group(2)) == int(m.group(3)) == int(m.group(1)) * W * H
-    print(out[out.index("PASS"):].splitlines()[0])
+    assert int(m.group(1)) == 11
+    assert int(m.group(2)) == int(m.group(3)) == int(m.group(1)) * 32 * 24
+    print(out[out.index("PASS"):].splitlines()[0], f"({seconds:.0f} s)")
 
 
-def test_bad_options_are_one_error_line(tmp_path, capsys):
+def test_the_default_package_is_small_and_says_what_to_do(default_package):
+    from ridgeflow.sim.harness.testbench_vectors import bench_camera
+    packaged, stdout = default_package
+    tb = packaged / "tb"
+    assert sorted(p.name for p in tb.iterdir()) == [
+        "flow.hex", "mask.hex", "ridgeflow_sensor_32x24.v", "ridgeflow_sensor_tb.v",
+        "video.hex"]
+    assert len((tb / "video.hex").read_text().splitlines()) == 11 * 32 * 24
+    bench = (tb / "ridgeflow_sensor_tb.v").read_text()
+    assert "ridgeflow_sensor_32x24 dut (" in bench
+    assert "localparam W = 32, H = 24, FRAMES = 11," in bench
+    # The bench's IP: the core's ports, generated at 32x24 with the camera scaled.
+    small = (tb / "ridgeflow_sensor_32x24.v").read_text()
+    big = (packaged / "ridgeflow_sensor.v").read_text()
+    assert verilog_ports(small, "ridgeflow_sensor_32x24") == verilog_ports(big, "ridgeflow_sensor")
+    cam = bench_camera(default_camera(640, 480), 640, 480, 32, 24)
+    want = default_camera(32, 24)
+    for k in ("focal_px", "cx", "cy", "height_m", "pitch_deg"):
+        assert getattr(cam, k) == pytest.approx(getattr(want, k), abs=1e-9), k
+    # Names are disjoint: both files can be compiled together.
+    mods = lambda text: set(re.findall(r"^module (\S+)", text, re.M))  # noqa: E731
+    assert not mods(small) & mods(big)
+    total = sum(f.stat().st_size for f in packaged.rglob("*") if f.is_file())
+    assert total < 20_000_000
+    assert f"{total:,} bytes in {packaged}" in stdout
+    lines = stdout.splitlines()
+    steps = lines[lines.index("next steps:") + 1:]
+    assert steps[0].startswith(f"  Vivado: Add Sources > {packaged}/ridgeflow_sensor.v; in a "
+                               f"block design, right-click > Add Module > ridgeflow_sensor")
+    assert "m_axi needs a segment of 6,144,000 bytes" in steps[1]
+    assert f"{packaged}/sw/ridgeflow_regs.h" in steps[2]
+    assert f"{packaged}/sw/registers.rdl" in steps[2]
+    assert steps[-1].endswith("fusesoc run --target sim ridgeflow:ip:ridgeflow_sensor:0.1.0 "
+                              "(the bench: 11 frames of 32x24)")
+
+
+def test_the_core_file_describes_itself(default_package, packaged):
+    yaml = pytest.importorskip("yaml")
+    for directory, sim_sets in ((default_package[0], ["bench_rtl", "tb", "vectors"]),
+                                (packaged, ["rtl", "tb", "vectors"])):
+        text = (directory / "ridgeflow_sensor.core").read_text()
+        core = yaml.safe_load(text)
+        assert core["description"].startswith("ridgeflow optical-flow sensor (paper, up to ")
+        assert set(core["targets"]) == {"default", "lint", "sim", "synth"}
+        for name, target in core["targets"].items():
+            assert len(target["description"]) > 20, name
+        assert core["targets"]["sim"]["filesets"] == sim_sets
+        assert "11 frames of 32x24" in core["targets"]["sim"]["description"]
+        # CAPI2 filesets take no description: a comment above each says what it is.
+        for name in core["filesets"]:
+            assert re.search(rf"\n  # [^\n]+\n(  #[^\n]*\n)*  {name}:\n", text), name
+
+
+def test_the_systemrdl_source_is_beside_the_header(packaged):
+    """sw/registers.rdl is the register map's source, its parameters' defaults the core's
+    maxima: PeakRDL-cheader on it writes the packaged header."""
+    from peakrdl_cheader.exporter import CHeaderExporter
+    from systemrdl import RDLCompiler
+    from ridgeflow.hdl.sensor.register_map import RDL_PATH
+    rdl = (packaged / "sw" / "registers.rdl").read_text()
+    assert rdl != RDL_PATH.read_text() and "MAX_WIDTH = 32" in rdl and "MAX_HEIGHT = 24" in rdl
+    rdlc = RDLCompiler()
+    rdlc.compile_file(str(packaged / "sw" / "registers.rdl"))
+    root = rdlc.elaborate("ridgeflow_sensor", "ridgeflow")
+    header = packaged / "sw" / "ridgeflow_regs.h"
+    again = packaged.parent / "again" / header.name
+    again.parent.mkdir(exist_ok=True)
+    CHeaderExporter().export(root.top, str(again), reuse_typedefs=False)
+    assert again.read_text() == header.read_text()
+    comp = (packaged / "component.xml").read_text()
+    assert "<ipxact:name>sw/registers.rdl</ipxact:name>" in comp
+
+
+def test_full_and_sized_benches(tmp_path):
+    """--testbench full: the bench simulates the packaged core at its size;
+    --testbench-size: the IP generated at that size."""
     from ridgeflow.sim.cli.main import main
-    assert main(["package", "--out", str(tmp_path), "--tb-frames", "-1"]) == 2
-    assert capsys.readouterr().err.strip().splitlines()[-1] == \
-        "ridgeflow: error: --tb-frames must be 0 or more, not -1"
+    full = tmp_path / "full"
+    assert main(["package", "--out", str(full), "--width", "40", "--height", "30",
+                 "--data-width", "64", "--testbench", "full", "--tb-frames", "2"]) == 0
+    assert not (full / "tb" / "ridgeflow_sensor_40x30.v").exists()
+    bench = (full / "tb" / "ridgeflow_sensor_tb.v").read_text()
+    assert "ridgeflow_sensor dut (" in bench and "localparam W = 40, H = 30, FRAMES = 2," in bench
+    sized = tmp_path / "sized"
+    assert main(["package", "--out", str(sized), "--width", "40", "--height", "30",
+                 "--data-width", "64", "--testbench-size", "28x20", "--tb-frames", "2"]) == 0
+    bench = (sized / "tb" / "ridgeflow_sensor_tb.v").read_text()
+    assert "ridgeflow_sensor_28x20 dut (" in bench and "localparam W = 28, H = 20," in bench
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--tb-frames", "-1"], "--tb-frames must be 0 or more, not -1"),
+    (["--testbench", "full", "--testbench-size", "32x24"],
+     "--testbench full and --testbench-size exclude each other"),
+    (["--testbench-size", "700x24"], "--testbench-size 700x24 must fit the core's 640x480"),
+    (["--testbench-size", "16x12"],
+     "--testbench-size 16x12 is narrower than the flow pipeline's minimum width 27"),
+])
+def test_bad_options_are_one_error_line(tmp_path, capsys, argv, message):
+    from ridgeflow.sim.cli.main import main
+    assert main(["package", "--out", str(tmp_path), *argv]) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"ridgeflow: error: {message}"
