@@ -107,8 +107,12 @@ def format_pnr_report(rep) -> str:
              f"  DP16KD      {_res(u['bram'])}"]
     cp = rep.get("critical_path")
     if cp and cp.get("start"):
-        lines += [f"  critical path {cp['delay_ns']:.2f} ns ({cp['logic_ns']:.2f} logic, "
-                  f"{cp['routing_ns']:.2f} routing, {cp['logic_levels']} logic cells)",
+        cells = (f"{cp['clk_to_q_ns']:.2f} clock to output, {cp['logic_cells_ns']:.2f} in "
+                 f"{cp['logic_levels']} logic cells, {cp['setup_ns']:.2f} setup"
+                 if "logic_cells_ns" in cp else
+                 f"{cp['logic_ns']:.2f} in cells, {cp['logic_levels']} logic cells")
+        lines += [f"  critical path {cp['delay_ns']:.2f} ns ({cells}, "
+                  f"{cp['routing_ns']:.2f} routing)",
                   f"    from {cp['start']['signal']}  [{cp['start']['cell']}.{cp['start']['port']}]",
                   f"    to   {cp['end']['signal']}  [{cp['end']['cell']}.{cp['end']['port']}]"]
         if cp["modules"]:

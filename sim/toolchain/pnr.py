@@ -211,13 +211,20 @@ def module_of_signal(signal) -> str:
 
 
 def critical_path(path) -> dict:
-    """Summary of one ``critical_paths[*].path`` list of nextpnr's report JSON."""
+    """Summary of one ``critical_paths[*].path`` list of nextpnr's report JSON.
+
+    ``delay_ns`` = ``logic_ns`` (every step in a cell) + ``routing_ns``; ``logic_ns`` =
+    ``clk_to_q_ns`` (the start cell's clock to output) + ``logic_cells_ns`` (the
+    ``logic_levels`` cells between, their delays) + ``setup_ns`` (the end cell's).
+    """
     if not path:
         return {"start": None, "end": None, "steps": 0}
     first, last = path[0], path[-1]
     start_cell = first["from"]["cell"]
     end_cell = last["to"]["cell"]
-    logic = sum(s["delay"] for s in path if s["type"] in ("logic", "clk-to-q", "setup"))
+    by_type = {k: sum(s["delay"] for s in path if s["type"] == k)
+               for k in ("clk-to-q", "logic", "setup")}
+    logic = sum(by_type.values())
     routing = sum(s["delay"] for s in path if s["type"] == "routing")
     nets = [s["net"] for s in path if s["type"] == "routing" and s.get("net")]
     modules = [module_of_signal(signal_of_cell(start_cell))]
@@ -238,6 +245,8 @@ def critical_path(path) -> dict:
                 "module": module_of_signal(signal_of_cell(end_cell))},
         "delay_ns": round(logic + routing, 3),
         "logic_ns": round(logic, 3), "routing_ns": round(routing, 3),
+        "clk_to_q_ns": round(by_type["clk-to-q"], 3),
+        "logic_cells_ns": round(by_type["logic"], 3), "setup_ns": round(by_type["setup"], 3),
         "steps": len(path),
         "logic_levels": sum(1 for s in path if s["type"] == "logic"),
         "modules": [m for m in modules if m],

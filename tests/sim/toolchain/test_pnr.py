@@ -120,6 +120,30 @@ def test_place_and_route_ends_with_the_routed_figure(tmp_path, monkeypatch):
     assert "[estimate after placement]" in lines[-3] and "166.69" in lines[-3]
 
 
+@pytest.mark.parametrize("name", ["der64_nextpnr-0.11.1", DER64X8])
+def test_critical_path_figures_add_up(name, capsys):
+    """The path's delays by kind add up to the totals, and the logic cells' delay is
+    that of the cells ``logic_levels`` counts (a path with no logic cell has none)."""
+    data = json.loads((DATA / f"{name}_report.json").read_text())
+    steps = data["critical_paths"][0]["path"]
+    cp = critical_path(steps)
+    assert cp["logic_ns"] == pytest.approx(cp["clk_to_q_ns"] + cp["logic_cells_ns"]
+                                           + cp["setup_ns"], abs=2e-3)
+    assert cp["delay_ns"] == pytest.approx(cp["logic_ns"] + cp["routing_ns"], abs=2e-3)
+    assert cp["logic_levels"] == sum(s["type"] == "logic" for s in steps)
+    if cp["logic_levels"] == 0:
+        assert cp["logic_cells_ns"] == 0
+    from ridgeflow.sim.cli.cmd_pnr import format_pnr_report
+    rep = {**_fake("der_top", 178.95, 10), "critical_path": {**cp, "modules": []},
+           "tools": {"yosys": {"version": "Yosys 0.71", "kind": "yowasp"},
+                     "nextpnr": {"version": "nextpnr-0.11.1", "kind": "yowasp"}}}
+    line = next(s for s in format_pnr_report(rep).splitlines() if "critical path" in s)
+    assert line.strip() == (
+        f"critical path {cp['delay_ns']:.2f} ns ({cp['clk_to_q_ns']:.2f} clock to output, "
+        f"{cp['logic_cells_ns']:.2f} in {cp['logic_levels']} logic cells, "
+        f"{cp['setup_ns']:.2f} setup, {cp['routing_ns']:.2f} routing)")
+
+
 def test_critical_path_empty():
     assert critical_path([]) == {"start": None, "end": None, "steps": 0}
 
