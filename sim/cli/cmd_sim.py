@@ -241,7 +241,8 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
     else:
         print(f"sensor ({cfg.name}, verilator, {result['data_width']}-bit AXI, read latency "
               f"{result['mem_latency']}, {result['mem_outstanding']} outstanding): "
-              f"{result['frames']} frames (+{result['startup_frames']} start-up), "
+              f"{result['input_frames']} input frames: {result['flow_frames']} flow frames "
+              f"(+{result['startup_frames']} start-up), "
               f"{result['mismatches']} mismatches"
               + (f" (flow {result['flow_mismatches']}, mask {result['mask_mismatches']})"
                  if result["mask_mismatches"] is not None else "")

@@ -31,6 +31,16 @@ frame is compared too (obstacle and valid bits), with the camera of the
 export's header and the default obstacle parameters.  ``mismatches`` counts
 both (``flow_mismatches``, ``mask_mismatches``).
 
+Frame counts: ``input_frames`` (camera frames streamed in: the length of every
+per-frame list, ``frame_pixels_per_clock`` among them) = ``flow_frames`` (output flow
+frames with flow, compared bit for bit; ``frames`` is the same count, the key of
+:func:`ridgeflow.sim.harness.stage_run.run_stage`) + ``startup_frames`` (output flow
+frames before the first with flow: ``valid`` 0 everywhere); ``mask_frames`` (mask
+frames received, one per input frame), ``mask_valid_frames`` (those with a valid
+pixel).  Every aggregate summarises the list beside it, all of its entries:
+``min_frame_pixels_per_clock`` is the smallest entry of ``frame_pixels_per_clock``
+(the first frame's included, which waits for the memory's first reads).
+
 Statistics (the keys of :func:`ridgeflow.sim.harness.stage_run.run_stage`, same meaning): ``cycles``
 (to the last flow output), ``pixels`` (accepted input pixels),
 ``pixels_per_clock`` = ``pixels`` / (``last_in - first_in + 1 - blank_cycles``),
@@ -65,7 +75,8 @@ from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frame
                                                     run_model, _pattern_args)
 
 __all__ = ["SENSOR_HARNESS", "DATA_WIDTHS", "run_sensor", "sensor_verilog_file",
-           "MASK_PORTS", "FATAL_FLAGS", "SIGNED_REGISTERS", "check_sensor_parameters"]
+           "MASK_PORTS", "FATAL_FLAGS", "SIGNED_REGISTERS", "check_sensor_parameters",
+           "frame_counts"]
 
 #: AXI4 data widths of the external frame stores.
 DATA_WIDTHS = (64, 128, 256, 512)
@@ -205,6 +216,22 @@ FATAL_FLAGS = ("flow_error", "store_axi_error", "store_sync_error", "obstacle_er
 SIGNED_REGISTERS = ("yaw", "translation")
 
 
+def frame_counts(expected, frame_first_in, frame_last_in, frame_pixels) -> dict:
+    """The frame counts and per-frame rates of a run (see the module docstring).
+
+    ``expected``: ``{output frame: golden flow or None}`` (None: a start-up frame);
+    ``frame_first_in``, ``frame_last_in``: per input frame, the cycles of its first and
+    last accepted pixel (None: none accepted); ``frame_pixels``: pixels per input frame.
+    """
+    ppc = [round(n / (b - a + 1), 4) if a is not None else 0.0
+           for n, a, b in zip(frame_pixels, frame_first_in, frame_last_in)]
+    flow = sum(e is not None for e in expected.values())
+    return {"input_frames": len(frame_pixels), "frames": flow, "flow_frames": flow,
+            "startup_frames": sum(e is None for e in expected.values()),
+            "frame_pixels_per_clock": ppc,
+            "min_frame_pixels_per_clock": min(ppc) if ppc else 0.0}
+
+
 def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8,
                mem_stall=0.0, mem_seed=1, stall=0.0, seed=0, vblank=10, max_size=None,
                build_dir="build/verilator", progress=None, timeout_factor=20, vcd=None,
@@ -311,8 +338,6 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     mismatches = flow_mismatches + (mask_mismatches or 0)
     span = raw["last_in"] - raw["first_in"] + 1 - raw["blank_cycles"] \
         if raw["first_in"] is not None else 0
-    frame_ppc = [(int(f.size) / (b - a + 1)) if a is not None else 0.0
-                 for f, a, b in zip(frames, raw["frame_first_in"], raw["frame_last_in"])]
     regs = {k: (v - (1 << 32) if k in SIGNED_REGISTERS and v is not None and v >> 31 else v)
             for k, v in raw["registers"].items()}
     flags = _status_flags(regs.get("status"))
@@ -320,13 +345,11 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     latency = raw["first_out"] - raw["first_in"] if raw["first_out"] is not None else None
     result = {
         "stage": "sensor", "backend": "verilator", "config": cfg.name, "store": "external",
-        "input_frames": len(frames), "frames": sum(e is not None for e in exp.values()),
-        "startup_frames": sum(e is None for e in exp.values()),
+        **frame_counts(exp, raw["frame_first_in"], raw["frame_last_in"],
+                       [int(f.size) for f in frames]),
         "width": int(w), "height": int(h), "max_width": mw, "max_height": mh,
         "pixels": raw["pixels"], "cycles": raw["cycles"],
         "pixels_per_clock": raw["pixels"] / span if span > 0 else 0.0,
-        "frame_pixels_per_clock": [round(p, 4) for p in frame_ppc],
-        "min_frame_pixels_per_clock": min(frame_ppc[1:] or frame_ppc or [0.0]),
         "input_stall_cycles": raw["input_stall_cycles"],
         "output_hold_cycles": raw["output_hold_cycles"],
         "mismatches": mismatches, "first_mismatches": first,

@@ -13,7 +13,8 @@ import shutil
 import pytest
 
 from ridgeflow.sim.cli.main import main
-from ridgeflow.sim.harness.sensor_run import MASK_PORTS, SENSOR_HARNESS, check_sensor_parameters
+from ridgeflow.sim.harness.sensor_run import (MASK_PORTS, SENSOR_HARNESS, check_sensor_parameters,
+                                              frame_counts)
 
 needs_tools = pytest.mark.skipif(
     not all(shutil.which(t) for t in ("verilator", "g++", "make")),
@@ -31,6 +32,36 @@ def sensor_json(capsys, *argv):
     return rc, json.loads(capsys.readouterr().out)
 
 
+def assert_one_figure_per_fact(r):
+    """Every count and aggregate of a sensor run's JSON agrees with the lists it
+    summarises."""
+    n = r["input_frames"]
+    assert r["flow_frames"] == r["frames"]
+    assert r["flow_frames"] + r["startup_frames"] == n
+    assert len(r["frame_pixels_per_clock"]) == n
+    assert r["min_frame_pixels_per_clock"] == min(r["frame_pixels_per_clock"])
+    assert r["pixels"] == n * r["width"] * r["height"]
+    if r["has_mask"]:
+        assert r["mask_frames"] == n and r["mask_outputs"] == r["pixels"]
+        assert 0 <= r["mask_valid_frames"] <= r["mask_frames"]
+        assert r["registers"]["frames_mask"] == r["mask_frames"]
+    assert r["registers"]["frames_in"] == n
+
+
+def test_frame_counts_summarise_their_lists():
+    """The minimum is the list's (its first frame included), the flow and start-up
+    frames add up to the input frames the lists have an entry for."""
+    expected = {0: None, 1: None, 2: "flow", 3: "flow"}
+    c = frame_counts(expected, [10, 120, 220, None], [109, 219, 319, None], [99, 100, 100, 0])
+    assert c["frame_pixels_per_clock"] == [0.99, 1.0, 1.0, 0.0]
+    assert c["min_frame_pixels_per_clock"] == 0.0
+    assert c["input_frames"] == 4 and c["frames"] == c["flow_frames"] == 2
+    assert c["startup_frames"] == 2
+    c = frame_counts({0: None, 1: "flow"}, [0, 1002], [1000, 2001], [1000, 1000])
+    assert c["frame_pixels_per_clock"] == [0.999, 1.0]
+    assert c["min_frame_pixels_per_clock"] == 0.999
+
+
 @needs_tools
 @pytest.mark.parametrize("argv", [
     [],
@@ -40,6 +71,7 @@ def test_sensor_bit_exact(capsys, argv):
     rc, r = sensor_json(capsys, *argv)
     assert r["mismatches"] == 0 and rc == 0, r["first_mismatches"]
     assert r["frames"] == 3 and r["startup_frames"] == 6 and r["input_frames"] == 9
+    assert_one_figure_per_fact(r)
     assert r["pixels"] == 9 * W * 48 and r["errors"] == []
     assert r["registers"]["frames_in"] == r["registers"]["frames_flow"] == 9
     # The sensor has the obstacle pipeline: its mask stream is there and compared.
@@ -69,6 +101,7 @@ def test_sensor_at_128_bits_keeps_one_pixel_per_clock(capsys):
     rc, r = sensor_json(capsys, "--data-width", "128")
     assert rc == 0 and r["mismatches"] == 0 and r["data_width"] == 128
     assert r["has_mask"] is True and r["mask_mismatches"] == 0 and r["mask_frames"] == 9
+    assert_one_figure_per_fact(r)
     assert r["min_frame_pixels_per_clock"] >= 0.98
     assert r["status_flags"] == []
 
