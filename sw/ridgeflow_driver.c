@@ -65,6 +65,14 @@ int ridgeflow_init(ridgeflow_dev *dev)
     return RIDGEFLOW_OK;
 }
 
+int ridgeflow_set_store_base(ridgeflow_dev *dev, uint32_t base)
+{
+    if (base & ~(uint32_t)RIDGEFLOW__STORE_BASE__ADDR_bm)
+        return RIDGEFLOW_ERR_ALIGN;
+    wr(dev, REG(store_base), base);
+    return RIDGEFLOW_OK;
+}
+
 int ridgeflow_set_frame_size(ridgeflow_dev *dev, uint32_t width, uint32_t height)
 {
     if (width == 0 || height == 0 || width > dev->max_width || height > dev->max_height)
@@ -81,6 +89,21 @@ void ridgeflow_start(ridgeflow_dev *dev)
 void ridgeflow_stop(ridgeflow_dev *dev)
 {
     wr(dev, REG(control), FIELD(CONTROL, ENABLE, 0));
+}
+
+void ridgeflow_enable_interrupts(ridgeflow_dev *dev, uint32_t events)
+{
+    wr(dev, REG(irq_enable), events & (RIDGEFLOW__IRQ_ENABLE__FLOW_DONE_bm |
+                                       RIDGEFLOW__IRQ_ENABLE__MASK_DONE_bm |
+                                       RIDGEFLOW__IRQ_ENABLE__ERROR_bm));
+}
+
+uint32_t ridgeflow_take_interrupts(ridgeflow_dev *dev)
+{
+    uint32_t events = rd(dev, REG(irq_status));
+    if (events)
+        wr(dev, REG(irq_status), events);
+    return events;
 }
 
 uint32_t ridgeflow_status(ridgeflow_dev *dev)

@@ -16,9 +16,11 @@
  *     ridgeflow_dev dev;
  *     ridgeflow_bind_mmio(&dev, (volatile void *)0x43C00000);
  *     if (ridgeflow_init(&dev) != RIDGEFLOW_OK) ...        id check, stopped, cleared
+ *     ridgeflow_set_store_base(&dev, 0x10000000);          frame stores in m_axi space
  *     ridgeflow_set_frame_size(&dev, 640, 480);
+ *     ridgeflow_enable_interrupts(&dev, RIDGEFLOW__IRQ_ENABLE__FLOW_DONE_bm);
  *     ridgeflow_start(&dev);
- *     ... frames ...
+ *     ... frames; in the irq handler: uint32_t ev = ridgeflow_take_interrupts(&dev);
  *     uint32_t flags = ridgeflow_status(&dev);             sticky error flags
  *     ridgeflow_clear_status(&dev, flags);
  *     ridgeflow_counters c; ridgeflow_read_counters(&dev, &c);
@@ -38,6 +40,8 @@ extern "C" {
 #define RIDGEFLOW_ERR_ID (-1)
 /* A frame size of 0 or beyond the core's elaboration maxima. */
 #define RIDGEFLOW_ERR_SIZE (-2)
+/* A frame-store base address that is not 4 KB aligned. */
+#define RIDGEFLOW_ERR_ALIGN (-3)
 
 typedef uint32_t (*ridgeflow_read_fn)(void *ctx, uint32_t offset);
 typedef void (*ridgeflow_write_fn)(void *ctx, uint32_t offset, uint32_t value);
@@ -75,12 +79,21 @@ void ridgeflow_bind_mmio(ridgeflow_dev *dev, volatile void *base);
 /* Check the id, read the maxima, stop the sensor (enable = 0: the video input is
  * accepted and dropped) and clear every sticky flag. */
 int ridgeflow_init(ridgeflow_dev *dev);
+/* The frame stores' region in m_axi space starts at base (4 KB aligned; the stores
+ * take it at their next start of frame: set it before the first frame). */
+int ridgeflow_set_store_base(ridgeflow_dev *dev, uint32_t base);
 /* The frame size the input guard enforces from the next start of frame on. */
 int ridgeflow_set_frame_size(ridgeflow_dev *dev, uint32_t width, uint32_t height);
 /* enable = 1: the sensor processes frames from the next start of frame on. */
 void ridgeflow_start(ridgeflow_dev *dev);
 /* enable = 0. */
 void ridgeflow_stop(ridgeflow_dev *dev);
+/* The events that drive the irq output (RIDGEFLOW__IRQ_ENABLE__*_bm: flow_done,
+ * mask_done, error); 0 disables the interrupt. */
+void ridgeflow_enable_interrupts(ridgeflow_dev *dev, uint32_t events);
+/* For an interrupt handler: the pending events (RIDGEFLOW__IRQ_STATUS__*_bm), cleared
+ * (irq goes low unless another enabled event comes). */
+uint32_t ridgeflow_take_interrupts(ridgeflow_dev *dev);
 /* The sticky error flags (RIDGEFLOW__STATUS__*_bm of ridgeflow_regs.h). */
 uint32_t ridgeflow_status(ridgeflow_dev *dev);
 /* Clear the flags given (write 1s). */

@@ -14,7 +14,9 @@ was::
 Memory layout
 -------------
 Ring buffers of frame *slots*; a slot holds one frame, row-major, pixels packed
-without gaps from the slot's start; slot sizes are rounded up to 4 KB::
+without gaps from the slot's start; slot sizes are rounded up to 4 KB.  Every address
+is offset by the run-time input ``base`` (4 KB aligned: its bits 11:0 are ignored),
+which each store takes when it starts a frame::
 
     base_raw + s * slot_raw   s = 0 .. raw_depth      raw frames, 1 byte per pixel
     base_der + s * slot_der   s = 0 .. der_depth      derivative sets, 4 bytes per pixel
@@ -228,7 +230,8 @@ class AxiFrameStore(wiring.Component):
         Bytes a pixel occupies in memory (a power of two, at least the shape's
         bytes; 1 for 8-bit pixels, 4 for derivative sets).
     base : int
-        Byte address of slot 0 (4 KB aligned).
+        Byte address of slot 0 (4 KB aligned), relative to the run-time ``base``
+        input.
     slot_bytes : int
         Bytes per slot (a multiple of 4 KB).
     max_pixels : int
@@ -240,6 +243,10 @@ class AxiFrameStore(wiring.Component):
     o : Out(pixel_signature(stored_layout(shape, depth)))
     npix : In(range(max_pixels + 1))
         Pixels per frame (``width * height``).
+    base : In(addr_width)
+        Byte offset of the whole store (bits 11:0 ignored), taken when the store
+        starts a frame: that frame's writes and the reads of the frames behind it
+        that its channels request from then on use it.
     ar : Out(stream.Signature(burst_layout(addr_width))).array(depth)
         ``ar[k - 1]``: the read channel of frame t-k.
     beats : In(stream.Signature(unsigned(data_width))).array(depth)
@@ -273,7 +280,7 @@ class AxiFrameStore(wiring.Component):
                  data_width, addr_width, burst_beats, prefetch_bursts, write_bursts):
         self._shape = shape
         self.depth, self.slots = depth, depth + 1
-        self.lane_bytes, self.base, self.slot_bytes = lane_bytes, base, slot_bytes
+        self.lane_bytes, self.slot0, self.slot_bytes = lane_bytes, base, slot_bytes
         self.max_pixels = max_pixels
         self.data_width, self.addr_width = data_width, addr_width
         self.burst_beats = burst_beats
@@ -284,6 +291,7 @@ class AxiFrameStore(wiring.Component):
             "i": In(pixel_signature(shape)),
             "o": Out(pixel_signature(stored_layout(shape, depth))),
             "npix": In(range(max_pixels + 1)),
+            "base": In(addr_width),
             "ar": Out(stream.Signature(burst_layout(addr_width))).array(depth),
             "beats": In(stream.Signature(unsigned(data_width))).array(depth),
             "wq": Out(stream.Signature(unsigned(data_width + data_width // 8))),
@@ -300,7 +308,20 @@ class AxiFrameStore(wiring.Component):
         })
 
     def slot_address(self, s):
-        return self.base + s * self.slot_bytes
+        """Byte address of slot ``s`` relative to the run-time ``base``."""
+        return self.slot0 + s * self.slot_bytes
+
+    def _address(self, m, slot, page, name):
+        """``page`` (bits 31:12 of the run-time base) + the address of slot ``slot``:
+        a 4 KB-aligned address (the adder is ``addr_width - 12`` bits wide)."""
+        offset = Signal(self.addr_width - 12, name=f"{name}_offset")
+        with m.Switch(slot):
+            for s in range(self.slots):
+                with m.Case(s):
+                    m.d.comb += offset.eq(self.slot_address(s) >> 12)
+        addr = Signal(self.addr_width, name=f"{name}_addr")
+        m.d.comb += addr.eq(Cat(Const(0, 12), (page + offset)[:self.addr_width - 12]))
+        return addr
 
     def elaborate(self, platform):
         m = Module()
@@ -346,13 +367,15 @@ class AxiFrameStore(wiring.Component):
         with m.If(wr.complete):
             m.d.sync += [self.frames.eq(self.frames + 1), armed.eq(1)]
         m.d.comb += wr.start.eq(advance)
-        with m.Switch(wslot):
-            for s in range(N):
-                with m.Case(s):
-                    m.d.comb += wr.addr.eq(self.slot_address(s))
+        # The run-time base, taken at the frame's start (in that clock the writer's
+        # run and any reader starting with it take the input itself).
+        page = Signal(self.addr_width - 12)
+        cur_page = Signal(self.addr_width - 12)
+        m.d.comb += [cur_page.eq(Mux(advance, self.base[12:], page)),
+                     wr.addr.eq(self._address(m, wslot, cur_page, "write"))]
         with m.If(advance):
             m.d.sync += [started.eq(1), running.eq(1), npix_m1.eq(self.npix - 1),
-                         wslot.eq(Mux(wslot == N - 1, 0, wslot + 1))]
+                         wslot.eq(Mux(wslot == N - 1, 0, wslot + 1)), page.eq(self.base[12:])]
 
         # Read channel k fetches frame f - k for output frame f (its epoch f)
         # once it has requested all of epoch f - 1 and frame f - k is written.
@@ -371,10 +394,7 @@ class AxiFrameStore(wiring.Component):
             m.d.comb += lead.eq(epochs - written)
             allowed = (lead == 0) if k == 1 else (lead <= 1)
             m.d.comb += [rd.start.eq(seen & ~rd.busy & allowed), rd.beats.eq(beats)]
-            with m.Switch(rslot):
-                for s in range(N):
-                    with m.Case(s):
-                        m.d.comb += rd.addr.eq(self.slot_address(s))
+            m.d.comb += rd.addr.eq(self._address(m, rslot, cur_page, f"read_t{k}"))
             with m.If(rd.start):
                 m.d.sync += [epochs.eq(epochs + 1), rslot.eq(Mux(rslot == N - 1, 0, rslot + 1))]
 
@@ -541,6 +561,10 @@ class ExternalFrameStores(wiring.Component):
         :class:`~ridgeflow.hdl.obstacle.temporal_vote.TemporalVote`.
     width, height : In(range(max + 1))
         Frame size (all stores), constant while running.
+    base : In(addr_width)
+        Run-time byte offset of every store address (4 KB aligned: bits 11:0 are
+        ignored), taken by each store when it starts a frame; the regions span
+        ``[base, base + memory_bytes)`` (addresses wrap at ``2 ** addr_width``).
     axi : Out(AXI4Signature(addr_width=..., data_width=..., id_width=...))
         AXI4 master.
     raw_frames, der_frames, hist_frames : Out(16)
@@ -648,6 +672,7 @@ class ExternalFrameStores(wiring.Component):
         members.update({
             "width": In(range(max_width + 1)),
             "height": In(range(max_height + 1)),
+            "base": In(addr_width),
             "axi": Out(AXI4Signature(addr_width=addr_width, data_width=data_width,
                                      id_width=id_width)),
         })
@@ -664,7 +689,8 @@ class ExternalFrameStores(wiring.Component):
 
     @property
     def memory_bytes(self):
-        """End of the highest store region (the memory the stores need from address 0)."""
+        """End of the highest store region (the memory the stores need from the
+        run-time ``base``)."""
         return max(start + size for start, size in self.regions.values())
 
     def elaborate(self, platform):
@@ -740,7 +766,7 @@ class ExternalFrameStores(wiring.Component):
             m.submodules[name] = st
             wiring.connect(m, wiring.flipped(getattr(self, f"{name}_i")), st.i)
             wiring.connect(m, st.o, wiring.flipped(getattr(self, f"{name}_o")))
-            m.d.comb += [st.npix.eq(npix), st.clear.eq(self.clear)]
+            m.d.comb += [st.npix.eq(npix), st.base.eq(self.base), st.clear.eq(self.clear)]
             for k in range(st.depth):
                 wiring.connect(m, st.ar[k], arb.ar[rid + k])
                 wiring.connect(m, buf.o[channel_of(rid + k)], st.beats[k])

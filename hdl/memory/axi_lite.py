@@ -10,7 +10,8 @@ port (flat member names, as Xilinx IP uses them: ``awaddr``, ``awvalid``,
 - ``w1c``: sticky status bits: an input pulse ``<name>`` sets a bit, writing
   1 to it from the bus clears it; ``<name>_clear`` (``Out(width)``) pulses the
   bits written with 1 for one clock, so that a source with sticky flags of its
-  own can clear them too;
+  own can clear them too; ``<name>_flags`` (``Out(width)``) are the sticky bits
+  (what a read returns);
 - ``const``: reads its ``reset`` value (no member).
 
 A register may name its bit fields (:class:`Field`, as a SystemRDL description
@@ -123,6 +124,8 @@ class RegisterFile(wiring.Component):
     <name> : Out(width) for rw registers, In(width) for ro and w1c registers.
     <name>_clear : Out(width) for w1c registers
         The bits written with 1, for one clock.
+    <name>_flags : Out(width) for w1c registers
+        The sticky bits.
     """
 
     def __init__(self, registers, addr_width=12):
@@ -143,6 +146,7 @@ class RegisterFile(wiring.Component):
             members[r.name] = Out(r.width, init=r.reset) if r.access == "rw" else In(r.width)
             if r.access == "w1c":
                 members[f"{r.name}_clear"] = Out(r.width)
+                members[f"{r.name}_flags"] = Out(r.width)
         super().__init__(members)
 
     def elaborate(self, platform):
@@ -180,7 +184,8 @@ class RegisterFile(wiring.Component):
             if r.access == "w1c":
                 s = sticky[r.name]
                 m.d.sync += s.eq((s & ~clear[r.name]) | getattr(self, r.name))
-                m.d.comb += getattr(self, f"{r.name}_clear").eq(clear[r.name])
+                m.d.comb += [getattr(self, f"{r.name}_clear").eq(clear[r.name]),
+                             getattr(self, f"{r.name}_flags").eq(s)]
 
         # -- reads -------------------------------------------------------------
         with m.If(bus.rvalid & bus.rready):

@@ -15,8 +15,11 @@ The frame stores are either :class:`~ridgeflow.hdl.memory.axi_frame_store.Extern
 (one AXI4 master port, frames in external memory: what a 640x480 system
 needs) or the on-chip stores of :mod:`ridgeflow.hdl.flow.stage_tops` (small frames).  An
 AXI4-Lite register block (:data:`REGISTERS`, described in SystemRDL in
-``registers.rdl``) sets the run-time frame size and enable, and reports
-status, frame counters and the obstacle pipeline's ego-motion estimate.
+``registers.rdl``) sets the run-time frame size, enable and the frame stores' base
+address, and reports status, frame counters and the obstacle pipeline's ego-motion
+estimate; the ``irq`` output (a level, from a flip-flop) signals the events of
+``irq_status`` that ``irq_enable`` selects: a flow frame sent, a mask sent, an error
+flag set.
 
 Bad input never hangs the core: the guard enforces the frame size, marks
 damaged frames, and :class:`~ridgeflow.hdl.sensor.frame_validity.FrameValidity` clears the
@@ -114,6 +117,9 @@ class Sensor(wiring.Component):
     video : In(pixel_signature(unsigned(8)))
     flow : Out(pixel_signature(flow_layout(config)))
     ctrl : In(AXI4LiteSignature(8))
+    irq : Out(1)
+        Interrupt, active high: 1 from the clock after an enabled bit of
+        ``irq_status`` is set until software clears it (or disables it).
     axi : Out(AXI4Signature(...)), with the external store
     mask : Out(pixel_signature(mask_layout())), with a camera
         ``obstacle`` (0 where not ``valid``), ``valid``: 0 for the start-up
@@ -134,6 +140,7 @@ class Sensor(wiring.Component):
             "video": In(pixel_signature(unsigned(8))),
             "flow": Out(pixel_signature(flow_layout(config))),
             "ctrl": In(AXI4LiteSignature(8)),
+            "irq": Out(1),
         }
         self.obstacles = None
         if camera is not None:
@@ -189,7 +196,8 @@ class Sensor(wiring.Component):
             else:
                 wiring.connect(m, der.o, ofc.i)
             wiring.connect(m, stores.axi, wiring.flipped(self.axi))
-            m.d.comb += [stores.width.eq(width), stores.height.eq(height)]
+            m.d.comb += [stores.width.eq(width), stores.height.eq(height),
+                         stores.base.eq(regs.store_base)]
             # The stores' flags are sticky levels: report their rising edges, and
             # clear them when software clears the status bits.
             for bit, level in (("store_underrun", stores.underrun.any()),
@@ -246,7 +254,41 @@ class Sensor(wiring.Component):
                                             + guard.bad_frames.bit_select(prev_num, 1))]
         with m.If(self.flow.valid & self.flow.ready & self.flow.payload.sof):
             m.d.sync += regs.frames_flow.eq(regs.frames_flow + 1)
+
+        # Interrupt: the events, and irq while an enabled one is set.
+        irq_bits = {f.name: f.lsb for f in self._register("irq_status").fields}
+        events = {"flow_done": self._frame_done(m, self.flow, height, "flow"),
+                  "mask_done": Const(0, 1) if self.obstacles is None else
+                  self._frame_done(m, self.mask, Const(H, 16), "mask"),
+                  "error": regs.status.any()}
+        if set(events) != set(irq_bits):
+            raise ValueError(f"irq_status fields {sorted(irq_bits)} of registers.rdl are "
+                             f"not the sensor core's events {sorted(events)}")
+        m.d.comb += regs.irq_status.eq(Cat(*(events[n] for n in sorted(irq_bits,
+                                                                       key=irq_bits.get))))
+        m.d.sync += self.irq.eq((regs.irq_status_flags & regs.irq_enable).any())
         return m
+
+    @staticmethod
+    def _frame_done(m, stream, height, name):
+        """A one-clock pulse with the transfer of an output frame's last pixel (the end
+        of its ``height``-th line, ``height`` taken at the frame's start)."""
+        p = stream.payload
+        take = stream.valid & stream.ready
+        row = Signal(16, name=f"{name}_row")
+        rows = Signal(16, name=f"{name}_rows")
+        cur_row = Mux(p.sof, 0, row)
+        cur_rows = Mux(p.sof, height, rows)
+        done = Signal(name=f"{name}_done")
+        m.d.comb += done.eq(take & p.eol & (cur_row + 1 == cur_rows))
+        with m.If(take):
+            with m.If(p.sof):
+                m.d.sync += rows.eq(height)
+            with m.If(p.eol):
+                m.d.sync += row.eq(cur_row + 1)
+            with m.Elif(p.sof):
+                m.d.sync += row.eq(0)
+        return done
 
     def _register(self, name):
         return next(r for r in self.registers if r.name == name)

@@ -7,6 +7,7 @@ module's ports read as a Xilinx IP's do::
     m_axis_flow_{tdata, tuser, tlast, tvalid, tready}          flow out
     m_axi_{awid, awaddr, awlen, ..., rready}                   AXI4 master (frame stores)
     s_axi_ctrl_{awaddr, ..., rready}                           AXI4-Lite registers
+    irq                                                        interrupt (level, active high)
 
     m_axis_mask_{tdata[7:0], tuser, tlast, tvalid, tready}     obstacle mask out
 
@@ -60,8 +61,8 @@ RESETS = {"rst": ("clk", "rst"), "aresetn": ("aclk", "aresetn")}
 class BusInterface:
     """One interface of the top, as Vivado and IP-XACT name it.
 
-    ``kind`` is ``"axis"``, ``"aximm"``, ``"clock"`` or ``"reset"`` (the
-    ``xilinx.com`` bus definitions of :attr:`vlnv`); ``mode`` ``"master"`` or
+    ``kind`` is ``"axis"``, ``"aximm"``, ``"clock"``, ``"reset"`` or ``"interrupt"``
+    (the ``xilinx.com`` bus definitions of :attr:`vlnv`); ``mode`` ``"master"`` or
     ``"slave"``; ``ports`` maps each physical port to its logical name
     (``TDATA``, ``AWADDR``, ``CLK``, ``RST``); ``parameters`` the interface
     parameters (``X_INTERFACE_PARAMETER``).
@@ -75,7 +76,7 @@ class BusInterface:
     @property
     def vlnv(self):
         """(vendor, library, name, version) of the bus definition."""
-        library = "signal" if self.kind in ("clock", "reset") else "interface"
+        library = "signal" if self.kind in ("clock", "reset", "interrupt") else "interface"
         return ("xilinx.com", library, self.kind, "1.0")
 
     @property
@@ -142,6 +143,7 @@ class SensorTop(wiring.Component):
                 for port, _, d, shape in flat:
                     members[port] = d(shape)
                 self._buses.append((attr, flat))
+        members["irq"] = Out(1)
         super().__init__(members)
 
     def port_list(self):
@@ -200,7 +202,9 @@ class SensorTop(wiring.Component):
             "ASSOCIATED_RESET": self.reset_port})
         reset = BusInterface(self.reset_port, "reset", "slave", {self.reset_port: "RST"}, {
             "POLARITY": "ACTIVE_LOW" if self.reset == "aresetn" else "ACTIVE_HIGH"})
-        return [clock, reset] + busifs
+        irq = BusInterface("irq", "interrupt", "master", {"irq": "INTERRUPT"},
+                           {"SENSITIVITY": "LEVEL_HIGH"})
+        return [clock, reset] + busifs + [irq]
 
     def elaborate(self, platform):
         m = Module()
@@ -229,6 +233,7 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
             self.m_axis_flow_tkeep.eq(-1),
+            self.irq.eq(s.irq),
         ]
         if s.obstacles is not None:
             d = s.mask.payload.data

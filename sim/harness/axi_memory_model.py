@@ -99,7 +99,8 @@ class AxiMemoryModel:
     mem : bytearray
     stats : dict
         ``cycles``, ``ar``, ``aw`` (bursts), ``r_beats``, ``w_beats``,
-        ``max_reads``, ``max_writes`` (peak outstanding bursts).
+        ``max_reads``, ``max_writes`` (peak outstanding bursts), ``min_addr`` (the
+        lowest burst address, ``size`` before the first burst).
     """
 
     def __init__(self, axi, size, *, read_latency=32, write_latency=None, max_outstanding=8,
@@ -124,7 +125,7 @@ class AxiMemoryModel:
             self.mem = bytearray([fill]) * size
         self._s = splitmix64(seed & _MASK)
         self.stats = {"cycles": 0, "ar": 0, "aw": 0, "r_beats": 0, "w_beats": 0,
-                      "max_reads": 0, "max_writes": 0}
+                      "max_reads": 0, "max_writes": 0, "min_addr": size}
 
     # -- memory access for tests ------------------------------------------------------------
     def read(self, addr, n):
@@ -273,6 +274,7 @@ class AxiMemoryModel:
                           for k in range(arlen + 1)]
                 reads.append(b)
                 stats["ar"] += 1
+                stats["min_addr"] = min(stats["min_addr"], araddr)
                 stats["max_reads"] = max(stats["max_reads"], len(reads))
             if awvalid and out["awready"]:
                 self._check_burst("AW", cycle, awaddr, awlen, awsize, awburst)
@@ -280,6 +282,7 @@ class AxiMemoryModel:
                 order += 1
                 writes_out += 1
                 stats["aw"] += 1
+                stats["min_addr"] = min(stats["min_addr"], awaddr)
                 stats["max_writes"] = max(stats["max_writes"], writes_out)
             if wvalid and out["wready"]:
                 b = awq[0]

@@ -74,7 +74,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     """Write the IP directory (see the module docstring); return a summary:
     ``{"files": [paths], "ports", "interfaces", "registers", "parameters",
     "memory_bytes"}`` (``memory_bytes``: the region the frame stores address on
-    ``m_axi``, from 0).
+    ``m_axi``, from the ``store_base`` register's address).
 
     ``vectors``: the golden stream of the test bench
     (:func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors` at
@@ -114,7 +114,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
             sw_files.append((f"sw/{f}", "cSource", f.endswith(".h")))
     files.append(write_register_html(out / "doc" / "registers", max_width, max_height))
 
-    # The memory region the frame stores address on m_axi (from 0).
+    # The memory region the frame stores address on m_axi (from store_base).
     mem = sensor_stores(top.sensor.config, max_width, max_height, data_width,
                         obstacles=obstacles, elaborate=False).memory_bytes
     tb_files, vec_files = [], []
@@ -157,7 +157,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     progress(f"package: component.xml parsed back: {len(top.signature.members)} ports, "
              f"{len(top.interfaces())} interfaces, {len(top.sensor.registers)} registers "
              f"match the design")
-    progress(f"package: the frame stores address {mem:,} bytes on m_axi, from 0")
+    progress(f"package: the frame stores address {mem:,} bytes on m_axi, from store_base")
     return {"files": files, "ports": len(top.signature.members),
             "interfaces": len(top.interfaces()), "registers": len(top.sensor.registers),
             "parameters": parameters, "memory_bytes": mem}

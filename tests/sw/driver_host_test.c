@@ -22,7 +22,7 @@ static void model_write(void *ctx, uint32_t offset, uint32_t value)
 {
     (void)ctx;
     writes++;
-    if (offset == offsetof(ridgeflow_t, status))
+    if (offset == offsetof(ridgeflow_t, status) || offset == offsetof(ridgeflow_t, irq_status))
         regs[offset / 4] &= ~value;                 /* write 1 to clear */
     else
         regs[offset / 4] = value;
@@ -39,6 +39,7 @@ int main(void)
     ridgeflow_ego_motion e;
     OFF(id); OFF(max_size); OFF(control); OFF(frame_size); OFF(status); OFF(frames_in);
     OFF(frames_flow); OFF(frames_bad); OFF(frames_mask); OFF(yaw); OFF(translation);
+    OFF(store_base); OFF(irq_enable); OFF(irq_status);
     ridgeflow_bind(&dev, model_read, model_write, NULL);
     CHECK(ridgeflow_init(&dev) == RIDGEFLOW_ERR_ID && writes == 0);   /* nothing there */
     regs[offsetof(ridgeflow_t, id) / 4] = RIDGEFLOW__ID__ID_reset;
@@ -54,8 +55,20 @@ int main(void)
     CHECK(ridgeflow_set_frame_size(&dev, 320, 0) == RIDGEFLOW_ERR_SIZE);
     CHECK(ridgeflow_set_frame_size(&dev, 320, 240) == RIDGEFLOW_OK);
     CHECK(regs[offsetof(ridgeflow_t, frame_size) / 4] == (320 | 240u << 16));
+    CHECK(ridgeflow_set_store_base(&dev, 0x10000800u) == RIDGEFLOW_ERR_ALIGN);
+    CHECK(regs[offsetof(ridgeflow_t, store_base) / 4] == 0);
+    CHECK(ridgeflow_set_store_base(&dev, 0x10000000u) == RIDGEFLOW_OK);
+    CHECK(regs[offsetof(ridgeflow_t, store_base) / 4] == 0x10000000u);
+    ridgeflow_enable_interrupts(&dev, 0xFFFFFFFFu);
+    CHECK(regs[offsetof(ridgeflow_t, irq_enable) / 4] == 7);
     ridgeflow_start(&dev);
     CHECK(regs[offsetof(ridgeflow_t, control) / 4] == RIDGEFLOW__CONTROL__ENABLE_bm);
+    writes = 0;
+    CHECK(ridgeflow_take_interrupts(&dev) == 0 && writes == 0);     /* nothing pending */
+    regs[offsetof(ridgeflow_t, irq_status) / 4] = RIDGEFLOW__IRQ_STATUS__FLOW_DONE_bm |
+                                                  RIDGEFLOW__IRQ_STATUS__ERROR_bm;
+    CHECK(ridgeflow_take_interrupts(&dev) == 5 && writes == 1);
+    CHECK(regs[offsetof(ridgeflow_t, irq_status) / 4] == 0);
     regs[offsetof(ridgeflow_t, status) / 4] = RIDGEFLOW__STATUS__EARLY_END_bm;
     CHECK(ridgeflow_status(&dev) == RIDGEFLOW__STATUS__EARLY_END_bm);
     ridgeflow_clear_status(&dev, RIDGEFLOW__STATUS__EARLY_END_bm);

@@ -42,14 +42,16 @@ def ref_store(frames, depth, bits):
 
 def rtl_stores(raw_frames, der_frames, *, data_width=64, latency=0, mem_stall=0.0,
                pix_stall=0.0, reorder=False, seed=0, vblank=0, couple=None, fill="random",
-               max_outstanding=8, record=None, timeout=None, **params):
+               max_outstanding=8, record=None, timeout=None, base=0, **params):
     """Stream ``raw_frames`` and ``der_frames`` through the two stores at once.
 
     ``vblank``: idle cycles after each input frame.  ``couple``: emulate DER
     between the stores with a lag of that many pixels (the derivative
     source sends pixel j only once the raw output has given pixel j + lag, or
     the whole frame; the raw output waits while DER, lag + 8 pixels, would be
-    full), as in the sensor; otherwise both sources run independently.  ``record``: a list that
+    full), as in the sensor; otherwise both sources run independently.  ``base``: the
+    run-time base address input (the memory model then spans ``base`` rounded down to
+    4 KB plus the stores' region).  ``record``: a list that
     receives one line per cycle of the AXI signals (for the C++ replay).
 
     Returns a dict: ``raw``/``der`` output payloads (ints), ``raw_cycles``/
@@ -61,7 +63,7 @@ def rtl_stores(raw_frames, der_frames, *, data_width=64, latency=0, mem_stall=0.
     h, w = np.shape(raw_frames[0])
     n, npix = len(raw_frames), h * w
     dut = ExternalFrameStores(w, h, data_width=data_width, **params)
-    mem = AxiMemoryModel(dut.axi, dut.memory_bytes, read_latency=latency,
+    mem = AxiMemoryModel(dut.axi, (base & ~0xFFF) + dut.memory_bytes, read_latency=latency,
                          max_outstanding=max_outstanding, stall=mem_stall, reorder=reorder,
                          seed=seed, fill=fill)
     res = {"raw_in_stalls": 0, "der_in_stalls": 0}
@@ -76,6 +78,7 @@ def rtl_stores(raw_frames, der_frames, *, data_width=64, latency=0, mem_stall=0.
 
     async def source(ctx, st, frames, bits, key, rng):
         ctx.set(Cat(dut.width, dut.height), w | (h << len(dut.width)))
+        ctx.set(dut.base, base)
         payload = Cat(Value.cast(st.payload), st.valid)
         valid_bit = 1 << (bits + 2)
         j = 0
@@ -608,6 +611,24 @@ def test_last_beat_writes_only_the_frames_bytes():
         der_slot = mem.read(base_der + n * slot_der, 64)
         assert der_slot[60:] == bytes([0xA5]) * 4          # pixel 15 of the last beat
         assert der_slot[:60] != bytes([0xA5]) * 60
+
+
+def test_a_run_time_base_address_moves_every_store():
+    """``base`` offsets every burst (its bits 11:0 ignored): the output is the same, the
+    frames sit at ``base`` + their slot, and nothing below ``base`` is touched."""
+    from ridgeflow.hdl.memory.axi_frame_store import slot_bytes
+    raw, der = random_frames(4, 3, 3, 5)
+    base = 3 * 4096
+    r = rtl_stores(raw, der, data_width=128, latency=2, fill=0xA5, base=base + 0x7FF)
+    assert mismatches(r["raw"], raw, 4, RAW_BITS) == 0
+    assert mismatches(r["der"], der, 2, DER_BITS) == 0
+    assert r["status"]["axi_error"] == 0 and r["status"]["sync_error"] == 0
+    mem = r["mem"]
+    assert mem.stats["min_addr"] == base               # no burst below it, read or write
+    assert mem.read(0, base) == bytes([0xA5]) * base
+    slot_raw = slot_bytes(5, 3, 1)
+    for n in range(3):
+        assert list(mem.read(base + n * slot_raw, 15)) == [int(v) for v in np.ravel(raw[n])]
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 """SensorTop takes the obstacle pipeline's camera as a parameter: a Camera, or None."""
 
 import pytest
+from amaranth.hdl import Shape
+from amaranth.lib.wiring import Out
 
 from ridgeflow.golden.obstacle.scene import default_camera
 from ridgeflow.hdl.sensor.top import SensorTop
@@ -43,3 +45,17 @@ def test_the_toolchain_resolves_default_and_passes_cameras_through(tmp_path):
     path.write_text('{"focal_px": 40, "cx": 15.5, "cy": 11.5, "height_m": 0.5, '
                     '"pitch_deg": 10}')
     assert sensor_camera(str(path), W, H).focal_px == 40
+
+
+def test_the_interrupt_is_a_vivado_interrupt_interface():
+    """``irq`` is an output port of its own interface: Vivado's level-high interrupt."""
+    top = _top(None)
+    member = top.signature.members["irq"]
+    assert member.flow == Out and Shape.cast(member.shape).width == 1
+    irq = [b for b in top.interfaces() if "irq" in b.ports]
+    assert len(irq) == 1 and irq[0].ports == {"irq": "INTERRUPT"}
+    assert irq[0].vlnv == ("xilinx.com", "signal", "interrupt", "1.0")
+    assert irq[0].mode == "master" and irq[0].parameters == {"SENSITIVITY": "LEVEL_HIGH"}
+    assert top.port_attributes()["irq"] == {
+        "X_INTERFACE_INFO": "xilinx.com:signal:interrupt:1.0 irq INTERRUPT",
+        "X_INTERFACE_PARAMETER": "XIL_INTERFACENAME irq, SENSITIVITY LEVEL_HIGH"}

@@ -7,6 +7,8 @@ the geometry in the environment:
     RIDGEFLOW_WIDTH/HEIGHT  frame size driven (written to frame_size)
     RIDGEFLOW_MAX_WIDTH/MAX_HEIGHT  the export's maxima
     RIDGEFLOW_MEM_BYTES   size of the AxiRam (what the stores' layout needs)
+    RIDGEFLOW_STORE_BASE  the frame stores' base address in m_axi space (store_base),
+                          where the AxiRam is mapped (0x10000000)
     RIDGEFLOW_VBLANK      lines of vertical blanking between frames
     RIDGEFLOW_SEED        seed of the frames and the pause generators
     RIDGEFLOW_RESET       the export's reset: aresetn (aclk, active low) or rst (clk)
@@ -14,7 +16,8 @@ the geometry in the environment:
 
 The testbench (cocotbext-axi): AxiStreamSource on s_axis_video (TUSER = start of
 frame, TLAST = end of line, random pauses), AxiStreamSink on m_axis_flow (random
-back-pressure; TKEEP must be all ones), AxiRam on m_axi_*, AxiLiteMaster on s_axi_ctrl_*;
+back-pressure; TKEEP must be all ones), AxiRam on m_axi_* (mapped at the store_base the
+bench programs: an access outside it fails the test), AxiLiteMaster on s_axi_ctrl_*;
 the reset (``aresetn`` active low, or ``rst``) is asserted from the first clock edge
 (an ordinary write, not an Immediate one: see ``Bench``).  ``driver_sequence``
 programs the sensor with the C driver itself (ctypes; its register reads and writes
@@ -35,7 +38,7 @@ import warnings
 import cocotb
 import numpy as np
 from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, SimTimeoutError, with_timeout
+from cocotb.triggers import ClockCycles, RisingEdge, SimTimeoutError, with_timeout
 from cocotb.utils import get_sim_time
 from cocotbext.axi import (AxiBus, AxiLiteBus, AxiLiteMaster, AxiRam, AxiResp,
                            AxiStreamBus, AxiStreamFrame, AxiStreamSink, AxiStreamSource)
@@ -52,6 +55,7 @@ H = int(os.environ.get("RIDGEFLOW_HEIGHT", "20"))
 MAX_W = int(os.environ.get("RIDGEFLOW_MAX_WIDTH", str(W)))
 MAX_H = int(os.environ.get("RIDGEFLOW_MAX_HEIGHT", str(H)))
 MEM_BYTES = int(os.environ.get("RIDGEFLOW_MEM_BYTES", str(1 << 20)))
+STORE_BASE = int(os.environ.get("RIDGEFLOW_STORE_BASE", str(0x1000_0000)), 0)
 VBLANK = int(os.environ.get("RIDGEFLOW_VBLANK", "10"))
 SEED = int(os.environ.get("RIDGEFLOW_SEED", "1"))
 RESET = os.environ.get("RIDGEFLOW_RESET", "aresetn")
@@ -71,7 +75,10 @@ VALID_BIT = 32
 # Register byte addresses (ridgeflow.hdl.sensor.core.REGISTERS).
 REG = {"id": 0x00, "max_size": 0x04, "control": 0x08, "frame_size": 0x0C, "status": 0x10,
        "frames_in": 0x14, "frames_flow": 0x18, "frames_bad": 0x1C, "frames_mask": 0x20,
-       "yaw": 0x24, "translation": 0x28}
+       "yaw": 0x24, "translation": 0x28, "store_base": 0x40, "irq_enable": 0x44,
+       "irq_status": 0x48}
+# The interrupt's events (irq_enable, irq_status).
+IRQ = {"flow_done": 1, "mask_done": 2, "error": 4}
 BIT = {name: 1 << i for i, name in enumerate(STATUS_BITS)}
 GUARD_BITS = BIT["short_line"] | BIT["long_line"] | BIT["missing_sof"] | BIT["early_end"]
 # Never expected in these runs: a pipeline error, an AXI error response / unknown ID /
@@ -166,6 +173,33 @@ def decode(word):
 
 # -- the bench -----------------------------------------------------------------------
 
+class WindowedAxiRam(AxiRam):
+    """An AxiRam of ``size`` bytes at ``[base, base + size)`` of the master's address
+    space (cocotbext-axi's wraps every address modulo its size).  An access outside
+    the window reads 0, writes nothing and is recorded in ``outside``."""
+
+    def __init__(self, bus, clock, reset, *, base, size, **kwargs):
+        super().__init__(bus, clock, reset, size=size, **kwargs)
+        self.base, self.outside = base, []
+
+        async def write(address, data):
+            if self._inside(address, len(data)):
+                self.write(address - self.base, data)
+
+        async def read(address, length):
+            if self._inside(address, length):
+                return self.read(address - self.base, length)
+            return bytes(length)
+
+        self.write_if._write, self.read_if._read = write, read
+
+    def _inside(self, address, length):
+        if self.base <= address and address + length <= self.base + self.size:
+            return True
+        self.outside.append((address, length))
+        return False
+
+
 def random_pauses(seed, p):
     rng = random.Random(seed)
     while True:
@@ -194,7 +228,8 @@ class Bench:
         self.mask_sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis_mask"), clk, rst,
                                        **level)
         assert self.sink.byte_lanes == FLOW_BYTES and self.mask_sink.byte_lanes == 1
-        self.ram = AxiRam(AxiBus.from_prefix(dut, "m_axi"), clk, rst, size=MEM_BYTES, **level)
+        self.ram = WindowedAxiRam(AxiBus.from_prefix(dut, "m_axi"), clk, rst, base=STORE_BASE,
+                                  size=MEM_BYTES, **level)
         self.ctrl = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axi_ctrl"), clk, rst, **level)
         for obj in (self.source, self.sink, self.mask_sink, self.ram.write_if, self.ram.read_if,
                     self.ctrl.write_if, self.ctrl.read_if):
@@ -239,6 +274,13 @@ class Bench:
         assert await self.read("status") == 0
         for name in ("frames_in", "frames_flow", "frames_bad"):
             assert await self.read(name) == 0, name
+        await self.set_store_base()
+
+    async def set_store_base(self):
+        """Program store_base (its bits 11:0, written as ones, read 0)."""
+        assert await self.read("store_base") == 0                         # reset value
+        await self.write("store_base", STORE_BASE | 0xFFF)
+        assert await self.read("store_base") == STORE_BASE
 
     # video
     async def bounded(self, awaitable, cycles, what):
@@ -319,7 +361,14 @@ class Bench:
         await ClockCycles(self.clk, 4 * W)
         assert self.sink.empty(), "output words beyond the expected frames"
         assert self.mask_sink.empty(), "mask words beyond the expected frames"
+        self.check_memory()
         return pixels
+
+    def check_memory(self):
+        """Every frame-store access fell in the AxiRam at store_base."""
+        out = self.ram.outside
+        assert not out, (f"{len(out)} m_axi accesses outside [{STORE_BASE:#x}, "
+                         f"{STORE_BASE + MEM_BYTES:#x}), first at {out[0][0]:#x}")
 
     async def check_registers(self, n_in, n_bad, guard_bits, allowed=0):
         """Counters and sticky status after a run; then clear the status (write 1s).
@@ -516,6 +565,7 @@ async def store_status_clear(dut):
     await bench.send_frames(frames, vblank=0)
     await bench.bounded(rx, 20 * (H + VBLANK) * W + 2000, f"receiving {len(exp)} frames")
     check_frames(bench.log, bench.out_frames, exp)
+    bench.check_memory()
     status = await bench.read("status")
     names = [n for n in STATUS_BITS if status & BIT[n]]
     bench.log.info("status %#04x %s", status, names)
@@ -524,6 +574,57 @@ async def store_status_clear(dut):
     after = await bench.read("status")
     assert after == 0, (f"status {after:#04x} "
                         f"{[n for n in STATUS_BITS if after & BIT[n]]} after writing 1s")
+
+
+@cocotb.test(**TIMEOUT)
+async def interrupt(dut):
+    """The interrupt: with flow_done, mask_done and error enabled, an interrupt handler
+    (wait for irq, read irq_status, clear what it read) sees every flow frame and every
+    mask once and the short line of frame 2 as an error, while the outputs stay
+    bit-exact; irq follows irq_status & irq_enable."""
+    bench = Bench(dut)
+    await bench.setup()
+    assert int(dut.irq.value) == 0
+    assert await bench.read("irq_enable") == 0 and await bench.read("irq_status") == 0
+    await bench.write("irq_enable", IRQ["flow_done"] | IRQ["mask_done"] | IRQ["error"])
+    seen = {name: 0 for name in IRQ}
+    stop = []
+
+    async def handler():
+        while not stop:
+            if not int(dut.irq.value):
+                await RisingEdge(dut.irq)
+            status = await bench.read("irq_status")
+            assert status, "irq high with irq_status 0"
+            for name, bit in IRQ.items():
+                seen[name] += bool(status & bit)
+            await bench.write("irq_status", status)
+            await ClockCycles(bench.clk, 2)        # irq is a flip-flop behind the status
+
+    frames, bit = damaged("short_line", DAMAGED + N + 2)
+    flat = [p for lines in frames for line in lines for p in line]
+    exp, _ = expected(flat)
+    task = cocotb.start_soon(handler())
+    await bench.run(frames, n_out=len(exp))
+    await ClockCycles(bench.clk, 200)
+    stop.append(True)
+    check_frames(bench.log, bench.out_frames, exp)
+    assert check_masks(bench.mask_frames, expected_masks(flat)) == 0
+    assert seen == {"flow_done": len(exp), "mask_done": len(exp), "error": 1}, seen
+    assert int(dut.irq.value) == 0 and await bench.read("irq_status") == 0
+    task.cancel()
+    assert await bench.read("status") & bit
+    # Disabled, an event is still recorded but raises no interrupt; enabled, it does.
+    await bench.write("irq_enable", 0)
+    await bench.run(clean_frames(1, seed=SEED + 300))
+    assert await bench.read("irq_status") == IRQ["flow_done"] | IRQ["mask_done"]
+    assert int(dut.irq.value) == 0
+    await bench.write("irq_enable", IRQ["mask_done"])
+    await ClockCycles(bench.clk, 2)
+    assert int(dut.irq.value) == 1
+    await bench.write("irq_status", IRQ["mask_done"])
+    await ClockCycles(bench.clk, 2)
+    assert int(dut.irq.value) == 0 and await bench.read("irq_status") == IRQ["flow_done"]
 
 
 # -- the C driver --------------------------------------------------------------------
@@ -556,6 +657,9 @@ class Driver:
         self.Counters, self.Ego = Counters, Ego
         for name, res in (("ridgeflow_init", ctypes.c_int), ("ridgeflow_set_frame_size",
                                                              ctypes.c_int),
+                          ("ridgeflow_set_store_base", ctypes.c_int),
+                          ("ridgeflow_enable_interrupts", None),
+                          ("ridgeflow_take_interrupts", u32),
                           ("ridgeflow_status", u32), ("ridgeflow_start", None),
                           ("ridgeflow_stop", None), ("ridgeflow_clear_status", None),
                           ("ridgeflow_read_counters", None), ("ridgeflow_read_ego_motion", None)):
@@ -598,8 +702,8 @@ class Driver:
 
 @cocotb.test(**TIMEOUT)
 async def driver_sequence(dut):
-    """The C driver programs the sensor (init: id, maxima, stop, clear; frame size;
-    start), mask window + 1 frames of the ``straight`` ground-vehicle scene under
+    """The C driver programs the sensor (init: id, maxima, stop, clear; frame size,
+    store base, the mask_done interrupt; start), mask window + 1 frames of the ``straight`` ground-vehicle scene under
     random pauses and back-pressure, then the driver reads the status, the counters
     and the ego-motion and clears the sticky flags: flow and masks bit-exact, the
     counters and the ego-motion registers as the golden models say."""
@@ -617,6 +721,11 @@ async def driver_sequence(dut):
     assert await drv("set_frame_size", MAX_W + 1, H) == -2  # beyond the maxima: refused
     assert await drv("set_frame_size", W, H) == 0
     assert drv.accesses[-1] == ("write", REG["frame_size"], W | H << 16)
+    assert await drv("set_store_base", STORE_BASE + 0x800) == -3    # not 4 KB aligned
+    assert await drv("set_store_base", STORE_BASE) == 0
+    assert drv.accesses[-1] == ("write", REG["store_base"], STORE_BASE)
+    await drv("enable_interrupts", IRQ["mask_done"])
+    assert drv.accesses[-1] == ("write", REG["irq_enable"], IRQ["mask_done"])
     await drv("start")
     assert drv.accesses[-1] == ("write", REG["control"], 1)
 
@@ -640,6 +749,13 @@ async def driver_sequence(dut):
         "no ego-motion estimate to compare"
     want = (last["rho"], int(saturate(last["speed_k"], 32)))
     assert await drv.ego_motion() == want
+    # The masks raised the interrupt; taking the events clears it.
+    assert int(dut.irq.value) == 1
+    events = await drv("take_interrupts")
+    assert events & ~IRQ["error"] == IRQ["flow_done"] | IRQ["mask_done"], f"{events:#x}"
+    assert drv.accesses[-1] == ("write", REG["irq_status"], events)
+    await ClockCycles(bench.clk, 2)
+    assert int(dut.irq.value) == 0
     # Clearing the sticky flags the driver read (none, or store_underrun at most here).
     await drv("clear_status", status)
     assert await drv("status") == 0

@@ -48,9 +48,11 @@ TIMESCALE = ("1ns", "1ps")
 # (m_axi_wvalid was X from time 0 on).  Amaranth's Verilog is Verilog-2005 anyway.
 BUILD_ARGS = ["-g2005"]
 RESET = "aresetn"
+# The frame stores' base address the bench programs (store_base), where it maps the AxiRam.
+STORE_BASE = 0x1000_0000
 
 CASES = ["clean_stream", "short_line", "long_line", "missing_sof", "early_end",
-         "disabled_input_dropped", "store_status_clear", "driver_sequence"]
+         "disabled_input_dropped", "store_status_clear", "interrupt", "driver_sequence"]
 
 needs_iverilog = pytest.mark.skipif(
     shutil.which("iverilog") is None or shutil.which("vvp") is None,
@@ -165,7 +167,7 @@ def test_cocotb_sensor(sensor_build, case, tmp_path):
         "RIDGEFLOW_CONFIG": CONFIG,
         "RIDGEFLOW_WIDTH": str(WIDTH), "RIDGEFLOW_HEIGHT": str(HEIGHT),
         "RIDGEFLOW_MAX_WIDTH": str(MAX_WIDTH), "RIDGEFLOW_MAX_HEIGHT": str(MAX_HEIGHT),
-        "RIDGEFLOW_MEM_BYTES": str(_memory_bytes()),
+        "RIDGEFLOW_MEM_BYTES": str(_memory_bytes()), "RIDGEFLOW_STORE_BASE": hex(STORE_BASE),
         "RIDGEFLOW_VBLANK": str(VBLANK), "RIDGEFLOW_SEED": "1", "RIDGEFLOW_RESET": RESET,
     }
     if driver is not None:
