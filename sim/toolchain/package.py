@@ -96,10 +96,10 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
             bench_size=None, progress=print) -> dict:
     """Write the IP directory (see the module docstring); return a summary:
     ``{"files": [paths], "bytes", "ports", "interfaces", "registers", "parameters",
-    "memory_bytes", "bench"}`` (``bytes``: the size of everything written, the register pages' scripts
-    and styles included; ``memory_bytes``: the
-    region the frame stores address on ``m_axi``, from 0; ``bench``: None without a
-    bench, else ``{"frames", "width", "height", "module", "verilog"}``, the module the
+    "memory_bytes", "bench"}`` (``bytes``: the size of everything written, the register
+    pages' scripts and styles included; ``memory_bytes``: the region the frame stores
+    address on ``m_axi``, from the ``store_base`` register's address; ``bench``: None
+    without a bench, else ``{"frames", "width", "height", "module", "verilog"}``, the module the
     bench simulates and its file).
 
     ``bench_frames``: frames of the test bench's golden stream
@@ -145,7 +145,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
             sw_files.append((f"sw/{f}", "cSource", f.endswith(".h")))
     files.append(write_register_html(out / "doc" / "registers", max_width, max_height))
 
-    # The memory region the frame stores address on m_axi (from 0).
+    # The memory region the frame stores address on m_axi (from store_base).
     mem = sensor_stores(top.sensor.config, max_width, max_height, data_width,
                         obstacles=obstacles, elaborate=False).memory_bytes
     tb_files, vec_files, bench = [], [], None
@@ -185,7 +185,7 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     progress(f"package: component.xml parsed back: {len(top.signature.members)} ports, "
              f"{len(top.interfaces())} interfaces, {len(top.sensor.registers)} registers "
              f"match the design")
-    progress(f"package: the frame stores address {mem:,} bytes on m_axi, from 0")
+    progress(f"package: the frame stores address {mem:,} bytes on m_axi, from store_base")
     html = [f for f in (out / "doc" / "registers").rglob("*") if f.is_file()]
     return {"files": files, "bytes": sum(f.stat().st_size for f in {*files, *html}),
             "ports": len(top.signature.members),
