@@ -21,8 +21,8 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Staleness", "FOLDERS", "DATA_PATHS", "module_files", "dependencies",
-           "record_staleness"]
+__all__ = ["Staleness", "FOLDERS", "DATA_PATHS", "module_files", "module_imports",
+           "dependencies", "record_staleness"]
 
 #: The source folders of the one installed package: ``<folder>/`` is ``ridgeflow.<folder>``.
 FOLDERS = ("golden", "hdl", "sim")
@@ -66,7 +66,10 @@ def module_files(root) -> dict[str, Path]:
     return mods
 
 
-def _imports(name, path, modules) -> set[str]:
+def module_imports(name, path, modules) -> set[str]:
+    """The project modules (keys of ``modules``, from :func:`module_files`) that module
+    ``name`` at ``path`` imports, anywhere in its body; importing ``a.b.c`` imports the
+    packages ``a.b`` and ``a`` too."""
     is_pkg = path.name == "__init__.py"
     deps = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -93,7 +96,7 @@ def _imports(name, path, modules) -> set[str]:
 @functools.lru_cache(maxsize=4)
 def _graph(root):
     modules = module_files(root)
-    return modules, {m: _imports(m, p, modules) for m, p in modules.items()}
+    return modules, {m: module_imports(m, p, modules) for m, p in modules.items()}
 
 
 def dependencies(root, module) -> list[str]:

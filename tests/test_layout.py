@@ -12,50 +12,13 @@ from pathlib import Path
 
 import pytest
 
+from ridgeflow.sim.staleness import FOLDERS, module_files, module_imports
+
 ROOT = Path(__file__).resolve().parents[1]
-FOLDERS = ("golden", "hdl", "sim")
 
 
-def _modules() -> dict[str, Path]:
-    """``{dotted module name: path}`` of every module in the three folders."""
-    mods = {}
-    for folder in FOLDERS:
-        for path in sorted((ROOT / folder).rglob("*.py")):
-            parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[-1] == "__init__":
-                parts.pop()
-            mods["ridgeflow." + ".".join(parts)] = path
-    return mods
-
-
-def _imports(name: str, path: Path, modules) -> set[str]:
-    """The project modules that module ``name`` imports (anywhere in its body)."""
-    is_pkg = path.name == "__init__.py"
-    deps = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = name.split(".")
-                base = base[:len(base) - node.level + (1 if is_pkg else 0)]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
-            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
-        else:
-            continue
-        for t in targets:
-            # importing a.b.c also imports the packages a.b and a
-            while t:
-                if t in modules and t != name:
-                    deps.add(t)
-                t = t.rpartition(".")[0]
-    return deps
-
-
-MODULES = _modules()
-GRAPH = {m: _imports(m, p, MODULES) for m, p in MODULES.items()}
+MODULES = module_files(ROOT)
+GRAPH = {m: module_imports(m, p, MODULES) for m, p in MODULES.items()}
 
 
 def _without_packages(graph):

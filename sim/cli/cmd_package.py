@@ -128,6 +128,7 @@ def run_package(args):
     from ridgeflow.sim.toolchain.designs import load_camera
     from ridgeflow.sim.toolchain.export import ToolError
     from ridgeflow.sim.toolchain.export import _check_name as check_module_name
+    from ridgeflow.sim.harness.testbench_vectors import testbench_vectors
     from ridgeflow.sim.toolchain.package import package
     if args.config not in CONFIGS:
         raise InputError(f"unknown configuration {args.config!r} (known: "
@@ -155,7 +156,7 @@ def run_package(args):
     try:
         summary = package(args.out, cfg, args.width, args.height, args.data_width, camera,
                           args.reset, args.name, frames, size,
-                          progress=lambda m: print(m, flush=True))
+                          bench_vectors=testbench_vectors, progress=lambda m: print(m, flush=True))
     except ToolError as exc:
         raise InputError(str(exc)) from None
     except (ValueError, TypeError) as exc:

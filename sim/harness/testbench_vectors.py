@@ -8,7 +8,7 @@ size, and the outputs the golden models expect for them
 and mask words per pixel of every output frame.  ``ridgeflow package`` writes them as
 ``$readmemh`` files (:func:`ridgeflow.sim.toolchain.fusesoc_core.write_hex_vectors`).
 
-The bench's frame size need not be the core's: :func:`bench_camera` gives the camera of
+The bench's frame size need not be the core's: :func:`ridgeflow.sim.toolchain.designs.bench_camera` gives the camera of
 the same optics at a smaller frame (the package then generates the bench's own build of
 the IP at that size, see :func:`ridgeflow.sim.toolchain.package.package`).
 """
@@ -19,30 +19,12 @@ import numpy as np
 
 from ridgeflow.sim.harness.expected import mask_words, sensor_expected_words_of_stream
 
-__all__ = ["testbench_vectors", "bench_camera", "SMALL_BENCH_SIZE"]
+__all__ = ["testbench_vectors", "SMALL_BENCH_SIZE"]
 
 #: The default bench's frame size (``ridgeflow package --testbench small``), at most the
 #: core's: small enough that Icarus runs the whole sensor through the bench's frames in
 #: about a minute.
 SMALL_BENCH_SIZE = (32, 24)
-
-
-def bench_camera(camera, width, height, bench_width, bench_height):
-    """The obstacle pipeline's camera for frames of ``bench_width x bench_height``: the
-    same optics as ``camera`` (a :class:`~ridgeflow.golden.obstacle.model.Camera` for
-    ``width x height`` frames, or None: no obstacle pipeline) on a smaller image.
-
-    The principal point keeps its place in the frame (pixel-centre coordinates:
-    ``(c + 0.5) * scale - 0.5``), the focal length scales with the height (the ground
-    model's rows), the camera's height and pitch stay.
-    """
-    import dataclasses
-    if camera is None:
-        return None
-    sx, sy = bench_width / width, bench_height / height
-    return dataclasses.replace(camera, focal_px=camera.focal_px * sy,
-                               cx=(camera.cx + 0.5) * sx - 0.5,
-                               cy=(camera.cy + 0.5) * sy - 0.5)
 
 
 def testbench_vectors(cfg, width, height, camera, frames, scene="straight") -> dict:

@@ -28,7 +28,7 @@ from pathlib import Path
 from ridgeflow.sim.errors import InputError
 
 __all__ = ["STAGES", "design_parts", "load_camera", "sensor_camera", "build_design",
-           "build_parts", "combine_parts", "Part"]
+           "build_parts", "combine_parts", "Part", "bench_camera"]
 
 #: Everything a driver can build, by the name the command line uses.
 STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
@@ -155,3 +155,21 @@ def combine_parts(stage, parts: list[Part], reports: list[dict], combine) -> dic
     result = combine(reports, f"{stage} ({parts[0].store} stores)")
     result["part_reports"] = reports
     return result
+
+
+def bench_camera(camera, width, height, bench_width, bench_height):
+    """The obstacle pipeline's camera for frames of ``bench_width x bench_height``: the
+    same optics as ``camera`` (a :class:`~ridgeflow.golden.obstacle.model.Camera` for
+    ``width x height`` frames, or None: no obstacle pipeline) on a smaller image.
+
+    The principal point keeps its place in the frame (pixel-centre coordinates:
+    ``(c + 0.5) * scale - 0.5``), the focal length scales with the height (the ground
+    model's rows), the camera's height and pitch stay.
+    """
+    import dataclasses
+    if camera is None:
+        return None
+    sx, sy = bench_width / width, bench_height / height
+    return dataclasses.replace(camera, focal_px=camera.focal_px * sy,
+                               cx=(camera.cx + 0.5) * sx - 0.5,
+                               cy=(camera.cy + 0.5) * sy - 0.5)

@@ -93,7 +93,7 @@ def check_component(path, top, registers) -> list[str]:
 
 def package(out_dir, config="paper", max_width=640, max_height=480, data_width=256,
             camera="default", reset="aresetn", name="ridgeflow_sensor", bench_frames=0,
-            bench_size=None, progress=print) -> dict:
+            bench_size=None, bench_vectors=None, progress=print) -> dict:
     """Write the IP directory (see the module docstring); return a summary:
     ``{"files": [paths], "bytes", "ports", "interfaces", "registers", "parameters",
     "memory_bytes", "bench"}`` (``bytes``: the size of everything written, the register
@@ -102,12 +102,13 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
     without a bench, else ``{"frames", "width", "height", "module", "verilog"}``, the module the
     bench simulates and its file).
 
-    ``bench_frames``: frames of the test bench's golden stream
-    (:func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors`), 0 for no bench
+    ``bench_frames``: frames of the test bench's golden stream, made by
+    ``bench_vectors(config, width, height, camera, frames)`` (the command line passes
+    :func:`ridgeflow.sim.harness.testbench_vectors.testbench_vectors`), 0 for no bench
     and no ``sim`` target.  ``bench_size``: ``(width, height)`` of the bench's frames
     (default: the core's); when smaller than the core's, the bench simulates the IP
     generated at that size (the camera of
-    :func:`ridgeflow.sim.harness.testbench_vectors.bench_camera`), since the obstacle
+    :func:`ridgeflow.sim.toolchain.designs.bench_camera`), since the obstacle
     pipeline takes frames of the one size it is calibrated for.
     """
     from amaranth.back import verilog as _verilog  # noqa: F401  (fail early without it)
@@ -150,10 +151,12 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
                         obstacles=obstacles, elaborate=False).memory_bytes
     tb_files, vec_files, bench = [], [], None
     if bench_frames:
+        if bench_vectors is None:
+            raise ValueError("a test bench (bench_frames > 0) needs bench_vectors")
         bench = _write_bench(out, name, top, config, camera, max_width, max_height,
                              data_width, reset, bench_frames, bench_size or (max_width,
                                                                              max_height),
-                             mem, progress)
+                             mem, bench_vectors, progress)
         tb_files, vec_files = bench.pop("tb_files"), bench.pop("vector_files")
         files += tb_files + vec_files
 
@@ -194,13 +197,13 @@ def package(out_dir, config="paper", max_width=640, max_height=480, data_width=2
 
 
 def _write_bench(out, name, top, config, camera, max_width, max_height, data_width, reset,
-                 frames, size, mem, progress) -> dict:
+                 frames, size, mem, bench_vectors, progress) -> dict:
     """The bench (``tb/``): its golden vectors, its Verilog and, for frames smaller than
     the core's, the IP generated at the bench's size; the ``bench`` summary of
     :func:`package` with ``tb_files`` and ``vector_files``."""
     from ridgeflow.hdl.sensor.core import sensor_stores
     from ridgeflow.hdl.sensor.top import SensorTop
-    from ridgeflow.sim.harness.testbench_vectors import bench_camera, testbench_vectors
+    from ridgeflow.sim.toolchain.designs import bench_camera
     from ridgeflow.sim.toolchain.export_sensor import sensor_verilog
     from ridgeflow.sim.toolchain.fusesoc_core import (TB_NAME, testbench_verilog,
                                                       write_hex_vectors)
@@ -224,7 +227,7 @@ def _write_bench(out, name, top, config, camera, max_width, max_height, data_wid
         dut_mem = sensor_stores(dut.sensor.config, bw, bh, data_width,
                                 obstacles=cam is not None, elaborate=False).memory_bytes
     progress(f"package: golden stream of {frames} frames of {bw}x{bh} for the test bench ...")
-    vectors = testbench_vectors(top.sensor.config, bw, bh, cam, frames)
+    vectors = bench_vectors(top.sensor.config, bw, bh, cam, frames)
     vec_files = write_hex_vectors(vectors, tb)
     tb_path = tb / f"{TB_NAME}.v"
     tb_path.write_text(testbench_verilog(

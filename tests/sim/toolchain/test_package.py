@@ -161,7 +161,7 @@ def test_fusesoc_lint_and_sim_of_the_default_package(default_package, tmp_path):
 
 
 def test_the_default_package_is_small_and_says_what_to_do(default_package):
-    from ridgeflow.sim.harness.testbench_vectors import bench_camera
+    from ridgeflow.sim.toolchain.designs import bench_camera
     packaged, stdout = default_package
     tb = packaged / "tb"
     assert sorted(p.name for p in tb.iterdir()) == [
