@@ -63,7 +63,9 @@ def bench_sim(stage="flow", config="paper", crop="64x48", frames=7) -> dict:
     from ridgeflow.sim.sequences import load_frames
     from ridgeflow.sim.harness.expected import stage_input_frames
     from ridgeflow.sim.harness.verilator_backend import bench_cycles_per_s
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(config)
+    require_hardware(cfg, stage)
     seq, _ = load_frames("yosemite", 4, 4 + frames)
     seq = crop_frames(seq, parse_crop(crop))
     inputs, _ = stage_input_frames(stage, seq, cfg)

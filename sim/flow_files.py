@@ -24,12 +24,13 @@ def write_flows(sequence, out, model="fixed", config="paper", backend="pysim",
                 max_flow=None, invalid_black=False, quiet=False, **options) -> list[Path]:
     cfg = config_or_error(config)
     frames, names = load_frames(sequence)
+    fields = flow_fields(frames, cfg, model, backend, **options)
     out = output_dir(out)
     n_out = max(0, len(frames) - cfg.frames_needed + 1)
     written = []
     bar = tqdm(total=n_out, unit="frame", desc="flow", disable=quiet or n_out < 2,
                file=sys.stderr)
-    for centre, flow, valid in flow_fields(frames, cfg, model, backend, **options):
+    for centre, flow, valid in fields:
         stem = Path(names[centre]).stem
         write_flo(out / f"{stem}.flo", flow)
         shown = flow.copy()

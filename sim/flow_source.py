@@ -13,6 +13,7 @@ from ridgeflow.golden.flow.model import FlowModel
 
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.harness.backends import BACKENDS
+from ridgeflow.sim.toolchain.designs import hardware_stages, require_hardware
 
 __all__ = ["MODEL_CHOICES", "BACKEND_CHOICES", "flow_fields", "config_or_error",
            "hdl_builds"]
@@ -29,27 +30,26 @@ def config_or_error(name: str):
 
 
 def hdl_builds(config) -> bool:
-    """Whether ``hdl/`` builds ``config``: its DER has no frame smoothing
-    (``frame_smoothing_taps`` other than ``(1,)``) and emits signed bytes."""
-    return tuple(config.frame_smoothing_taps) == (1,) and config.derivative_limit <= 127
+    """Whether ``hdl/`` builds the flow core (``--stage flow``, what ``--model hdl``
+    runs) of ``config`` (:func:`ridgeflow.sim.toolchain.designs.hardware_stages`)."""
+    return "flow" in hardware_stages(config)
 
 
 def flow_fields(frames, config, model="fixed", backend="pysim", **options):
-    """Yield (centre index, flow px, valid) for each output of the sequence."""
+    """An iterator of (centre index, flow px, valid) for each output of the sequence;
+    bad input (too few frames, an unknown model or backend, a configuration without
+    hardware for ``hdl``) raises :class:`InputError` at the call, before any work."""
     if len(frames) < config.frames_needed:
         raise InputError(f"configuration {config.name!r} needs at least "
                        f"{config.frames_needed} frames, got {len(frames)}")
     if model in ("float", "fixed"):
-        for centre, st in FlowModel(config, model).run(frames):
-            yield centre, st.flow_px, st.valid
-        return
+        return ((centre, st.flow_px, st.valid)
+                for centre, st in FlowModel(config, model).run(frames))
     if model != "hdl":
         raise InputError(f"unknown model {model!r} (known: {', '.join(MODEL_CHOICES)})")
-    if not hdl_builds(config):
-        raise InputError(f"configuration {config.name!r} has no hardware: hdl/ builds no "
-                         f"frame smoothing in DER and only byte derivatives")
+    require_hardware(config, "flow")
     if backend not in BACKEND_CHOICES:
         raise InputError(f"unknown backend {backend!r} "
                        f"(known: {', '.join(BACKEND_CHOICES)})")
     from ridgeflow.sim.harness.hdl_flow import flow_fields as hdl_flow_fields
-    yield from hdl_flow_fields(frames, config, backend, **options)
+    return hdl_flow_fields(frames, config, backend, **options)

@@ -61,7 +61,9 @@ def add_parser(sub):
 
 
 def run_build(args):
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(args.config)
+    require_hardware(cfg, "sensor")
     for name in ("width", "height"):
         value = getattr(args, name)
         if value is not None and value < 1:

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
-from ridgeflow.sim.toolchain.designs import build_design
+from ridgeflow.sim.toolchain.designs import build_design, require_hardware
 from ridgeflow.sim.toolchain.export import (FAMILIES, LINT_WAIVERS, ToolError, export_verilog,
                                             iverilog_compile, lint)
 from ridgeflow.sim.cli.options import add_command
@@ -68,6 +68,7 @@ def run_export(args):
     for what, v in (("width", args.width), ("height", args.height)):
         if v < 1:
             raise InputError(f"frame {what} must be a positive integer, not {v}")
+    require_hardware(CONFIGS[args.config], args.stage)
     name = args.name or f"ridgeflow_{args.stage}"
     if args.stage != "sensor" and args.data_width is not None:
         raise InputError("--data-width applies to --stage sensor only")

@@ -60,7 +60,7 @@ def add_parser(sub):
 def run_package(args):
     from ridgeflow.golden.flow.config import CONFIGS
     from ridgeflow.golden.obstacle.model import ObstacleParams
-    from ridgeflow.sim.toolchain.designs import load_camera
+    from ridgeflow.sim.toolchain.designs import load_camera, require_hardware
     from ridgeflow.sim.toolchain.export import ToolError
     from ridgeflow.sim.toolchain.package import package
     if args.config not in CONFIGS:
@@ -74,6 +74,7 @@ def run_package(args):
     if args.no_obstacles and args.camera:
         raise InputError("--camera and --no-obstacles exclude each other")
     cfg = CONFIGS[args.config]
+    require_hardware(cfg, "sensor")
     camera = None if args.no_obstacles else load_camera(args.camera, args.width, args.height)
     window = cfg.frames_needed + (0 if camera is None else ObstacleParams().temporal_frames)
     frames = window + 1 if args.tb_frames is None else args.tb_frames

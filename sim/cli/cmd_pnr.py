@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
-from ridgeflow.sim.toolchain.designs import STAGES, design_parts
+from ridgeflow.sim.toolchain.designs import STAGES, design_parts, require_hardware
 from ridgeflow.sim.cli.options import add_command
 
 __all__ = ["add_parser", "run_pnr", "format_pnr_report"]
@@ -139,6 +139,7 @@ def run_pnr(args):
         cfg = get_config(args.config)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    require_hardware(cfg, args.stage)
     try:
         ytool = find_yosys(args.yosys)
         ntool = find_nextpnr(args.nextpnr)

@@ -82,7 +82,9 @@ def add_parser(sub):
 
 def run_sim(args):
     from ridgeflow.sim.harness.stage_run import run_stage
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(args.config)
+    require_hardware(cfg, args.stage)
     a, b = parse_slice(args.frames)
     frames, names = load_frames(args.sequence)
     frames, names = frames[a:b], names[a:b]

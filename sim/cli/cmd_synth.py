@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError, output_dir
-from ridgeflow.sim.toolchain.designs import STAGES, design_parts
+from ridgeflow.sim.toolchain.designs import STAGES, design_parts, require_hardware
 from ridgeflow.sim.cli.options import add_command
 
 __all__ = ["add_parser", "resolve_target", "format_report"]
@@ -147,6 +147,7 @@ def run_synth(args):
         cfg = get_config(args.config)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    require_hardware(cfg, args.stage)
     try:
         tool = find_yosys(args.yosys)
     except SynthError as exc:

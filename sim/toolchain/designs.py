@@ -18,6 +18,11 @@ parameter: :func:`load_camera` reads a ``camera.json`` or gives the ready-made s
 camera (:func:`ridgeflow.golden.obstacle.scene.default_camera`), :func:`sensor_camera`
 also passes a :class:`~ridgeflow.golden.obstacle.model.Camera` or ``None`` through.
 Bad parameters raise :class:`ridgeflow.sim.errors.InputError` with the message a user sees.
+
+Not every configuration has hardware: :func:`require_hardware` is the one rule of
+which stages ``hdl/`` builds for a configuration, and every command that elaborates
+hardware (``export``, ``synth``, ``pnr``, ``build``, ``package``, ``sim``, ``bench
+sim`` and ``--model hdl``) asks it first.
 """
 
 from __future__ import annotations
@@ -27,11 +32,48 @@ from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
 
-__all__ = ["STAGES", "design_parts", "load_camera", "sensor_camera", "build_design",
+__all__ = ["STAGES", "HARDWARE", "hardware_stages", "require_hardware", "design_parts", "load_camera", "sensor_camera", "build_design",
            "build_parts", "combine_parts", "Part"]
 
 #: Everything a driver can build, by the name the command line uses.
 STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
+
+
+#: What ``hdl/`` builds of a configuration whose DER smooths the raw frames over time
+#: (``frame_smoothing_taps`` other than ``(1,)``) or whose derivatives are wider than
+#: signed bytes (``derivative_limit`` over 127): the stage tops, and what they lack.
+HARDWARE = {
+    "stages": (),
+    "supports": "DER without frame smoothing (frame_smoothing_taps (1,)) and derivative "
+                "sets of signed bytes (derivative_limit <= 127)",
+}
+
+
+def _byte_derivatives_without_smoothing(cfg) -> bool:
+    return tuple(cfg.frame_smoothing_taps) == (1,) and cfg.derivative_limit <= 127
+
+
+def hardware_stages(cfg) -> tuple[str, ...]:
+    """The stages (of :data:`STAGES`) that ``hdl/`` builds for ``cfg``."""
+    if _byte_derivatives_without_smoothing(cfg):
+        return STAGES
+    built = HARDWARE["stages"]
+    return tuple(s for s in STAGES if s == "obstacles" or s in built
+                 or (s == "der+ofc" and "der" in built and "ofc" in built))
+
+
+def require_hardware(cfg, stage):
+    """:class:`InputError` unless ``hdl/`` builds ``stage`` (of :data:`STAGES`) of the
+    configuration ``cfg``: the one check of every command that elaborates hardware."""
+    if stage not in STAGES:
+        raise InputError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
+    if stage in hardware_stages(cfg):
+        return
+    built = [s for s in hardware_stages(cfg) if s in ("der", "ofc", "flow")]
+    where = (f"; its stages in hdl/: {', '.join(built)}" if built
+             else "; hdl/ builds none of its stages")
+    raise InputError(f"configuration {cfg.name!r} has no hardware for --stage {stage}: "
+                     f"hdl/ builds {HARDWARE['supports']}{where}")
 
 
 def design_parts(stage, store=None) -> list[tuple[str, str, str | None]]:
@@ -92,6 +134,7 @@ def build_design(stage, store, cfg, width, height, camera=None, obstacles=True,
     """
     if width < 1 or height < 1:
         raise InputError(f"frame size must be positive, not {width}x{height}")
+    require_hardware(cfg, stage)
     try:
         if stage in ("sensor", "obstacles"):
             cam = load_camera(camera, width, height) if obstacles or stage == "obstacles" \

@@ -162,6 +162,6 @@ def test_no_hardware_flow_for_it():
     from ridgeflow.sim.flow_source import flow_fields, hdl_builds
     assert hdl_builds(CONFIGS["paper"]) and hdl_builds(CONFIGS["improved"])
     assert not hdl_builds(LOW)
-    with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware: hdl/ "
-                                         r"builds no frame smoothing in DER"):
+    with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware for "
+                                         r"--stage flow: hdl/ builds "):
         next(flow_fields(_texture_sequence(9), LOW, "hdl"))

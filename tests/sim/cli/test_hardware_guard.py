@@ -1,0 +1,96 @@
+"""Every command that elaborates hardware refuses a configuration whose hardware
+``hdl/`` does not build, with one line ``ridgeflow: error: ...`` and exit status 2,
+before any work: ``lownoise`` (frame smoothing in DER, 11-bit derivatives)."""
+
+from __future__ import annotations
+
+import pytest
+
+from ridgeflow.golden.flow.config import CONFIGS
+from ridgeflow.sim.cli.main import main
+from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.toolchain.designs import STAGES, hardware_stages, require_hardware
+
+LOW = CONFIGS["lownoise"]
+
+
+def _run(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:          # argparse's own errors
+        rc = exc.code
+    captured = capsys.readouterr()
+    return rc, [ln for ln in captured.err.splitlines() if ln.strip()]
+
+
+def _refusal(stage):
+    return (f"ridgeflow: error: configuration 'lownoise' has no hardware for --stage "
+            f"{stage}: hdl/ builds ")
+
+
+#: (command line, the stage it is refused as); ``{out}`` is a folder that must stay
+#: unwritten.
+COMMANDS = [
+    (["export", "--stage", "sensor", "--width", "32", "--height", "16", "--out", "{out}"],
+     "sensor"),
+    (["export", "--stage", "flow", "--width", "32", "--height", "16", "--out", "{out}"],
+     "flow"),
+    (["synth", "--stage", "sensor", "--width", "32", "--height", "16", "--out", "{out}"],
+     "sensor"),
+    (["synth", "--stage", "der+ofc", "--width", "32", "--height", "16", "--out", "{out}"],
+     "der+ofc"),
+    (["pnr", "--stage", "flow", "--width", "32", "--height", "16", "--out", "{out}"],
+     "flow"),
+    (["build", "--device", "xc4vfx60", "--width", "32", "--height", "16", "--out", "{out}"],
+     "sensor"),
+    (["build", "--board", "ulx3s-85f", "--plan-only", "--out", "{out}"], "sensor"),
+    (["package", "--out", "{out}", "--width", "32", "--height", "24", "--tb-frames", "0"],
+     "sensor"),
+    (["sim", "yosemite", "--stage", "flow", "--crop", "32x24", "--quiet", "--out", "{out}"],
+     "flow"),
+    (["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "32x24",
+      "--quiet"], "sensor"),
+    (["flow", "yosemite", "--model", "hdl", "--out", "{out}", "--quiet"], "flow"),
+    (["eval", "yosemite", "--model", "hdl"], "flow"),
+    (["obstacles", "{scene}", "--model", "hdl", "--out", "{out}", "--quiet"], "flow"),
+    (["bench", "sim", "--stage", "flow"], "flow"),
+]
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    """A small ready-made scene (frames and camera.json) for ``obstacles``."""
+    from ridgeflow.golden.obstacle.scene import SceneParams, write_scene
+    out = tmp_path_factory.mktemp("scene")
+    write_scene(out, SceneParams(width=48, height=32, frames=10))
+    return out
+
+
+@pytest.mark.parametrize("argv, stage", COMMANDS, ids=[" ".join(a[:3]) for a, _ in COMMANDS])
+def test_commands_refuse_lownoise(argv, stage, tmp_path, capsys, request):
+    out = tmp_path / "out"
+    fill = {"out": str(out)}
+    if "{scene}" in argv:
+        fill["scene"] = str(request.getfixturevalue("scene"))
+    rc, err = _run([a.format(**fill) for a in argv] + ["--config", "lownoise"], capsys)
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith(_refusal(stage)), err[0]
+    assert "frame smoothing" in err[0]
+    assert not out.exists()
+
+
+def test_the_rule():
+    for name in ("paper", "algorithm1", "improved"):
+        assert hardware_stages(CONFIGS[name]) == STAGES
+        for stage in STAGES:
+            require_hardware(CONFIGS[name], stage)
+    built = hardware_stages(LOW)
+    assert "sensor" not in built and "obstacles" in built
+    with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware for "
+                                         r"--stage sensor: hdl/ builds "):
+        require_hardware(LOW, "sensor")
+    with pytest.raises(InputError, match=r"^unknown stage 'dre' \(known: der, "):
+        require_hardware(CONFIGS["paper"], "dre")
+    # a configuration with byte derivatives but frame smoothing has no flow core either
+    smooth = CONFIGS["improved"].with_(name="smooth", frame_smoothing_taps=(1, 2, 1))
+    assert "flow" not in hardware_stages(smooth)
