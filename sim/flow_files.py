@@ -47,7 +47,7 @@ def write_stage_outputs(stage, got, names, cfg, out):
     from ridgeflow.golden.io.flo import write_flo
     from ridgeflow.golden.io.flowcolor import flow_to_rgb
     from ridgeflow.golden.io.images import save_grey_png, save_rgb_png
-    from ridgeflow.hdl.flow.derivatives import derivative_layout
+    from ridgeflow.hdl.flow.derivatives import derivative_bits, derivative_layout
     from ridgeflow.sim.payload_codec import unpack
     from ridgeflow.sim.harness.expected import decode_flow
     out = output_dir(out)
@@ -58,12 +58,14 @@ def write_stage_outputs(stage, got, names, cfg, out):
             continue
         stem = Path(names[n - off]).stem
         if stage == "der":
-            d = unpack(words, derivative_layout())
-            arr = np.stack([d["gx"], d["gy"], d["gt"]], -1).astype(np.int8)
+            d = unpack(words, derivative_layout(cfg))
+            bits = derivative_bits(cfg)
+            arr = np.stack([d["gx"], d["gy"], d["gt"]], -1).astype(
+                np.int8 if bits <= 8 else np.int16)
             np.save(out / f"{stem}.der.npy", arr)
+            grey = (arr.astype(np.int16) >> max(bits - 8, 0)) + 128
             save_grey_png(out / f"{stem}.der.png",
-                          np.hstack([(arr[..., k].astype(np.int16) + 128).astype(np.uint8)
-                                     for k in range(3)]))
+                          np.hstack([grey[..., k].astype(np.uint8) for k in range(3)]))
             written.append(out / f"{stem}.der.npy")
         else:
             flow, valid = decode_flow(words, cfg)

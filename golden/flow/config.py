@@ -137,8 +137,11 @@ Named configurations
     :mod:`ridgeflow.golden.flow.memory_traffic`).  With the frame smoothing
     [1 2 1] (7 frames, 7 bytes per pixel): 2.880 deg; the binomial
     [1 4 6 4 1]: 2.533 deg; 10-bit derivatives: 2.380 deg, bytes: 2.423 deg
-    (``ridgeflow sweep``).  ``hdl/`` does not build this configuration yet:
-    its DER has no frame smoothing and emits three signed bytes.
+    (``ridgeflow sweep``).  ``hdl/`` builds its DER (``ridgeflow sim --stage
+    der --config lownoise``: the frame smoothing and the 9-tap gt by shifts and
+    adds, 11-bit derivatives, bit-exact with the integer model), not yet its
+    OFC, flow core or sensor; every command that would elaborate those refuses
+    it (:func:`ridgeflow.sim.toolchain.designs.require_hardware`).
 """
 
 from __future__ import annotations

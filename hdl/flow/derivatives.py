@@ -1,33 +1,44 @@
-"""Pipeline 1, the derivative module ("DER"): D(t-2) = (gx, gy, gt) per pixel.
+"""Pipeline 1, the derivative module ("DER"): D(c) = (gx, gy, gt) per pixel.
 
-Input: the frame store's lockstep stream, ``data[0..4]`` = F(t-4) .. F(t)
-(:func:`~ridgeflow.hdl.memory.frame_store.stored_layout` of 8-bit pixels, depth 4).  Output:
-the derivative set of the centre frame F(t-2), three signed bytes,
-exactly :func:`ridgeflow.golden.flow.stages.derivative_set`:
+Input: the frame store's lockstep stream of the ``N = derivative_window`` frames
+around the centre one c, oldest first (:func:`~ridgeflow.hdl.memory.frame_store.stored_layout`
+of 8-bit pixels, depth ``N - 1``; ``paper``: F(t-4) .. F(t), c = t - 2;
+``lownoise``: F(t-8) .. F(t), c = t - 4).  Output: the derivative set of the
+centre frame in :func:`derivative_layout` of the configuration, exactly
+:func:`ridgeflow.golden.flow.stages.derivative_set`:
 
-- gt = sat(round(sum_i d_i F(t-4+i) / 8), +-127) per pixel (no window);
-- gy = the same on the column of F(t-2) (5-tap vertical window, rows clamped);
-- gx = the same on the row of F(t-2) (5-tap horizontal window, columns clamped).
+- S = sum_j s_j F(c - R + j), the frames around the centre smoothed over time by
+  ``frame_smoothing_taps`` s (R their radius), exact (:func:`smoothed_shape`;
+  with ``(1,)`` S is the centre frame itself, 8 bits);
+- gt = sat(round(sum_i t_i F(c - N//2 + i) / 2^shift), +-limit) per pixel (no
+  window), t = ``gt_taps`` (the derivative mask convolved with the smoothing);
+- gy = the same with ``derivative_taps`` on the column of S (vertical window,
+  rows clamped);
+- gx = the same on the row of S (horizontal window, columns clamped).
 
-Structure: PixelMap (gt, centre pixel) -> VerticalWindow(5) on {pixel, gt}
--> PixelMap (gy) -> HorizontalWindow(5) on {pixel, gy, gt} -> PixelMap (gx).
-The derivative taps come from the configuration (any odd mask up to 15).
+Structure: PixelMap (gt, S) -> VerticalWindow(K) on {S, gt} -> PixelMap (gy)
+-> HorizontalWindow(K) on {S, gy, gt} -> PixelMap (gx), K = len(derivative_taps).
+Every mask (smoothing, gt, derivative) comes from the configuration and is
+built from shifts and adds (:func:`~ridgeflow.hdl.arith.fixed.const_dot`, no
+multiplier).
 
 Each of the three PixelMaps is pipelined in three stages (the mask's sum, its
-rounding, its clamp: :func:`derivative_sum`, :func:`derivative_clamp`), so no
-path has more than one or two carry chains (issue 15: routed at 200 MHz on
-ECP5 needs it).
+rounding, its clamp: :func:`derivative_sum`, :func:`derivative_clamp`; the
+first stage also sums S), so no path has more than one or two carry chains
+(issue 15: routed at 200 MHz on ECP5 needs it).
 
-Latency: ``r`` rows + about ``2 r + 19`` clocks (r = 2: 2 rows + 23 clocks,
-``ridgeflow sim --stage der``); the vertical window
-flushes its last ``r`` rows after each frame, in the vertical blanking.
-Throughput: one pixel per clock.  Memory: ``len(taps) - 1`` line buffers of
-16 bits (pixel and gt).
+Latency: ``r`` rows + about ``2 r + 19`` clocks, r = K // 2 (r = 2: 2 rows + 23
+clocks, ``ridgeflow sim --stage der``), whatever the number of frames; the
+vertical window flushes its last ``r`` rows after each frame, in the vertical
+blanking.  Throughput: one pixel per clock.  Memory: ``K - 1`` line buffers of
+S and gt (16 bits for ``paper``, 22 for ``lownoise``).
 """
 
 from amaranth.hdl import Module, Mux, signed, unsigned
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
+
+from ridgeflow.golden.fixedpoint import Interval
 
 from ridgeflow.hdl.arith.fixed import const_dot, round_shift
 from ridgeflow.hdl.memory.frame_store import stored_layout
@@ -35,12 +46,27 @@ from ridgeflow.hdl.stream.pixel import pixel_signature
 from ridgeflow.hdl.stream.pixel_map import PixelMap
 from ridgeflow.hdl.stream.window import HorizontalWindow, VerticalWindow
 
-__all__ = ["Derivatives", "derivative_layout"]
+__all__ = ["Derivatives", "derivative_layout", "derivative_bits", "smoothed_shape"]
 
 
-def derivative_layout():
-    """(gx, gy, gt), signed bytes."""
-    return data.StructLayout({"gx": signed(8), "gy": signed(8), "gt": signed(8)})
+def derivative_bits(cfg=None) -> int:
+    """Bits of each signed derivative: those of +-``derivative_limit`` (8 for
+    ``paper`` and ``improved``, 11 for ``lownoise``); 8 without a configuration."""
+    return 8 if cfg is None else cfg.intervals["derivative"].bits
+
+
+def derivative_layout(cfg=None):
+    """(gx, gy, gt), each signed :func:`derivative_bits` (signed bytes without a
+    configuration, and for every configuration with ``derivative_limit <= 127``)."""
+    b = derivative_bits(cfg)
+    return data.StructLayout({"gx": signed(b), "gy": signed(b), "gt": signed(b)})
+
+
+def smoothed_shape(cfg):
+    """The exact shape of the smoothed frame S = sum(frame_smoothing_taps * frames) of
+    8-bit pixels: unsigned(8) for ``(1,)``, unsigned(11) for ``(1, 2, 2, 2, 1)``."""
+    iv = Interval(0, 255).dot(cfg.frame_smoothing_taps)
+    return unsigned(iv.hi.bit_length()) if iv.lo >= 0 else signed(iv.bits)
 
 
 def clamp(value, limit):
@@ -48,15 +74,17 @@ def clamp(value, limit):
     return Mux(value > limit, limit, Mux(value < -limit, -limit, value))
 
 
-def derivative(values, cfg):
-    """The derivative mask on ``values`` (shifts and adds, no multiplier), rounded and
-    clamped to +-derivative_limit.  Combinational."""
-    return derivative_clamp(derivative_sum(values, cfg), cfg)
+def derivative(values, cfg, taps=None):
+    """The derivative mask (``taps``, default ``derivative_taps``) on ``values``
+    (shifts and adds, no multiplier), rounded and clamped to +-derivative_limit.
+    Combinational."""
+    return derivative_clamp(derivative_sum(values, cfg, taps), cfg)
 
 
-def derivative_sum(values, cfg):
-    """The derivative mask's exact sum (shifts and adds).  Combinational."""
-    return const_dot(values, cfg.derivative_taps)
+def derivative_sum(values, cfg, taps=None):
+    """The exact sum of ``taps`` (default ``derivative_taps``; ``gt_taps`` for gt)
+    times ``values`` (shifts and adds).  Combinational."""
+    return const_dot(values, cfg.derivative_taps if taps is None else taps)
 
 
 def derivative_clamp(acc, cfg):
@@ -64,11 +92,12 @@ def derivative_clamp(acc, cfg):
     return clamp(round_shift(acc, cfg.derivative_shift), cfg.derivative_limit)
 
 
-def _staged(key, compute, cfg, keep):
+def _staged(key, compute, cfg, keep, taps=None):
     """Three pipeline stages of a :class:`PixelMap` that computes one derivative
-    ``key`` from the values ``compute(data)`` and passes ``keep(data)`` along: the
-    mask's sum, its rounding, its clamp (one carry chain or two per stage)."""
-    return [lambda d, *pos: {**keep(d), "acc": derivative_sum(compute(d), cfg)},
+    ``key`` from the values ``compute(data)`` with the mask ``taps`` (default
+    ``derivative_taps``) and passes ``keep(data)`` along: the mask's sum, its
+    rounding, its clamp (one carry chain or two per stage)."""
+    return [lambda d, *pos: {**keep(d), "acc": derivative_sum(compute(d), cfg, taps)},
             lambda r: {**{k: v for k, v in r.items() if k != "acc"},
                        "rnd": round_shift(r["acc"], cfg.derivative_shift)},
             lambda r: {**{k: v for k, v in r.items() if k != "rnd"},
@@ -85,9 +114,10 @@ class Derivatives(wiring.Component):
 
     Members
     -------
-    i : In(pixel_signature(stored_layout(unsigned(8), taps - 1)))
-        F(t-4) .. F(t) in lockstep, oldest first.
-    o : Out(pixel_signature(derivative_layout()))
+    i : In(pixel_signature(stored_layout(unsigned(8), config.derivative_window - 1)))
+        The ``derivative_window`` frames around the centre one in lockstep, oldest
+        first (``paper``: F(t-4) .. F(t)).
+    o : Out(pixel_signature(derivative_layout(config)))
     width, height : In(range(max + 1))
     """
 
@@ -95,23 +125,33 @@ class Derivatives(wiring.Component):
         self.config = config
         self.max_width, self.max_height = max_width, max_height
         self.taps = len(config.derivative_taps)
+        self.frames = config.derivative_window
         super().__init__({
-            "i": In(pixel_signature(stored_layout(unsigned(8), self.taps - 1))),
-            "o": Out(pixel_signature(derivative_layout())),
+            "i": In(pixel_signature(stored_layout(unsigned(8), self.frames - 1))),
+            "o": Out(pixel_signature(derivative_layout(config))),
             "width": In(range(max_width + 1)),
             "height": In(range(max_height + 1)),
         })
 
     def elaborate(self, platform):
         m = Module()
-        cfg, K = self.config, self.taps
+        cfg, K, N = self.config, self.taps, self.frames
         c = K // 2
-        pg = data.StructLayout({"pix": unsigned(8), "gt": signed(8)})
-        pgg = data.StructLayout({"pix": unsigned(8), "gy": signed(8), "gt": signed(8)})
+        smooth = tuple(cfg.frame_smoothing_taps)
+        d_shape = signed(derivative_bits(cfg))
+        s_shape = smoothed_shape(cfg)
+        pg = data.StructLayout({"pix": s_shape, "gt": d_shape})
+        pgg = data.StructLayout({"pix": s_shape, "gy": d_shape, "gt": d_shape})
+
+        def smoothed(d):
+            if smooth == (1,):
+                return d[N // 2]
+            return const_dot([d[c + j] for j in range(len(smooth))], smooth)
 
         m.submodules.gt = gt = PixelMap(
-            stored_layout(unsigned(8), K - 1), pg,
-            _staged("gt", lambda d: [d[k] for k in range(K)], cfg, lambda d: {"pix": d[c]}))
+            stored_layout(unsigned(8), N - 1), pg,
+            _staged("gt", lambda d: [d[k] for k in range(N)], cfg,
+                    lambda d: {"pix": smoothed(d)}, cfg.gt_taps))
         m.submodules.vwin = vwin = VerticalWindow(pg, K, self.max_width, self.max_height)
         m.submodules.gy = gy = PixelMap(
             data.ArrayLayout(pg, K), pgg,
@@ -119,7 +159,7 @@ class Derivatives(wiring.Component):
                     lambda w: {"pix": w[c].pix, "gt": w[c].gt}))
         m.submodules.hwin = hwin = HorizontalWindow(pgg, K, self.max_width)
         m.submodules.gx = gx = PixelMap(
-            data.ArrayLayout(pgg, K), derivative_layout(),
+            data.ArrayLayout(pgg, K), derivative_layout(cfg),
             _staged("gx", lambda w: [w[k].pix for k in range(K)], cfg,
                     lambda w: {"gy": w[c].gy, "gt": w[c].gt}))
         wiring.connect(m, wiring.flipped(self.i), gt.i)

@@ -3,14 +3,16 @@
 ======  =================================================  =====================
 stage   contents                                           stream in -> out
 ======  =================================================  =====================
-der     on-chip store of 4 frames -> Derivatives            8-bit pixels -> D
+der     on-chip store of N - 1 frames -> Derivatives        8-bit pixels -> D
 ofc     on-chip store of 2 derivative sets -> FlowPipeline  D -> flow
 flow    der -> on-chip store of 2 derivative sets -> OFC    8-bit pixels -> flow
 ======  =================================================  =====================
 
 Every top has ``i``, ``o``, run-time ``width``/``height`` (up to the
-elaboration maxima) and ``error``.  Output frame ``n`` belongs to input frame
-``n``'s window: D of frame ``n - 2`` (der), flow of frame ``n - 3`` (paper);
+elaboration maxima) and ``error``.  N is the configuration's
+``derivative_window`` (5 for ``paper``, 9 for ``lownoise``).  Output frame ``n``
+belongs to input frame ``n``'s window: D of frame ``n - N // 2`` (der), flow of
+frame ``n - 3`` (paper);
 the first frames of a run, whose window is not yet full, are start-up frames
 and carry no meaning (:func:`startup_frames`).
 """
@@ -33,7 +35,7 @@ STAGES = ("der", "ofc", "flow")
 
 def startup_frames(stage, cfg) -> int:
     """Output frames at the start of a run whose window is not yet full."""
-    nd = len(cfg.derivative_taps) - 1
+    nd = cfg.derivative_window - 1
     if stage == "der":
         return nd
     if stage == "ofc":
@@ -43,7 +45,7 @@ def startup_frames(stage, cfg) -> int:
 
 def output_centre_offset(stage, cfg) -> int:
     """Output frame n describes input frame n - offset."""
-    r = len(cfg.derivative_taps) // 2
+    r = cfg.derivative_window // 2
     if stage == "der":
         return r
     if stage == "ofc":
@@ -99,7 +101,7 @@ def build_stage(stage, config, max_width, max_height, store="onchip"):
     onchip = store == "onchip"
     blocks = []
     if stage in ("der", "flow"):
-        nd = len(cfg.derivative_taps) - 1
+        nd = cfg.derivative_window - 1
         if onchip:
             blocks.append(("frames", OnChipFrameStore(unsigned(8), nd, W, H)))
         blocks.append(("der", Derivatives(cfg, W, H)))
@@ -114,5 +116,5 @@ def build_stage(stage, config, max_width, max_height, store="onchip"):
         if stage == "ofc":
             in_shape = derivative_layout() if onchip else input_layout(cfg)
     else:
-        out_shape = derivative_layout()
+        out_shape = derivative_layout(cfg)
     return StageTop(stage, blocks, in_shape, out_shape, W, H)

@@ -36,9 +36,11 @@ __all__ = ["FLOW_VALID_BIT", "derivative_words", "flow_words", "decode_flow",
 FLOW_VALID_BIT = 32
 
 
-def derivative_words(d) -> np.ndarray:
-    """Words of derivative sets ``d`` (..., 3) as pipeline 1 emits them."""
-    return pack({"gx": d[..., 0], "gy": d[..., 1], "gt": d[..., 2]}, derivative_layout())
+def derivative_words(d, cfg=None) -> np.ndarray:
+    """Words of derivative sets ``d`` (..., 3) as pipeline 1 of ``cfg`` emits them
+    (:func:`~ridgeflow.hdl.flow.derivatives.derivative_layout`; without ``cfg``
+    signed bytes)."""
+    return pack({"gx": d[..., 0], "gy": d[..., 1], "gt": d[..., 2]}, derivative_layout(cfg))
 
 
 def flow_words(stages, cfg) -> np.ndarray:
@@ -68,7 +70,7 @@ def stage_input_frames(stage, frames, cfg, store="onchip"):
     if stage in ("der", "flow"):
         words = [np.asarray(f, np.uint64) for f in frames]
         if store == "external":
-            words = lockstep_words(words, len(cfg.derivative_taps) - 1, 8)
+            words = lockstep_words(words, cfg.derivative_window - 1, 8)
         return words, list(range(len(frames)))
     ds = FlowModel(cfg).derivative_sets(frames)
     idx = sorted(ds)
@@ -90,7 +92,7 @@ def expected_frames(stage, frames, cfg) -> dict:
     if stage == "der":
         ds = model.derivative_sets(frames)
         for n in range(skip, n_out):
-            out[n] = derivative_words(ds[belongs[n] - off])
+            out[n] = derivative_words(ds[belongs[n] - off], cfg)
     elif stage == "ofc":
         ds = model.derivative_sets(frames)
         k = cfg.derivative_sets

@@ -43,9 +43,11 @@ STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
 #: (``frame_smoothing_taps`` other than ``(1,)``) or whose derivatives are wider than
 #: signed bytes (``derivative_limit`` over 127): the stage tops, and what they lack.
 HARDWARE = {
-    "stages": (),
-    "supports": "DER without frame smoothing (frame_smoothing_taps (1,)) and derivative "
-                "sets of signed bytes (derivative_limit <= 127)",
+    "stages": ("der",),
+    "supports": "frame smoothing and derivatives over 8 bits in DER only (--stage der); "
+                "OFC, the flow core and the sensor take signed-byte derivative sets "
+                "(derivative_limit <= 127) without frame smoothing (frame_smoothing_taps "
+                "(1,))",
 }
 
 
@@ -69,11 +71,8 @@ def require_hardware(cfg, stage):
         raise InputError(f"unknown stage {stage!r} (known: {', '.join(STAGES)})")
     if stage in hardware_stages(cfg):
         return
-    built = [s for s in hardware_stages(cfg) if s in ("der", "ofc", "flow")]
-    where = (f"; its stages in hdl/: {', '.join(built)}" if built
-             else "; hdl/ builds none of its stages")
     raise InputError(f"configuration {cfg.name!r} has no hardware for --stage {stage}: "
-                     f"hdl/ builds {HARDWARE['supports']}{where}")
+                     f"hdl/ builds {HARDWARE['supports']}")
 
 
 def design_parts(stage, store=None) -> list[tuple[str, str, str | None]]:

@@ -1,6 +1,7 @@
 """Every command that elaborates hardware refuses a configuration whose hardware
 ``hdl/`` does not build, with one line ``ridgeflow: error: ...`` and exit status 2,
-before any work: ``lownoise`` (frame smoothing in DER, 11-bit derivatives)."""
+before any work: ``lownoise`` (frame smoothing in DER, 11-bit derivatives) beyond
+``--stage der``; and ``--stage der`` of it is built."""
 
 from __future__ import annotations
 
@@ -84,8 +85,8 @@ def test_the_rule():
         assert hardware_stages(CONFIGS[name]) == STAGES
         for stage in STAGES:
             require_hardware(CONFIGS[name], stage)
-    built = hardware_stages(LOW)
-    assert "sensor" not in built and "obstacles" in built
+    assert hardware_stages(LOW) == ("der", "obstacles")
+    require_hardware(LOW, "der")
     with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware for "
                                          r"--stage sensor: hdl/ builds "):
         require_hardware(LOW, "sensor")
@@ -94,3 +95,13 @@ def test_the_rule():
     # a configuration with byte derivatives but frame smoothing has no flow core either
     smooth = CONFIGS["improved"].with_(name="smooth", frame_smoothing_taps=(1, 2, 1))
     assert "flow" not in hardware_stages(smooth)
+
+
+def test_der_of_lownoise_is_built(tmp_path, capsys):
+    out = tmp_path / "v"
+    rc, err = _run(["export", "--stage", "der", "--config", "lownoise", "--width", "16",
+                    "--height", "8", "--out", str(out)], capsys)
+    assert rc == 0 and err == [] and (out / "ridgeflow_der.v").exists()
+    rc, err = _run(["sim", "yosemite", "--stage", "der", "--config", "lownoise", "--crop",
+                    "12x8", "--frames", "0:10", "--quiet", "--stall", "0.2", "--json"], capsys)
+    assert rc == 0 and err == []
