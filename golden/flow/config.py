@@ -137,11 +137,15 @@ Named configurations
     :mod:`ridgeflow.golden.flow.memory_traffic`).  With the frame smoothing
     [1 2 1] (7 frames, 7 bytes per pixel): 2.880 deg; the binomial
     [1 4 6 4 1]: 2.533 deg; 10-bit derivatives: 2.380 deg, bytes: 2.423 deg
-    (``ridgeflow sweep``).  ``hdl/`` builds its DER (``ridgeflow sim --stage
-    der --config lownoise``: the frame smoothing and the 9-tap gt by shifts and
-    adds, 11-bit derivatives, bit-exact with the integer model), not yet its
-    OFC, flow core or sensor; every command that would elaborate those refuses
-    it (:func:`ridgeflow.sim.toolchain.designs.require_hardware`).
+    (``ridgeflow sweep``).  ``hdl/`` builds its stage tops: DER with the
+    frame smoothing and the 9-tap gt by shifts and adds and 11-bit
+    derivatives, and OFC fed that one set directly (its temporal stage the
+    identity); ``ridgeflow sim yosemite --stage flow --config lownoise
+    --backend verilator --crop 48x40 --frames 0:11``: 3 flow fields, 0
+    mismatches, 1.0 pixels per clock (also under ``--stall 0.3``), latency
+    842 clocks (``improved``: 845).  Not yet its sensor (raw frame stores 8
+    deep, no derivative store); every command that would elaborate the sensor
+    refuses it (:func:`ridgeflow.sim.toolchain.designs.require_hardware`).
 """
 
 from __future__ import annotations

@@ -2,7 +2,10 @@
 
 Input: the derivative sets of ``derivative_sets`` consecutive frames in
 lockstep, oldest first (for ``paper``: D(t-4), D(t-3), D(t-2) from the
-derivative store), or a single set when the configuration needs one.  Output:
+derivative store), or a single set straight from DER when the configuration
+needs one (``lownoise``: 11-bit derivatives, temporal mask (1,), so that step 1
+is the identity), each in :func:`~ridgeflow.hdl.flow.derivatives.derivative_layout`
+of the configuration.  Output:
 per pixel the smoothed flow (u, v) in s4.``output_frac_bits`` and its valid
 flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives`:
 
@@ -58,9 +61,11 @@ def flow_layout(cfg):
 
 
 def input_layout(cfg):
+    """One derivative set of ``cfg`` (:func:`derivative_layout`), or
+    ``derivative_sets`` of them in lockstep, oldest first."""
     if cfg.derivative_sets == 1:
-        return derivative_layout()
-    return stored_layout(derivative_layout(), cfg.derivative_sets - 1)
+        return derivative_layout(cfg)
+    return stored_layout(derivative_layout(cfg), cfg.derivative_sets - 1)
 
 
 class FlowPipeline(wiring.Component):

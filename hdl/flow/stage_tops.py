@@ -109,12 +109,12 @@ def build_stage(stage, config, max_width, max_height, store="onchip"):
     if stage in ("ofc", "flow"):
         from ridgeflow.hdl.flow.pipeline import FlowPipeline, flow_layout, input_layout
         if cfg.derivative_sets > 1 and (onchip or stage == "flow"):
-            blocks.append(("dsets", OnChipFrameStore(derivative_layout(),
+            blocks.append(("dsets", OnChipFrameStore(derivative_layout(cfg),
                                                      cfg.derivative_sets - 1, W, H)))
         blocks.append(("ofc", FlowPipeline(cfg, W, H)))
         out_shape = flow_layout(cfg)
         if stage == "ofc":
-            in_shape = derivative_layout() if onchip else input_layout(cfg)
+            in_shape = derivative_layout(cfg) if onchip else input_layout(cfg)
     else:
         out_shape = derivative_layout(cfg)
     return StageTop(stage, blocks, in_shape, out_shape, W, H)

@@ -22,7 +22,7 @@ from ridgeflow.golden.flow.frame_store import lockstep_words
 from ridgeflow.golden.flow.model import FlowModel
 from ridgeflow.golden.sensor.frame_guard import guard_frames
 from ridgeflow.golden.sensor.reference import expected_sensor_outputs
-from ridgeflow.hdl.flow.derivatives import derivative_layout
+from ridgeflow.hdl.flow.derivatives import derivative_bits, derivative_layout
 from ridgeflow.hdl.flow.pipeline import flow_layout
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 from ridgeflow.sim.payload_codec import pack, unpack
@@ -74,9 +74,9 @@ def stage_input_frames(stage, frames, cfg, store="onchip"):
         return words, list(range(len(frames)))
     ds = FlowModel(cfg).derivative_sets(frames)
     idx = sorted(ds)
-    words = [derivative_words(ds[j]) for j in idx]
+    words = [derivative_words(ds[j], cfg) for j in idx]
     if store == "external" and cfg.derivative_sets > 1:
-        words = lockstep_words(words, cfg.derivative_sets - 1, 24)
+        words = lockstep_words(words, cfg.derivative_sets - 1, 3 * derivative_bits(cfg))
     return words, idx
 
 

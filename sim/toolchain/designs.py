@@ -43,11 +43,11 @@ STAGES = ("der", "ofc", "flow", "sensor", "der+ofc", "obstacles")
 #: (``frame_smoothing_taps`` other than ``(1,)``) or whose derivatives are wider than
 #: signed bytes (``derivative_limit`` over 127): the stage tops, and what they lack.
 HARDWARE = {
-    "stages": ("der",),
-    "supports": "frame smoothing and derivatives over 8 bits in DER only (--stage der); "
-                "OFC, the flow core and the sensor take signed-byte derivative sets "
-                "(derivative_limit <= 127) without frame smoothing (frame_smoothing_taps "
-                "(1,))",
+    "stages": ("der", "ofc", "flow"),
+    "supports": "frame smoothing in DER and derivatives over 8 bits in the stage tops "
+                "only (--stage der, ofc, der+ofc, flow); the sensor's frame stores hold "
+                "4 raw frames and derivative sets of signed bytes (derivative_limit <= "
+                "127), without frame smoothing (frame_smoothing_taps (1,))",
 }
 
 

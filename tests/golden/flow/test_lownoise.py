@@ -157,11 +157,12 @@ def test_yosemite():
     assert len(r["frames_used"]) == 9 and r["frames_used"][0] == "yos5.tif"
 
 
-def test_no_hardware_flow_for_it():
+def test_hardware_builds_its_flow_core_not_its_sensor():
     from ridgeflow.sim.errors import InputError
-    from ridgeflow.sim.flow_source import flow_fields, hdl_builds
+    from ridgeflow.sim.flow_source import hdl_builds
+    from ridgeflow.sim.toolchain.designs import require_hardware
     assert hdl_builds(CONFIGS["paper"]) and hdl_builds(CONFIGS["improved"])
-    assert not hdl_builds(LOW)
+    assert hdl_builds(LOW)
     with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware for "
-                                         r"--stage flow: hdl/ builds "):
-        next(flow_fields(_texture_sequence(9), LOW, "hdl"))
+                                         r"--stage sensor: hdl/ builds "):
+        require_hardware(LOW, "sensor")

@@ -1,7 +1,7 @@
 """Every command that elaborates hardware refuses a configuration whose hardware
 ``hdl/`` does not build, with one line ``ridgeflow: error: ...`` and exit status 2,
-before any work: ``lownoise`` (frame smoothing in DER, 11-bit derivatives) beyond
-``--stage der``; and ``--stage der`` of it is built."""
+before any work: the sensor of ``lownoise`` (frame smoothing in DER, 11-bit
+derivatives); its stage tops are built."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 from ridgeflow.golden.flow.config import CONFIGS
 from ridgeflow.sim.cli.main import main
 from ridgeflow.sim.errors import InputError
+from ridgeflow.sim.toolchain import designs
 from ridgeflow.sim.toolchain.designs import STAGES, hardware_stages, require_hardware
 
 LOW = CONFIGS["lownoise"]
@@ -29,32 +30,39 @@ def _refusal(stage):
             f"{stage}: hdl/ builds ")
 
 
-#: (command line, the stage it is refused as); ``{out}`` is a folder that must stay
-#: unwritten.
+#: (command line, the stage it is refused as, the stage tops ``hdl/`` is taken to build
+#: for ``lownoise``: None for what it does build, the stage tops but not the sensor;
+#: ``("der",)`` shows that the commands on the flow core ask the same rule).
+#: ``{out}`` is a folder that must stay unwritten.
 COMMANDS = [
     (["export", "--stage", "sensor", "--width", "32", "--height", "16", "--out", "{out}"],
-     "sensor"),
+     "sensor", None),
     (["export", "--stage", "flow", "--width", "32", "--height", "16", "--out", "{out}"],
-     "flow"),
+     "flow", ("der",)),
     (["synth", "--stage", "sensor", "--width", "32", "--height", "16", "--out", "{out}"],
-     "sensor"),
+     "sensor", None),
     (["synth", "--stage", "der+ofc", "--width", "32", "--height", "16", "--out", "{out}"],
-     "der+ofc"),
+     "der+ofc", ("der",)),
+    (["pnr", "--stage", "sensor", "--width", "32", "--height", "16", "--out", "{out}"],
+     "sensor", None),
     (["pnr", "--stage", "flow", "--width", "32", "--height", "16", "--out", "{out}"],
-     "flow"),
+     "flow", ("der",)),
     (["build", "--device", "xc4vfx60", "--width", "32", "--height", "16", "--out", "{out}"],
-     "sensor"),
-    (["build", "--board", "ulx3s-85f", "--plan-only", "--out", "{out}"], "sensor"),
+     "sensor", None),
+    (["build", "--board", "ulx3s-85f", "--plan-only", "--out", "{out}"], "sensor", None),
     (["package", "--out", "{out}", "--width", "32", "--height", "24", "--tb-frames", "0"],
-     "sensor"),
-    (["sim", "yosemite", "--stage", "flow", "--crop", "32x24", "--quiet", "--out", "{out}"],
-     "flow"),
+     "sensor", None),
     (["sim", "yosemite", "--stage", "sensor", "--backend", "verilator", "--crop", "32x24",
-      "--quiet"], "sensor"),
-    (["flow", "yosemite", "--model", "hdl", "--out", "{out}", "--quiet"], "flow"),
-    (["eval", "yosemite", "--model", "hdl"], "flow"),
-    (["obstacles", "{scene}", "--model", "hdl", "--out", "{out}", "--quiet"], "flow"),
-    (["bench", "sim", "--stage", "flow"], "flow"),
+      "--quiet"], "sensor", None),
+    (["sim", "yosemite", "--stage", "flow", "--crop", "32x24", "--quiet", "--out", "{out}"],
+     "flow", ("der",)),
+    (["sim", "yosemite", "--stage", "ofc", "--crop", "32x24", "--quiet", "--out", "{out}"],
+     "ofc", ("der",)),
+    (["flow", "yosemite", "--model", "hdl", "--out", "{out}", "--quiet"], "flow", ("der",)),
+    (["eval", "yosemite", "--model", "hdl"], "flow", ("der",)),
+    (["obstacles", "{scene}", "--model", "hdl", "--out", "{out}", "--quiet"], "flow",
+     ("der",)),
+    (["bench", "sim", "--stage", "flow"], "flow", ("der",)),
 ]
 
 
@@ -67,8 +75,13 @@ def scene(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("argv, stage", COMMANDS, ids=[" ".join(a[:3]) for a, _ in COMMANDS])
-def test_commands_refuse_lownoise(argv, stage, tmp_path, capsys, request):
+@pytest.mark.parametrize("argv, stage, built", COMMANDS,
+                         ids=[" ".join(a[:3]) + ("" if b is None else " (der only)")
+                              for a, _, b in COMMANDS])
+def test_commands_refuse_lownoise(argv, stage, built, tmp_path, capsys, request,
+                                  monkeypatch):
+    if built is not None:
+        monkeypatch.setitem(designs.HARDWARE, "stages", built)
     out = tmp_path / "out"
     fill = {"out": str(out)}
     if "{scene}" in argv:
@@ -85,16 +98,17 @@ def test_the_rule():
         assert hardware_stages(CONFIGS[name]) == STAGES
         for stage in STAGES:
             require_hardware(CONFIGS[name], stage)
-    assert hardware_stages(LOW) == ("der", "obstacles")
-    require_hardware(LOW, "der")
+    assert hardware_stages(LOW) == ("der", "ofc", "flow", "der+ofc", "obstacles")
+    for stage in ("der", "ofc", "flow"):
+        require_hardware(LOW, stage)
     with pytest.raises(InputError, match=r"^configuration 'lownoise' has no hardware for "
                                          r"--stage sensor: hdl/ builds "):
         require_hardware(LOW, "sensor")
     with pytest.raises(InputError, match=r"^unknown stage 'dre' \(known: der, "):
         require_hardware(CONFIGS["paper"], "dre")
-    # a configuration with byte derivatives but frame smoothing has no flow core either
+    # frame smoothing alone, with byte derivatives, has no sensor either
     smooth = CONFIGS["improved"].with_(name="smooth", frame_smoothing_taps=(1, 2, 1))
-    assert "flow" not in hardware_stages(smooth)
+    assert "sensor" not in hardware_stages(smooth) and "flow" in hardware_stages(smooth)
 
 
 def test_der_of_lownoise_is_built(tmp_path, capsys):
