@@ -6,6 +6,7 @@ stage   contents                                           stream in -> out
 der     on-chip store of N - 1 frames -> Derivatives        8-bit pixels -> D
 ofc     on-chip store of 2 derivative sets -> FlowPipeline  D -> flow
 flow    der -> on-chip store of 2 derivative sets -> OFC    8-bit pixels -> flow
+        (no derivative store with one set: ``lownoise``)
 ======  =================================================  =====================
 
 Every top has ``i``, ``o``, run-time ``width``/``height`` (up to the

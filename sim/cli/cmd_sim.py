@@ -107,7 +107,8 @@ def run_sim(args):
     if given:
         raise InputError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} "
                        f"to --stage sensor only")
-    need = startup_frames(args.stage, cfg) + 1 + (4 if args.stage == "ofc" else 0)
+    need = (startup_frames(args.stage, cfg) + 1
+            + (cfg.derivative_window - 1 if args.stage == "ofc" else 0))
     if len(frames) < need:
         raise InputError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")

@@ -119,3 +119,10 @@ def test_der_of_lownoise_is_built(tmp_path, capsys):
     rc, err = _run(["sim", "yosemite", "--stage", "der", "--config", "lownoise", "--crop",
                     "12x8", "--frames", "0:10", "--quiet", "--stall", "0.2", "--json"], capsys)
     assert rc == 0 and err == []
+
+
+def test_ofc_of_lownoise_needs_a_whole_derivative_window(capsys):
+    rc, err = _run(["sim", "yosemite", "--stage", "ofc", "--config", "lownoise", "--crop",
+                    "32x24", "--frames", "0:8", "--quiet"], capsys)
+    assert rc == 2 and err == ["ridgeflow: error: stage ofc of 'lownoise' needs at least 9 "
+                               "frames for one output, got 8"]
