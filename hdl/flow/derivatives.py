@@ -50,9 +50,10 @@ __all__ = ["Derivatives", "derivative_layout", "derivative_bits", "smoothed_shap
 
 
 def derivative_bits(cfg=None) -> int:
-    """Bits of each signed derivative: those of +-``derivative_limit`` (8 for
-    ``paper`` and ``improved``, 11 for ``lownoise``); 8 without a configuration."""
-    return 8 if cfg is None else cfg.intervals["derivative"].bits
+    """Bits of each signed derivative: a byte, or those of the configuration's
+    derivative range when it needs more (``derivative_limit`` over 127: 11 bits for
+    ``lownoise``'s +-1016); 8 without a configuration."""
+    return 8 if cfg is None else max(8, cfg.intervals["derivative"].bits)
 
 
 def derivative_layout(cfg=None):
