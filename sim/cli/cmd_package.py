@@ -125,7 +125,7 @@ def next_steps(out, summary, name) -> list[str]:
 def run_package(args):
     from ridgeflow.golden.flow.config import CONFIGS
     from ridgeflow.golden.obstacle.model import ObstacleParams
-    from ridgeflow.sim.toolchain.designs import load_camera
+    from ridgeflow.sim.toolchain.designs import load_camera, require_hardware
     from ridgeflow.sim.toolchain.export import ToolError
     from ridgeflow.sim.toolchain.export import _check_name as check_module_name
     from ridgeflow.sim.harness.testbench_vectors import testbench_vectors
@@ -149,6 +149,7 @@ def run_package(args):
     check_camera_file(args.camera, args.width, args.height)
     check_not_input(args.out, [args.camera])
     cfg = CONFIGS[args.config]
+    require_hardware(cfg, "sensor")
     camera = None if args.no_obstacles else load_camera(args.camera, args.width, args.height)
     window = cfg.frames_needed + (0 if camera is None else ObstacleParams().temporal_frames)
     frames = window + 1 if args.tb_frames is None else args.tb_frames

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError, check_not_input
-from ridgeflow.sim.toolchain.designs import STAGES, design_parts
+from ridgeflow.sim.toolchain.designs import STAGES, design_parts, require_hardware
 from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
                                          check_frame_side, check_range)
 
@@ -154,6 +154,7 @@ def run_pnr(args):
     name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
     out = Path(args.out) if args.out else Path("build/pnr") / f"{name}_{cfg.name}_{size}"
     check_not_input(out, [args.camera])
+    require_hardware(cfg, args.stage)
     try:
         ytool = find_yosys(args.yosys)
         ntool = find_nextpnr(args.nextpnr)

@@ -90,7 +90,9 @@ def add_parser(sub):
 
 def run_sim(args):
     from ridgeflow.sim.harness.stage_run import run_stage
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(args.config)
+    require_hardware(cfg, args.stage)
     a, b = parse_slice(args.frames)
     frames, names = load_frames(args.sequence)
     frames, names = frames[a:b], names[a:b]
@@ -119,7 +121,8 @@ def run_sim(args):
     if given:
         raise InputError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} "
                        f"to --stage sensor only")
-    need = startup_frames(args.stage, cfg) + 1 + (4 if args.stage == "ofc" else 0)
+    need = (startup_frames(args.stage, cfg) + 1
+            + (cfg.derivative_window - 1 if args.stage == "ofc" else 0))
     if len(frames) < need:
         raise InputError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")

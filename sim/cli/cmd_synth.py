@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError, check_not_input, output_dir
-from ridgeflow.sim.toolchain.designs import STAGES, design_parts
+from ridgeflow.sim.toolchain.designs import STAGES, design_parts, require_hardware
 from ridgeflow.sim.cli.options import (add_command, check_camera_file, check_data_width,
                                          check_frame_side, check_range)
 
@@ -157,6 +157,7 @@ def run_synth(args):
     name = re.sub(r"[^A-Za-z0-9]+", "_", args.stage)
     out = args.out or Path("build/synth") / f"{name}_{family}_{size}"
     check_not_input(out, [args.camera])
+    require_hardware(cfg, args.stage)
     try:
         tool = find_yosys(args.yosys)
     except SynthError as exc:

@@ -23,7 +23,7 @@ from ridgeflow.golden.flow.frame_store import lockstep_words
 from ridgeflow.golden.flow.model import FlowModel
 from ridgeflow.golden.sensor.frame_guard import guard_frames
 from ridgeflow.golden.sensor.reference import expected_sensor_outputs
-from ridgeflow.hdl.flow.derivatives import derivative_layout
+from ridgeflow.hdl.flow.derivatives import derivative_bits, derivative_layout
 from ridgeflow.hdl.flow.pipeline import flow_layout
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 from ridgeflow.sim.payload_codec import pack, unpack
@@ -40,9 +40,11 @@ FLOW_VALID_BIT = 32
 FLOW_CLAMPED_BIT = 33
 
 
-def derivative_words(d) -> np.ndarray:
-    """Words of derivative sets ``d`` (..., 3) as pipeline 1 emits them."""
-    return pack({"gx": d[..., 0], "gy": d[..., 1], "gt": d[..., 2]}, derivative_layout())
+def derivative_words(d, cfg=None) -> np.ndarray:
+    """Words of derivative sets ``d`` (..., 3) as pipeline 1 of ``cfg`` emits them
+    (:func:`~ridgeflow.hdl.flow.derivatives.derivative_layout`; without ``cfg``
+    signed bytes)."""
+    return pack({"gx": d[..., 0], "gy": d[..., 1], "gt": d[..., 2]}, derivative_layout(cfg))
 
 
 def flow_words(stages, cfg) -> np.ndarray:
@@ -78,13 +80,13 @@ def stage_input_frames(stage, frames, cfg, store="onchip"):
     if stage in ("der", "flow"):
         words = [np.asarray(f, np.uint64) for f in frames]
         if store == "external":
-            words = lockstep_words(words, len(cfg.derivative_taps) - 1, 8)
+            words = lockstep_words(words, cfg.derivative_window - 1, 8)
         return words, list(range(len(frames)))
     ds = FlowModel(cfg).derivative_sets(frames)
     idx = sorted(ds)
-    words = [derivative_words(ds[j]) for j in idx]
+    words = [derivative_words(ds[j], cfg) for j in idx]
     if store == "external" and cfg.derivative_sets > 1:
-        words = lockstep_words(words, cfg.derivative_sets - 1, 24)
+        words = lockstep_words(words, cfg.derivative_sets - 1, 3 * derivative_bits(cfg))
     return words, idx
 
 
@@ -100,7 +102,7 @@ def expected_frames(stage, frames, cfg) -> dict:
     if stage == "der":
         ds = model.derivative_sets(frames)
         for n in range(skip, n_out):
-            out[n] = derivative_words(ds[belongs[n] - off])
+            out[n] = derivative_words(ds[belongs[n] - off], cfg)
     elif stage == "ofc":
         ds = model.derivative_sets(frames)
         k = cfg.derivative_sets
