@@ -1,1 +1,1 @@
-"""Reusable stream blocks: pixel payloads, skid buffer, line buffer, windows with edge replication, separable FIR passes, per-pixel maps, fork, chains."""
+"""Reusable stream blocks: pixel payloads, skid buffer, pipeline stages, line buffer, windows with edge replication, separable FIR passes, per-pixel maps, fork, chains."""

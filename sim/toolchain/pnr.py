@@ -57,7 +57,7 @@ __all__ = ["EcpDevice", "ECP5_DEVICES", "DEFAULT_ECP5", "PnrError", "NextpnrTool
            "parse_nextpnr_report", "critical_path", "signal_of_cell", "module_of_signal",
            "ecp5_utilisation", "place_and_route", "combine_pnr_reports", "pnr_stage",
            "default_target_mhz", "FRAME_CLOCKS", "frame_rates", "timing_row",
-           "markdown_table", "does_not_fit"]
+           "markdown_table", "does_not_fit", "control_nets"]
 
 
 class PnrError(RuntimeError):
@@ -278,6 +278,86 @@ def parse_nextpnr_report(data, device) -> dict:
             "fmax_mhz": clocks[worst]["fmax_mhz"] if worst else None,
             "utilisation": ecp5_utilisation(data.get("utilization", {}), device),
             "critical_paths": paths}
+
+
+#: Flip-flop cells and their enable / reset ports: ECP5's ``TRELLIS_FF`` (``CE``,
+#: ``LSR``) as ``synth_ecp5`` writes them, Yosys' word-level flip-flops (``EN``;
+#: ``SRST`` / ``ARST``; a cell counts ``WIDTH`` flip-flops) as ``proc`` and
+#: ``opt_dff`` leave them, and its gate-level ones (``E``, ``R``) as ``synth`` maps them.
+_FF_PORTS = {"TRELLIS_FF": {"CE": "CE", "LSR": "LSR"}}
+for _t in ("$dffe", "$adffe", "$sdffe", "$sdffce", "$aldffe", "$dffsre"):
+    _FF_PORTS[_t] = {"EN": "CE"}
+for _t in ("$sdff", "$sdffe", "$sdffce"):
+    _FF_PORTS.setdefault(_t, {})["SRST"] = "LSR"
+for _t in ("$adff", "$adffe"):
+    _FF_PORTS.setdefault(_t, {})["ARST"] = "LSR"
+
+
+def _ff_ports(cell_type):
+    """{port: "CE" or "LSR"} of a flip-flop cell type (empty for other cells)."""
+    if cell_type in _FF_PORTS:
+        return _FF_PORTS[cell_type]
+    m = re.match(r"\$_(S?DFF(?:SR)?C?E?|ALDFFE?|DFFSRE?)_([PN01]+)_$", cell_type or "")
+    if not m:
+        return {}
+    kind = m.group(1)
+    ports = {}
+    if "E" in kind[3:] or kind.endswith("E"):
+        ports["E"] = "CE"
+    if kind.startswith("SDFF") or kind.startswith("DFF") and len(m.group(2)) >= 3:
+        ports["R"] = "LSR"
+    return ports
+
+
+def _net_names(module):
+    """bit -> the best name of the net: a visible name before a hidden one, then the
+    shortest; a bit of a wider net as ``name[k]``."""
+    best = {}
+    for name, net in module.get("netnames", {}).items():
+        bits = net.get("bits", [])
+        hidden = bool(net.get("hide_name", 0))
+        for k, bit in enumerate(bits):
+            if isinstance(bit, str):
+                continue
+            label = name if len(bits) == 1 else f"{name}[{k}]"
+            key = (hidden, len(label), label)
+            if bit not in best or key < best[bit][0]:
+                best[bit] = (key, label)
+    return {bit: v[1] for bit, v in best.items()}
+
+
+def control_nets(netlist, top=None) -> dict:
+    """Fan-out of the flip-flops' clock enables and set/reset nets in a Yosys JSON
+    netlist (a dict or its text; the ``top`` module, default: the one with most cells).
+
+    Returns ``{"CE": [{"net", "fanout"}, ...], "LSR": [...]}``, each list widest
+    first (then by name); ``fanout`` counts flip-flops (bits).  Nets tied to a
+    constant are left out."""
+    if isinstance(netlist, str):
+        netlist = json.loads(netlist)
+    modules = netlist.get("modules", {})
+    if not modules:
+        return {"CE": [], "LSR": []}
+    if top not in modules:
+        top = max(modules, key=lambda k: len(modules[k].get("cells", {})))
+    module = modules[top]
+    counts = {"CE": {}, "LSR": {}}
+    for cell in module.get("cells", {}).values():
+        ports = _ff_ports(cell.get("type"))
+        if not ports:
+            continue
+        width = cell.get("parameters", {}).get("WIDTH", 1) \
+            if cell.get("type", "").startswith("$") else 1
+        width = int(width, 2) if isinstance(width, str) else int(width)
+        for port, kind in ports.items():
+            bits = cell.get("connections", {}).get(port, [])
+            if len(bits) != 1 or isinstance(bits[0], str):
+                continue
+            counts[kind][bits[0]] = counts[kind].get(bits[0], 0) + width
+    names = _net_names(module)
+    return {kind: sorted(({"net": names.get(bit, f"${bit}"), "fanout": n}
+                          for bit, n in per.items()), key=lambda e: (-e["fanout"], e["net"]))
+            for kind, per in counts.items()}
 
 
 _PROGRESS = re.compile(r"(Running (?:placer|router|pre-routing)|Placing|Routing|"
