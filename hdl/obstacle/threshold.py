@@ -9,6 +9,7 @@ from ridgeflow.hdl.obstacle.gate import stored_pixel_layout
 from ridgeflow.hdl.obstacle.solver import (MODE_FLOOR, MODE_NO_FLOOR, MODE_NONE, residual_noise_layout,
                                           row_results_layout)
 from ridgeflow.hdl.stream.pixel import pixel_signature
+from ridgeflow.hdl.stream.stage import Pipeline, built_latency
 
 __all__ = ["ResidualThreshold", "candidate_layout"]
 
@@ -33,10 +34,12 @@ class ResidualThreshold(wiring.Component):
     (:func:`residual_noise_layout`), which the row solver turns into the
     measured noise of the rows two below.
 
-    Pipeline: clock enable ``ce = ~o.valid | o.ready``, two register stages
-    after the pixel store (``V - off`` beside the rounded rotation, then the
-    residual) plus the output register.  Latency: 3 clocks from a pixel leaving
-    ``pix`` (which happens once its row's ``results`` are there).
+    Pipeline (:class:`~ridgeflow.hdl.stream.stage.Pipeline`, one group: one
+    clock enable ``ce = ~o.valid | o.ready`` over its registers): two register
+    stages after the pixel store (``V - off`` beside the rounded rotation, then
+    the residual) plus the output register.  Latency (:attr:`latency`, the
+    stages built): 3 clocks from a pixel leaving ``pix`` (which happens once
+    its row's ``results`` are there).
     Throughput: one pixel per clock (the stage waits while ``rnoise`` holds a
     row's sums that are not taken: the pipeline's two-entry FIFO takes them).
 
@@ -57,60 +60,48 @@ class ResidualThreshold(wiring.Component):
             "rnoise": Out(stream.Signature(residual_noise_layout(widths))),
         })
 
+    @property
+    def latency(self):
+        """Clocks from a pixel leaving ``pix`` to its candidate on ``o``: the stages built."""
+        return built_latency(self._build)
+
     def elaborate(self, platform):
         m = Module()
+        self._build(m)
+        return m
+
+    def _build(self, m):
         w = self.w
         res = self.results.payload
         px = self.pix.payload
-        ce = Signal()
         in_row = Signal()
-        take = Signal()
-        m.d.comb += [
-            # a row's noise sums not yet taken hold the whole pipeline (the output
-            # register still hands over its pixel, below)
-            ce.eq((~self.o.valid | self.o.ready) & (~self.rnoise.valid | self.rnoise.ready)),
-            take.eq(ce & self.pix.valid & (in_row | self.results.valid)),
-            self.pix.ready.eq(take),
-            self.results.ready.eq(take & ~in_row),
-        ]
+        # a row's noise sums not yet taken hold the pipeline (the output register
+        # still hands over its pixel)
+        p = Pipeline(m, valid=self.pix.valid & (in_row | self.results.valid),
+                     sideband={"sof": px.sof, "eol": px.eol}, name="thr")
+        m.d.comb += [self.pix.ready.eq(p.take), self.results.ready.eq(p.take & ~in_row)]
         row = data.Signal(row_results_layout(w))
         cur = Mux(in_row, row.as_value(), res.as_value())
         cur = data.View(row_results_layout(w), cur)
         rot = Signal(signed(w["rot"]))
         cur_rot = Mux(in_row, rot, res.rot0)
-        with m.If(take):
+        with m.If(p.take):
             m.d.sync += [rot.eq(cur_rot + cur.step), in_row.eq(~px.eol)]
             with m.If(~in_row):
                 m.d.sync += row.eq(res)
 
         # Stage 1: V - off and the rounded rotation, side by side.
-        s0 = Signal(); s0_ok = Signal(); s0_sof = Signal(); s0_eol = Signal()
-        s0_a = Signal(signed(max(self.v_bits, w["OFF"]) + 1))
-        s0_rot = Signal(signed(w["rot"] - 12))
-        s0_d = Signal(signed(w["D"]))
-        s0_mode = Signal(2)
-        s0_en = Signal()
-        with m.If(ce):
-            m.d.sync += s0.eq(take)
-            with m.If(take):
-                m.d.sync += [
-                    s0_ok.eq(px.ok), s0_sof.eq(px.sof), s0_eol.eq(px.eol),
-                    s0_a.eq(px.v - cur.off), s0_rot.eq(round_shift(cur_rot, 13)),
-                    s0_d.eq(cur.d), s0_mode.eq(cur.mode), s0_en.eq(cur.en),
-                ]
+        s0 = p.stage({"ok": px.ok, "a": px.v - cur.off, "rot": round_shift(cur_rot, 13),
+                      "d": cur.d, "mode": cur.mode, "en": cur.en}, "s0",
+                     shape={"ok": 1, "a": signed(max(self.v_bits, w["OFF"]) + 1),
+                            "rot": signed(w["rot"] - 12), "d": signed(w["D"]), "mode": 2,
+                            "en": 1})
         # Stage 2: the residual.
-        s1 = Signal(); s1_ok = Signal(); s1_sof = Signal(); s1_eol = Signal()
-        s1_r = Signal(signed(w["r"]))
-        s1_d = Signal(signed(w["D"]))
-        s1_mode = Signal(2)
-        s1_en = Signal()
-        with m.If(ce):
-            m.d.sync += [
-                s1.eq(s0), s1_ok.eq(s0_ok), s1_sof.eq(s0_sof), s1_eol.eq(s0_eol),
-                s1_r.eq(s0_a - s0_rot), s1_d.eq(s0_d), s1_mode.eq(s0_mode), s1_en.eq(s0_en),
-            ]
-        with m.If(~ce & self.o.ready):
-            m.d.sync += self.o.valid.eq(0)
+        s1 = p.stage({"ok": s0["ok"], "r": s0["a"] - s0["rot"], "d": s0["d"],
+                      "mode": s0["mode"], "en": s0["en"]}, "s1", shape={"r": signed(w["r"])})
+        s1_r, s1_d, s1_mode, s1_ok = s1["r"], s1["d"], s1["mode"], s1["ok"]
+        p.hold(self.rnoise.valid & ~self.rnoise.ready)
+        ce, s1_valid, s1_sof, s1_eol = p.enable, p.valid, p.sideband["sof"], p.sideband["eol"]
         # Stage 3: the threshold.
         r2 = s1_r << 1
         floor_cand = r2 > s1_d
@@ -118,16 +109,10 @@ class ResidualThreshold(wiring.Component):
             sky_cand = -r2 > s1_d
         else:
             sky_cand = Mux(r2 < 0, -r2, r2) > self.sig
-        cand = s1_ok & s1_en & Mux(s1_mode == MODE_FLOOR, floor_cand,
-                                   Mux(s1_mode == MODE_NO_FLOOR, sky_cand, 0))
-        with m.If(ce):
-            m.d.sync += [
-                self.o.valid.eq(s1),
-                self.o.payload.data.cand.eq(cand), self.o.payload.data.valid.eq(s1_ok),
-                self.o.payload.data.row_ok.eq(s1_mode != MODE_NONE),
-                self.o.payload.data.floor.eq(s1_mode == MODE_FLOOR),
-                self.o.payload.sof.eq(s1_sof), self.o.payload.eol.eq(s1_eol),
-            ]
+        cand = s1_ok & s1["en"] & Mux(s1_mode == MODE_FLOOR, floor_cand,
+                                      Mux(s1_mode == MODE_NO_FLOOR, sky_cand, 0))
+        p.output(self.o, {"cand": cand, "valid": s1_ok, "row_ok": s1_mode != MODE_NONE,
+                          "floor": s1_mode == MODE_FLOOR})
         # The row's residual noise sums: max(-r', 0) over the valid pixels of fitted
         # rows (r' = r on the floor, -r without), handed over at the row's end.
         if self.sky_fit:
@@ -142,7 +127,7 @@ class ResidualThreshold(wiring.Component):
         acc_first = Signal()
         with m.If(self.rnoise.ready):
             m.d.sync += self.rnoise.valid.eq(0)
-        with m.If(ce & s1):
+        with m.If(ce & s1_valid):
             with m.If(s1_eol):
                 m.d.sync += [
                     self.rnoise.valid.eq(1),
@@ -153,4 +138,4 @@ class ResidualThreshold(wiring.Component):
             with m.Else():
                 m.d.sync += [acc_a.eq(acc_a + part), acc_n.eq(acc_n + count),
                              acc_first.eq(acc_first | s1_sof)]
-        return m
+        return p
