@@ -121,7 +121,9 @@ class Pipeline:
     latency : int
         Stages built so far (the output register included).
     enable_fanout : list of int
-        Flip-flops each of the pipeline's own enables drives, one per group.
+        Flip-flops each of the pipeline's own enables drives, one per group
+        (0 for a group that is an elastic boundary alone, such as an output
+        behind a cut: its enable is the output's ``ready``).
 
     Raises
     ------

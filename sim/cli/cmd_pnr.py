@@ -15,6 +15,13 @@ default), ``flow`` (its stores on chip: only small frames fit), ``der+ofc``
 ``obstacles`` and ``sensor``.  The default target is 150 MHz for the sensor
 and the obstacle pipeline (1080p60 needs 148.5 MHz at one pixel per clock),
 200 MHz for the flow stages.
+
+``--seeds 1,2,3`` places and routes the one netlist with each seed (``--jobs``
+at a time, default all cores) and reports the minimum, median and maximum
+fmax (``fmax_seeds_mhz``, each seed in ``seed_results``); the rest of the
+report is the median seed's.  The report lists the widest clock-enable and
+set/reset nets of the netlist (``enable_nets``, ``reset_nets``: net and the
+flip-flops it drives).
 """
 
 from __future__ import annotations
@@ -43,7 +50,13 @@ def add_parser(sub):
     p.add_argument("--target-mhz", type=float,
                    help="clock to place and route for (default 150 for sensor / obstacles, "
                         "200 for the flow stages)")
-    p.add_argument("--seed", type=int, default=1, help="nextpnr's seed (default 1)")
+    p.add_argument("--seed", type=int, default=None, help="nextpnr's seed (default 1)")
+    p.add_argument("--seeds", metavar="N,N,...",
+                   help="place and route with each of these seeds (e.g. 1,2,3; the netlist "
+                        "is synthesised once) and report the min / median / max fmax, the "
+                        "report being the median seed's")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="with --seeds: nextpnr runs at a time (default: all cores)")
     p.add_argument("--router", default="router1", choices=("router1", "router2"),
                    help="nextpnr's router: router1 (its default, docs/timing.md's figures) "
                         "or router2 (nextpnr's newer router, often much faster on large designs)")
@@ -87,6 +100,22 @@ def _table(paths, as_json):
     return 0
 
 
+def _seeds(text, seed):
+    """The seeds of ``--seeds`` (None without it)."""
+    if text is None:
+        return None
+    if seed is not None:
+        raise InputError("--seed and --seeds exclude each other")
+    try:
+        seeds = [int(t) for t in text.split(",")]
+    except ValueError:
+        raise InputError(f"--seeds must be a comma-separated list of integers, not {text!r}") \
+            from None
+    if len(set(seeds)) != len(seeds):
+        raise InputError(f"--seeds must be distinct, not {text!r}")
+    return seeds
+
+
 def _res(u):
     return f"{u['used']:>7,} / {u['total']:>6,} {u['percent']:6.2f} %"
 
@@ -113,6 +142,15 @@ def format_pnr_report(rep) -> str:
                   f"    to   {cp['end']['signal']}  [{cp['end']['cell']}.{cp['end']['port']}]"]
         if cp["modules"]:
             lines.append(f"    through {' -> '.join(cp['modules'])}")
+    fs = rep.get("fmax_seeds_mhz")
+    if fs:
+        per = ", ".join(f"{r['seed']}: {r['fmax_mhz']:.2f}" for r in rep["seed_results"]
+                        if r["fmax_mhz"] is not None)
+        lines.append(f"  seeds       min {fs['min']:.2f}, median {fs['median']:.2f}, "
+                     f"max {fs['max']:.2f} MHz ({per})")
+    if rep.get("enable_nets"):
+        lines.append("  widest enables  " + ", ".join(
+            f"{n.get('signal', n['net'])} ({n['fanout']:,} FF)" for n in rep["enable_nets"][:3]))
     t = rep["tools"]
     lines.append(f"  tools: {t['yosys']['version']} ({t['yosys']['kind']}), "
                  f"{t['nextpnr']['version']} ({t['nextpnr']['kind']}), seed {rep['seed']}; "
@@ -133,6 +171,9 @@ def run_pnr(args):
         raise InputError(f"--target-mhz must be positive, not {args.target_mhz:g}")
     if args.timeout is not None and args.timeout <= 0:
         raise InputError(f"--timeout must be positive, not {args.timeout:g}")
+    seeds = _seeds(args.seeds, args.seed)
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"--jobs must be positive, not {args.jobs}")
     design_parts(args.stage, args.store)            # option errors before the tools are looked for
     try:
         dev = get_ecp5(args.device)
@@ -151,7 +192,8 @@ def run_pnr(args):
         result = pnr_stage(args.stage, cfg, args.width, args.height, out, store=args.store,
                            camera=args.camera, obstacles=not args.no_obstacles,
                            data_width=args.data_width, device=dev, target_mhz=args.target_mhz,
-                           seed=args.seed, yosys=ytool, nextpnr=ntool, timeout=args.timeout,
+                           seed=1 if args.seed is None else args.seed, seeds=seeds,
+                           jobs=args.jobs, yosys=ytool, nextpnr=ntool, timeout=args.timeout,
                            router=args.router,
                            log=lambda text: print(text, file=sys.stderr, flush=True))
     except PnrError as exc:
