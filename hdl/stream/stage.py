@@ -274,8 +274,14 @@ class Pipeline:
     def _start_elastic(self):
         """The next stage is a skid buffer: the group before it is closed with the
         skid buffer's ``i.ready``; a new group starts with it."""
-        self._groups[-1].last_valid = self.valid
-        self._elastic = el = _Elastic(self.valid)
+        g = self._groups[-1]
+        g.last_valid = self.valid
+        # a held group hands nothing on: its last stage stays (the skid buffer
+        # would take it while it stays, and take it again)
+        offered = self.valid
+        for h in g.holds:
+            offered = offered & ~h
+        self._elastic = el = _Elastic(offered)
         self._elastic_ready = Signal(name=f"{self._name}_cut{len(self._groups)}_ready")
         side_out = {}
         for k, v in self.sideband.items():

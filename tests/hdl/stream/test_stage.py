@@ -10,7 +10,7 @@ import subprocess
 import numpy as np
 import pytest
 from amaranth.back import rtlil
-from amaranth.hdl import Module, Signal, unsigned
+from amaranth.hdl import Module, Mux, Signal, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -28,8 +28,9 @@ class Arith(wiring.Component):
     ``pipeline`` (the builder under test) with ``group`` stages per enable and
     cuts before the stages in ``cuts``."""
 
-    def __init__(self, group=None, cuts=(), pipeline=Pipeline):
+    def __init__(self, group=None, cuts=(), pipeline=Pipeline, holds=()):
         self.group, self.cuts, self._pipeline = group, tuple(cuts), pipeline
+        self.holds = tuple(holds)
         super().__init__({"i": In(pixel_signature(unsigned(8))),
                           "o": Out(pixel_signature(unsigned(12)))})
 
@@ -41,10 +42,17 @@ class Arith(wiring.Component):
         p = self._pipeline(m, self.i, group=self.group)
         x = self.i.payload.data
 
+        # holds: after the stages in ``holds``, their group stalls on 3 clocks of 7
+        count = Signal(range(7))
+        m.d.sync += count.eq(Mux(count == 6, 0, count + 1))
+
         def stage(n, values):
             if n in self.cuts:
                 p.cut()
-            return p.stage(values)
+            out = p.stage(values)
+            if n in self.holds:
+                p.hold(count[0] & (count != 6))
+            return out
 
         s1 = stage(1, {"a": x * 3, "b": x})
         r = p.reg(x ^ 0x5A)
@@ -83,10 +91,10 @@ def _payloads(n, seed):
                                rng.random(n) < 0.4)]
 
 
-def check_reference(group, cuts=(), pipeline=Pipeline, stalls=STALLS, n=120):
+def check_reference(group, cuts=(), pipeline=Pipeline, stalls=STALLS, n=120, holds=()):
     for k, stall in enumerate(stalls):
         payloads = _payloads(n, k)
-        assert rtl_arith(Arith(group, cuts, pipeline), payloads, stall, k) == \
+        assert rtl_arith(Arith(group, cuts, pipeline, holds), payloads, stall, k) == \
             ref_arith(payloads), f"group {group}, cuts {cuts}, stall {stall}"
 
 
@@ -105,6 +113,13 @@ def check_latency(group, cuts=(), pipeline=Pipeline):
                                          (None, (1, 6)), (2, (4,))])
 def test_reference_under_stalls(group, cuts):
     check_reference(group, cuts)
+
+
+@pytest.mark.parametrize("group, cuts, holds", [(None, (), (5,)), (2, (), (1,)), (2, (), (1, 4)),
+                                                (None, (6,), (5,)), (1, (), (2, 3))])
+def test_reference_with_holds(group, cuts, holds):
+    # a group held (before a cut, or before the output) hands each beat on once
+    check_reference(group, cuts, holds=holds)
 
 
 @pytest.mark.parametrize("group, cuts", [(None, ()), (2, ()), (None, (1, 6))])
