@@ -100,6 +100,8 @@ def test_place_and_route_ends_with_the_routed_figure(tmp_path, monkeypatch):
         if what == "yosys":
             (Path(cwd) / "stat.json").write_text(json.dumps(
                 {"design": {"num_cells_by_type": {"LUT4": 458, "TRELLIS_FF": 939}}}))
+            (Path(cwd) / "der_top.json").write_text(
+                (DATA / "der64x8_synth_ecp5_ffs.json").read_text())
             return 0, [], 1.0
         (Path(cwd) / "pnr_report.json").write_text(report)
         (Path(cwd) / "pnr.log").write_text(log_text)
@@ -117,6 +119,7 @@ def test_place_and_route_ends_with_the_routed_figure(tmp_path, monkeypatch):
     rep = pnr.place_and_route("unused", "der_top", tmp_path, nextpnr=tool, yosys=yosys,
                               log=lines.append)
     assert rep["fmax_mhz"] == 178.95
+    assert rep["enable_nets"], "the netlist's enable nets are reported"
     assert lines[-1] == ("pnr: nextpnr done in 2 s: 178.95 MHz after routing (clock clk; "
                          "the target 200 MHz missed)")
     assert "[estimate after placement]" in lines[-3] and "166.69" in lines[-3]
