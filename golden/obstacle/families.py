@@ -16,6 +16,11 @@ designed and measured on, and :data:`SEED_SETS` the two fixed seed sets:
     seeds 1000, 1001, ... (as many): the figures that are reported, never
     looked at while designing.
 
+A drawn scene has :data:`SCENE_FRAMES` (22) frames: the flow cores need 7
+frames for one flow field (``frames_needed`` of ``paper`` and ``improved``),
+so a scene gives 16 flow fields, and an obstacle's track (one box over its
+sequence) is scored over up to 16 frames.
+
 Ranges (uniform unless a line says otherwise; ``h`` = camera height):
 
 * speed: from a drawn floor flow at the bottom row's centre when driving
@@ -43,10 +48,13 @@ import numpy as np
 
 from ridgeflow.golden.obstacle.scene import BACKGROUNDS, FLOOR_TEXTURES, Box, SceneParams
 
-__all__ = ["SceneFamily", "FAMILIES", "SEED_SETS", "draw_scene", "family_names",
+__all__ = ["SceneFamily", "FAMILIES", "SEED_SETS", "SCENE_FRAMES", "draw_scene", "family_names",
            "seed_set", "scene_name", "parse_scene_name"]
 
 Range = tuple[float, float]
+
+#: Frames of a drawn scene: 16 flow fields of a flow core that needs 7 frames for one.
+SCENE_FRAMES = 22
 
 
 @dataclass(frozen=True)
@@ -87,7 +95,7 @@ class SceneFamily:
     gain_flicker: Range = (0.0, 0.0)
     flicker_with_noise: bool = False
     seeds: int = 8
-    frames: int = 12
+    frames: int = SCENE_FRAMES
     supersample: int = 2
     extra: dict = field(default_factory=dict)
 
@@ -243,7 +251,7 @@ def draw_scene(family: str | SceneFamily, seed: int, *, width: int = 320, height
     width, height : int
         Image size (the field of view is drawn, the focal length follows).
     frames, supersample : int, optional
-        Override the family's (12 frames, supersample 2).
+        Override the family's (:data:`SCENE_FRAMES` = 22 frames, supersample 2).
 
     Returns
     -------

@@ -46,7 +46,7 @@ def add_parser(sub):
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="frame size of the drawn scenes (default 320x240)")
     p.add_argument("--frames", type=int, default=None,
-                   help="frames per scene (default: the family's, 12)")
+                   help="frames per scene (default: the family's, 22: 16 flow fields)")
     p.add_argument("--supersample", type=int, default=None,
                    help="sub-samples per pixel (default: the family's, 2)")
     p.add_argument("--ceiling", default=None, metavar="RATIO,RATIO,...",

@@ -18,7 +18,7 @@ m/frame, no yaw, no boxes) in ``--out``.
 noise, clutter, empty) with ``--seed`` into ``--out``; ``--seed-set
 tuning|held-out`` writes every seed of a set, ``--family all`` every
 family, each into ``--out/<family>-<seed>``.  Without ``--frames`` and
-``--supersample`` the family's (12 frames, supersample 2) are used.
+``--supersample`` the family's (22 frames, supersample 2) are used.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def add_parser(sub):
                    help=f"one ready-made scene ({', '.join(SCENES)}); default: all")
     p.add_argument("--width", type=int, default=320, help="image width (default 320)")
     p.add_argument("--height", type=int, default=240, help="image height (default 240)")
-    p.add_argument("--frames", type=int, default=None, help="frames per scene (default 20; a family's 12)")
+    p.add_argument("--frames", type=int, default=None, help="frames per scene (default 20; a family's 22)")
     p.add_argument("--seed", type=int, default=0,
                    help="texture seed, or the family's scene seed (default 0)")
     p.add_argument("--supersample", type=int, default=None,
