@@ -60,9 +60,9 @@ from ridgeflow.golden.io.images import (list_frames, load_grey, load_sequence, s
                                         save_rgb_png)
 from ridgeflow.golden.flow.model import interior_mask
 from ridgeflow.golden.obstacle.model import Camera, ObstacleParams, obstacle_model, quantise_flow
-from ridgeflow.golden.obstacle.metrics import (KEYS, ObstacleScore, connected_instances,
-                                     detectable_mask, motion_at, scene_labels,
-                                     scene_params_from_camera)
+from ridgeflow.golden.obstacle.metrics import (COUNT_KEYS, KEYS, ObstacleScore,
+                                     connected_instances, detectable_mask, motion_at,
+                                     scene_labels, scene_params_from_camera)
 from ridgeflow.golden.obstacle.scene import LABEL_BOX0, LABEL_FLOOR
 
 from ridgeflow.sim.errors import InputError
@@ -417,8 +417,11 @@ def frame_truth(valid, mask_dir, scene, stem, name, idx, cam, camera, params, sh
     """The ground truth of one frame: ``gt`` (the mask in ``mask_dir``), the
     ``instances`` and ``floor`` from the rebuilt scene ``params`` (or the mask's
     components), the ``detectable`` pixels from the exact flow
-    ``scene/flow/<stem>.flo`` (None without it) and the true ``yaw`` (None when
-    camera.json has none)."""
+    ``scene/flow/<stem>.flo`` (None without it), the true ``yaw`` (None when
+    camera.json has none), ``obstacles`` (how many boxes the scene lists: the
+    rebuilt scene's, else the length of camera.json's ``obstacles``, else
+    None) and ``tracked`` (whether ``instances`` are the scene's boxes, the
+    same label for the same box in every frame)."""
     mp = mask_dir / f"{stem}.png"
     if not mp.is_file():
         mp = mask_dir / name
@@ -433,9 +436,13 @@ def frame_truth(valid, mask_dir, scene, stem, name, idx, cam, camera, params, sh
                        f"are {shape[1]}x{shape[0]}")
     speed, yaw = motion_at(cam, idx)
     labels = scene_labels(params, idx) if params is not None and idx < params.frames else None
-    if labels is not None and np.array_equal(labels >= LABEL_BOX0, gt):
+    listed = cam.get("obstacles")
+    obstacles = len(listed) if isinstance(listed, list) else None
+    tracked = labels is not None and np.array_equal(labels >= LABEL_BOX0, gt)
+    if tracked:
         instances = np.where(gt, labels - LABEL_BOX0 + 1, 0)
         floor = labels == LABEL_FLOOR
+        obstacles = len(params.boxes)
     else:
         instances = connected_instances(gt)
         floor = ~gt & (camera.s_rows(shape[0])[:, None] > 0)
@@ -449,13 +456,16 @@ def frame_truth(valid, mask_dir, scene, stem, name, idx, cam, camera, params, sh
         if ev.shape == shape:
             detectable = detectable_mask(ev, camera, speed, yaw)
     return {"gt": gt, "floor": floor, "instances": instances, "detectable": detectable,
-            "yaw": yaw if "yaw_rad_per_frame" in cam else None}
+            "yaw": yaw if "yaw_rad_per_frame" in cam else None,
+            "obstacles": obstacles, "tracked": tracked}
 
 
-def score_against(result, mask, valid, truth, yaw_estimate=None):
-    """Add one frame's ``mask`` to ``result`` against ``truth`` (:func:`frame_truth`)."""
+def score_against(result, mask, valid, truth, yaw_estimate=None, sequence=None, frame=None):
+    """Add one frame's ``mask`` to ``result`` against ``truth`` (:func:`frame_truth`),
+    as frame ``frame`` of ``sequence`` (defaults: :meth:`ObstacleScore.add`'s)."""
     result.add(mask, truth["gt"], valid, truth["floor"], truth["instances"],
-               truth["detectable"], yaw_estimate, truth["yaw"])
+               truth["detectable"], yaw_estimate, truth["yaw"], sequence=sequence,
+               frame=frame, obstacles=truth["obstacles"], tracked=truth["tracked"])
 
 
 def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
@@ -495,7 +505,7 @@ def obstacles(directory, camera=None, out=None, json_out=False, gt_masks=None,
             if overall is not None:
                 overall.merge(r["score"])
                 per_scene[q.name] = {k: v for k, v in r["score"].result().items()
-                                     if k in KEYS or k in ("instances", "frames_scored")}
+                                     if k in KEYS or k in COUNT_KEYS}
     finally:
         bar.close()
     result = {"frames": frames, "scenes": [q.name for q in seqs], "model": model,

@@ -228,7 +228,7 @@ def test_pixel_metrics_on_hand_made_masks():
     valid[1, 3] = False                       # the FP is not scored
     assert precision(pred, gt, valid) == 1.0
     assert floor_fp_rate(pred, floor, valid) == 0.0
-    assert precision(np.zeros_like(gt), gt) == 0.0
+    assert precision(np.zeros_like(gt), gt) is None          # nothing detected: no value
     assert yaw_error_rad_per_frame([0.001, None], [0.002, 0.001]) == pytest.approx(0.001)
 
 
@@ -251,7 +251,7 @@ def test_object_recall_on_hand_made_masks():
     det[2:7, 2:13] = True                     # 55 px, all detected
     assert object_recall(pred, inst, det) == pytest.approx(1.0)
     assert object_recall(pred & False, inst, det) == 0.0
-    assert object_recall(np.zeros_like(pred), np.zeros_like(inst)) == 0.0
+    assert object_recall(np.zeros_like(pred), np.zeros_like(inst)) is None
 
 
 def test_score_totals_and_scene_without_obstacles():
