@@ -19,17 +19,26 @@ uses each scene's exact flow instead (quantised to s4.8, every frame).
 
 The scores are those of ``ridgeflow obstacles --json``
 (:mod:`ridgeflow.golden.obstacle.metrics`: ``precision``,
-``object_recall``, ``floor_fp_rate``, ``recall``, ``iou``,
-``yaw_error_rad_per_frame``, ``instances``), printed as one JSON object:
-per configuration ``overall`` (every scene), ``no_obstacle`` (the scenes
-without obstacles: their floor false positives), ``per_family``,
-``per_scene`` and ``per_frame`` (every scene's ``k``-th flow field together,
-``frame`` = ``k`` = 0 for a sequence's first scored frame: the detector's
-history and the vote fill over the first frames), and whether the issue's targets hold (``targets``:
+``object_recall``, ``steady_object_recall``, ``track_recall``,
+``detection_delay_frames``, ``floor_fp_rate``, ``recall`` (pixel recall),
+``iou``, ``yaw_error_rad_per_frame``, and the counts ``instances``,
+``instances_found``, ``object_frames``, ``object_frames_found``, ``tracks``,
+``tracks_detected``, ``tracks_never_detected``, ``frames_scored``; a ratio
+without a denominator is ``null``), printed as one JSON object: per
+configuration ``overall`` (every scene), ``no_obstacle`` (the scenes without
+obstacles: their floor false positives), ``per_family``, ``per_scene`` and
+``per_frame`` (every scene's ``k``-th flow field together, ``frame`` = ``k``
+= 0 for a sequence's first scored frame: the detector's history and the vote
+fill over the first frames; the keys of frames apart from their sequences,
+:data:`~ridgeflow.golden.obstacle.metrics.FRAME_KEYS`, and ``instances``,
+``instances_found``), and whether the issue's targets hold (``targets``:
 precision >= 0.90, object recall >= 0.90, floor false positives <= 0.3 %
-overall and on the scenes without obstacles).  It is a benchmark, not a
-timed test: the first run renders the 64 scenes of a set (about 20 s each on one
-core of this machine), later runs only detect (about a minute per configuration).
+overall and on the scenes without obstacles; ``null`` for a figure without
+a value).  Each scene of a set has 22 frames, 16 flow fields
+(:data:`~ridgeflow.golden.obstacle.families.SCENE_FRAMES`).  It is a
+benchmark, not a timed test: the first run renders the 64 scenes of a set
+and computes their flow (about a minute each on one core of this machine),
+later runs only detect.
 
 ``--ceiling 0.5,0.25,...`` (``ceiling=``) adds, per configuration,
 ``candidate_ceiling``: for each ratio, the scores of the *candidates* (before
@@ -64,7 +73,8 @@ from ridgeflow.golden.io.flo import read_flo, unknown_mask
 from ridgeflow.golden.io.images import list_frames, load_grey
 from ridgeflow.golden.obstacle.families import (FAMILIES, SEED_SETS, draw_scene, scene_name,
                                                 seed_set as family_seeds)
-from ridgeflow.golden.obstacle.metrics import KEYS, ObstacleScore, scene_params_from_camera
+from ridgeflow.golden.obstacle.metrics import (COUNT_KEYS, FRAME_KEYS, KEYS, ObstacleScore,
+                                               scene_params_from_camera)
 from ridgeflow.golden.obstacle.model import (Camera, ObstacleParams, obstacle_model,
                                              quantise_flow)
 from ridgeflow.golden.obstacle.oracle_ground import OracleGroundDetector
@@ -84,7 +94,8 @@ TARGETS = {"precision": 0.90, "object_recall": 0.90, "floor_fp_rate": 0.003,
            "no_obstacle_floor_fp_rate": 0.003}
 #: ``--ground``: the detector's own ground model, or one fitted to the ground truth's floor.
 GROUNDS = ("detector", "oracle")
-_SCORE_KEYS = KEYS + ("instances", "instances_found", "frames_scored")
+_SCORE_KEYS = KEYS + COUNT_KEYS
+_FRAME_SCORE_KEYS = FRAME_KEYS + ("instances", "instances_found")
 
 
 def parse_params(items, old_design=False) -> ObstacleParams:
@@ -195,7 +206,8 @@ def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
     score = ObstacleScore()
     bounds = {ratio: ObstacleScore() for ratio in ceiling}
     by_position = []
-    for idx, v, valid in fields:
+    sequence = f"{scene.parent.name}/{scene.name}"
+    for k, (idx, v, valid) in enumerate(fields):
         name = names[idx]
         truth = frame_truth(valid, scene / "masks", scene, Path(name).stem, name, idx, cam,
                             camera, sp, (h, w))
@@ -205,11 +217,11 @@ def detect_and_score(scene: Path, fields, names, frames, params: ObstacleParams,
             fr = det.step(v.astype(np.int64) if kind == "fixed"
                           else v.astype(np.float64) / 256, valid)
         frame_score = ObstacleScore()
-        score_against(frame_score, fr.mask, valid, truth, fr.yaw_rad_per_frame)
+        score_against(frame_score, fr.mask, valid, truth, fr.yaw_rad_per_frame, sequence, k)
         score.merge(frame_score)
         by_position.append(frame_score)
         for ratio, bound in bounds.items():
-            score_against(bound, fr.candidates_at(ratio, valid), valid, truth)
+            score_against(bound, fr.candidates_at(ratio, valid), valid, truth, None, sequence, k)
     return score, bounds, by_position
 
 
@@ -228,21 +240,31 @@ def parse_ceiling(text) -> tuple[float, ...]:
     return tuple(dict.fromkeys(ratios))
 
 
-def _summary(score: ObstacleScore) -> dict:
+def _summary(score: ObstacleScore, keys=_SCORE_KEYS) -> dict:
     r = score.result()
-    return {k: r[k] for k in _SCORE_KEYS}
+    return {k: r[k] for k in keys}
+
+
+def _at_least(value, target):
+    return None if value is None else value >= target
+
+
+def _at_most(value, target):
+    return None if value is None else value <= target
 
 
 def _targets(overall: dict, empty: dict | None) -> dict:
+    """Each target: met (True), missed (False) or no value to judge (None); ``all``:
+    every one met."""
     met = {
-        "precision": overall["precision"] >= TARGETS["precision"],
-        "object_recall": overall["object_recall"] >= TARGETS["object_recall"],
-        "floor_fp_rate": overall["floor_fp_rate"] <= TARGETS["floor_fp_rate"],
+        "precision": _at_least(overall["precision"], TARGETS["precision"]),
+        "object_recall": _at_least(overall["object_recall"], TARGETS["object_recall"]),
+        "floor_fp_rate": _at_most(overall["floor_fp_rate"], TARGETS["floor_fp_rate"]),
     }
     if empty is not None:
-        met["no_obstacle_floor_fp_rate"] = \
-            empty["floor_fp_rate"] <= TARGETS["no_obstacle_floor_fp_rate"]
-    met["all"] = all(met.values())
+        met["no_obstacle_floor_fp_rate"] = _at_most(empty["floor_fp_rate"],
+                                                    TARGETS["no_obstacle_floor_fp_rate"])
+    met["all"] = all(v is True for v in met.values())
     return met
 
 
@@ -334,7 +356,8 @@ def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "im
             "overall": o, "no_obstacle": e,
             "per_family": {f: _summary(s) for f, s in fams.items()},
             "per_scene": {n: _summary(s) for n, (_, _, s, _, _) in per[c].items()},
-            "per_frame": [{"frame": k, **_summary(s)} for k, s in enumerate(positions)],
+            "per_frame": [{"frame": k, **_summary(s, _FRAME_SCORE_KEYS)}
+                          for k, s in enumerate(positions)],
             "targets_met": _targets(o, e),
         }
         if ceiling:

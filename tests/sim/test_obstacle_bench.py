@@ -26,15 +26,30 @@ def test_benchmark_json_and_cache(cache):
     c = r["configs"]["paper"]
     for part in (c["overall"], c["per_family"]["reference"], c["per_scene"]["reference-0000"]):
         for k in ("precision", "object_recall", "floor_fp_rate", "recall", "iou",
-                  "yaw_error_rad_per_frame", "instances", "frames_scored"):
+                  "yaw_error_rad_per_frame", "instances", "frames_scored",
+                  "steady_object_recall", "track_recall", "detection_delay_frames",
+                  "object_frames", "object_frames_found", "tracks", "tracks_detected",
+                  "tracks_never_detected"):
             assert k in part, k
+        assert part["tracks_detected"] + part["tracks_never_detected"] == part["tracks"]
     assert c["overall"]["frames_scored"] == 4          # 8 frames, 7 per flow field, 2 scenes
     assert c["no_obstacle"]["frames_scored"] == 2      # the empty family's scene
+    # the instances are the boxes camera.json lists, each once per scene
+    listed = json.loads((cache / "scenes-64x48-8-1" / "reference-0000" / "camera.json")
+                        .read_text())["obstacles"]
+    assert c["per_scene"]["reference-0000"]["instances"] == len(listed) > 0
+    assert c["overall"]["instances"] == len(listed) and c["no_obstacle"]["instances"] == 0
+    assert c["no_obstacle"]["recall"] is None          # no obstacle pixel: no pixel recall
     # per_frame: each scene's k-th flow field together; the positions add up to overall
     assert [f["frame"] for f in c["per_frame"]] == [0, 1]
     assert all(f["frames_scored"] == 2 for f in c["per_frame"])
-    for k in ("instances", "instances_found"):
+    for k in ("object_frames", "object_frames_found"):
         assert sum(f[k] for f in c["per_frame"]) == c["overall"][k], k
+    assert all(f["instances"] == c["overall"]["instances"] for f in c["per_frame"])
+    assert "track_recall" not in c["per_frame"][0]
+    # steady: every flow field but the first; here the second alone
+    second = c["per_frame"][1]
+    assert c["overall"]["steady_object_recall"] == second["object_recall"]
     assert set(c["targets_met"]) == {"precision", "object_recall", "floor_fp_rate",
                                      "no_obstacle_floor_fp_rate", "all"}
     scenes = list((cache / "scenes-64x48-8-1").iterdir())
@@ -49,6 +64,30 @@ def test_benchmark_json_and_cache(cache):
     old = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache, params=params,
                              seeds=[0], quiet=True, old_design=True, **TINY)
     assert old["params"]["sigma_px"] == 15 / 256 and old["params"]["sky_fit"] is False
+
+
+def test_track_keys_agree_with_the_per_frame_scores(cache):
+    """On the exact flow of a small scene a box is detectable in several flow fields: its
+    track and the steady object recall follow from the fields' own scores."""
+    r = obstacle_benchmark("tuning", ["reference"], flow="gt", cache=cache, seeds=[0],
+                           params=["spatial_size=5", "spatial_width=9", "spatial_min=20"],
+                           quiet=True, size=(128, 96), frames=8, supersample=1)
+    c = r["configs"]["gt"]
+    o, frames = c["overall"], c["per_frame"]
+    assert len(frames) == 8 and o["frames_scored"] == 8          # the exact flow: every frame
+    assert o["tracks"] == 1 and o["object_frames"] > 1
+    later = frames[1:]
+    found, counted = (sum(f[k] for f in later) for k in ("object_frames_found", "object_frames"))
+    assert o["steady_object_recall"] == pytest.approx(found / counted)
+    assert o["object_frames_found"] == sum(f["object_frames_found"] for f in frames)
+    assert o["tracks_detected"] + o["tracks_never_detected"] == o["tracks"]
+    assert o["instances_found"] == o["tracks_detected"] <= o["instances"]
+    # one track: the fields in which it is detectable and found are the per-frame counts
+    detectable = [k for k, f in enumerate(frames) if f["object_frames"]]
+    hit = [k for k, f in enumerate(frames) if f["object_frames_found"]]
+    assert all(f["object_frames"] <= 1 for f in frames)
+    assert o["track_recall"] == (1.0 if set(hit) & set(detectable[:3]) else 0.0)
+    assert o["detection_delay_frames"] == (hit[0] - detectable[0] if hit else None)
 
 
 def test_candidate_ceiling(cache):
@@ -66,7 +105,8 @@ def test_candidate_ceiling(cache):
     assert low["recall"] >= at_design["recall"] >= c["overall"]["recall"]
     assert low["recall"] > at_design["recall"]
     assert low["floor_fp_rate"] >= at_design["floor_fp_rate"] >= c["overall"]["floor_fp_rate"]
-    assert low["object_recall"] >= at_design["object_recall"]
+    assert low["object_frames"] == at_design["object_frames"]
+    assert low["object_frames_found"] >= at_design["object_frames_found"]
     without = obstacle_benchmark("tuning", ["reference"], ("paper",), cache=cache,
                                  params=params, seeds=[0, 1], quiet=True, **TINY)
     assert "candidate_ceiling" not in without["configs"]["paper"]
