@@ -205,6 +205,15 @@ def _pct(x, digits=1):
     return "-" if x is None else f"{100 * x:.{digits}f} %"
 
 
+def _fixed(x, digits=3):
+    """A score with ``digits`` decimals, ``-`` for none (no value)."""
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _met(v):
+    return "met" if v else "missed" if v is False else "without a value"
+
+
 def _table(header, rows) -> str:
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
@@ -546,19 +555,23 @@ def _render_obstacles(results_dir):
         families = sorted(c["per_family"].items(), key=lambda kv: kv[0] != "reference")
         for label, g in [("all scenes", c["overall"])] + families:
             if g["instances"]:
-                scores = [f"{g['precision']:.3f}", f"{g['object_recall']:.3f}"]
-                found = f"{g['instances_found']} / {g['instances']}"
-                recall = f"{g['recall']:.3f}"
+                scores = [_fixed(g["precision"]), _fixed(g["object_recall"]),
+                          _fixed(g.get("steady_object_recall")), _fixed(g.get("track_recall")),
+                          _fixed(g.get("detection_delay_frames"), 1)]
+                found = (f"{g['tracks_detected']} / {g['tracks']}" if "tracks" in g
+                         else f"{g['instances_found']} / {g['instances']}")
+                recall = _fixed(g["recall"])
             else:       # no obstacles: only the floor's false positives mean something
-                scores, found, recall = ["-", "-"], "-", "-"
+                scores, found, recall = ["-"] * 5, "-", "-"
             rows.append([f"`{cfg}`", label, *scores, _pct(g["floor_fp_rate"], 3), recall,
                          found])
         if c.get("no_obstacle") and "empty" not in c["per_family"]:
-            rows.append([f"`{cfg}`", "scenes without obstacles", "-", "-",
+            rows.append([f"`{cfg}`", "scenes without obstacles", *["-"] * 5,
                          _pct(c["no_obstacle"]["floor_fp_rate"], 3), "-", "-"])
-    text = _table(["flow core", "scenes", "precision", "object recall", "floor false positives",
-                   "pixel recall", "instances found"], rows)
-    met = "; ".join(f"`{cfg}`: " + ", ".join(f"{k} {'met' if v else 'missed'}"
+    text = _table(["flow core", "scenes", "precision", "object recall", "steady object recall",
+                   "track recall", "detection delay, frames", "floor false positives",
+                   "pixel recall", "tracks found in any frame"], rows)
+    met = "; ".join(f"`{cfg}`: " + ", ".join(f"{k} {_met(v)}"
                                               for k, v in c["targets_met"].items() if k != "all")
                     for cfg, c in x["configs"].items())
     counts = ", ".join(f"{f} {len(s)}" for f, s in x["seeds"].items())
@@ -580,11 +593,11 @@ def _render_obstacle_ceiling(results_dir):
         if "candidate_ceiling" not in c:
             return _missing([name + " (with --ceiling)"])
         o = c["overall"]
-        rows.append([f"`{cfg}`", "detector (0.5, smoothed)", f"{o['object_recall']:.3f}",
-                     f"{o['recall']:.3f}", _pct(o["floor_fp_rate"], 2)])
+        rows.append([f"`{cfg}`", "detector (0.5, smoothed)", _fixed(o["object_recall"]),
+                     _fixed(o["recall"]), _pct(o["floor_fp_rate"], 2)])
         for b in c["candidate_ceiling"]:
             rows.append([f"`{cfg}`", f"candidates, r / D > {b['ratio']:g}",
-                         f"{b['object_recall']:.3f}", f"{b['recall']:.3f}",
+                         _fixed(b["object_recall"]), _fixed(b["recall"]),
                          _pct(b["floor_fp_rate"], 2)])
     text = _table(["flow core", "decision", "object recall", "pixel recall",
                    "floor false positives"], rows)
@@ -610,11 +623,12 @@ def _render_obstacle_frames(results_dir):
             pf = x["configs"][c]["per_frame"]
             f = pf[k] if k < len(pf) else None
             row.append("-" if f is None else
-                       f"{f['precision']:.3f} / {f['object_recall']:.3f} / "
-                       f"{_pct(f['floor_fp_rate'], 2)} ({f['instances']})")
+                       f"{_fixed(f['precision'])} / {_fixed(f['object_recall'])} / "
+                       f"{_pct(f['floor_fp_rate'], 2)} "
+                       f"({f.get('object_frames', f['instances'])})")
         rows.append(row)
-    text = _table(["flow field of the sequence"] + [f"`{c}`: P / OR / floor FP (instances)"
-                                                    for c in cfgs], rows)
+    text = _table(["flow field of the sequence"]
+                  + [f"`{c}`: P / OR / floor FP (detectable obstacles)" for c in cfgs], rows)
     text += (f"\n\n{x['seed_set'].capitalize()} seeds, {x['flow']} flow, `{x['obstacle_model']}` "
              "obstacle model; row `k`: the `k`-th flow field of every scene (0: its first).")
     return text + _footer([r])
@@ -634,13 +648,13 @@ def _render_obstacle_oracle(results_dir):
             if c is None:
                 continue
             o, e = c["overall"], c["no_obstacle"]
-            rows.append([f"`{cfg}`", label, "design's, smoothed", f"{o['precision']:.3f}",
-                         f"{o['object_recall']:.3f}", _pct(o["floor_fp_rate"], 3),
+            rows.append([f"`{cfg}`", label, "design's, smoothed", _fixed(o["precision"]),
+                         _fixed(o["object_recall"]), _pct(o["floor_fp_rate"], 3),
                          _pct(e["floor_fp_rate"], 3) if e else "-"])
             if x is orc:
                 for b in c.get("candidate_ceiling", []):
                     rows.append([f"`{cfg}`", label, f"candidates, r / D > {b['ratio']:g}",
-                                 f"{b['precision']:.3f}", f"{b['object_recall']:.3f}",
+                                 _fixed(b["precision"]), _fixed(b["object_recall"]),
                                  _pct(b["floor_fp_rate"], 3), "-"])
     text = _table(["flow core", "ground model", "decision", "precision", "object recall",
                    "floor false positives", "without obstacles"], rows)
@@ -713,7 +727,8 @@ def _render_headline(results_dir):
     if g["obstacle_bench_heldout"]:
         c = g["obstacle_bench_heldout"]["configs"]["paper"]["overall"]
         rows.append(["obstacles, held-out scene families, `paper` flow",
-                     f"precision {c['precision']:.2f}, object recall {c['object_recall']:.2f}, "
+                     f"precision {_fixed(c['precision'], 2)}, "
+                     f"object recall {_fixed(c['object_recall'], 2)}, "
                      f"floor false positives {_pct(c['floor_fp_rate'], 2)}",
                      "targets 0.90 / 0.90 / 0.3 %"])
     if not rows:
