@@ -17,12 +17,13 @@ import numpy as np
 
 from ridgeflow.golden.flow.config import config_names
 from ridgeflow.golden.flow.metrics import yosemite_mask
+from ridgeflow.golden.io.atomic import write_atomic
 from ridgeflow.golden.io.flo import read_flo, write_flo
 from ridgeflow.golden.io.flowcolor import colour_wheel_legend, flow_to_rgb
 from ridgeflow.golden.io.images import save_rgb_png
 from ridgeflow.sim.errors import output_dir
 from ridgeflow.sim.evaluation import evaluate
-from ridgeflow.sim.flow_source import config_or_error, flow_fields
+from ridgeflow.sim.flow_source import config_or_error, flow_fields, hdl_builds
 from ridgeflow.sim.sequences import BUNDLED, load_frames
 
 __all__ = ["demo"]
@@ -53,7 +54,9 @@ def demo(out, configs=None, hardware=False, log=print) -> list[dict]:
         (_, flow, valid), = flow_fields(frames[i - half:i + half + 1], cfg, "fixed")
         write_flo(out / f"yos9_{name}_fixed.flo", flow)
         save_rgb_png(out / f"yos9_{name}_fixed.png", flow_to_rgb(flow, scale))
-        if hardware:
+        if hardware and not hdl_builds(cfg):
+            log(f"{name:12s} hardware: none (hdl/ does not build this configuration)")
+        elif hardware:
             (_, hw, _), = flow_fields(frames[i - half:i + half + 1], cfg, "hdl", "verilator")
             rgb = flow_to_rgb(hw, scale)
             save_rgb_png(out / f"yos9_{name}_hardware.png", rgb)
@@ -62,6 +65,6 @@ def demo(out, configs=None, hardware=False, log=print) -> list[dict]:
                          np.concatenate([rgb, gap, flow_to_rgb(gt, scale)], axis=1))
             log(f"{name:12s} hardware (Verilator): bit-exact with the integer model, "
                   f"pictured in yos9_{name}_hardware_vs_truth.png")
-    (out / "scores.json").write_text(json.dumps(scores, indent=2))
+    write_atomic(out / "scores.json", json.dumps(scores, indent=2))
     log(f"pictures, flow fields and scores.json written to {out}/")
     return scores

@@ -44,10 +44,30 @@ class FlowStages:
     products: np.ndarray         # (H, W, 6)
     tensor_x: np.ndarray         # (H, W, 6)
     tensor: np.ndarray           # (H, W, 6)
-    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid
+    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid, clamped
     flow: np.ndarray             # (H, W, 2): integer units 2^-output_frac_bits, or px
     valid: np.ndarray            # (H, W) bool
     saturation: dict = field(default_factory=dict)
+
+    @property
+    def clamped(self) -> np.ndarray:
+        """(H, W) bool: the pixel's raw flow was limited by the clamp to
+        [flow_min, flow_max] (:func:`ridgeflow.golden.flow.ridge.clamp_hit`; every
+        pixel of the frame, border included).  The flow core's output carries it
+        with the centre tap of velocity smoothing, so it is the same array at the
+        output."""
+        return self.ridge["clamped"]
+
+    @property
+    def clamped_count(self) -> int:
+        """Pixels of the field whose raw flow was clamped: the sensor's
+        ``flow_clamped`` register for this frame."""
+        return int(np.count_nonzero(self.ridge["clamped"]))
+
+    @property
+    def clamped_share(self) -> float:
+        """:attr:`clamped_count` over the field's pixels (0..1)."""
+        return self.clamped_count / self.ridge["clamped"].size
 
     @property
     def raw(self) -> np.ndarray:
@@ -111,14 +131,14 @@ class FlowModel:
 
     # -- single stages ---------------------------------------------------
     def derivatives(self, frames) -> np.ndarray:
-        """D of the centre of ``len(derivative_taps)`` frames (oldest first)."""
+        """D of the centre of ``derivative_window`` frames (oldest first)."""
         frames = [self._check_frame(f) for f in frames]
         return derivative_set(frames, self.config, self._arith())
 
     def derivative_sets(self, frames) -> dict[int, np.ndarray]:
         """``{frame index: D}`` for every frame of ``frames`` with a whole derivative
-        window (``len(derivative_taps) // 2`` frames on each side)."""
-        r = len(self.config.derivative_taps) // 2
+        window (``derivative_window // 2`` frames on each side)."""
+        r = self.config.derivative_window // 2
         return {j: self.derivatives(frames[j - r:j + r + 1]) for j in range(r, len(frames) - r)}
 
     def flow_from_derivatives(self, dsets) -> FlowStages:
@@ -152,7 +172,7 @@ class FlowModel:
         ``frames`` is any iterable of (H, W) uint8 arrays of one size.
         """
         cfg = self.config
-        nd = len(cfg.derivative_taps)
+        nd = cfg.derivative_window
         window: deque = deque(maxlen=nd)
         dsets: deque = deque(maxlen=cfg.derivative_sets)
         dclips: deque = deque(maxlen=cfg.derivative_sets)

@@ -7,12 +7,17 @@ module's ports read as a Xilinx IP's do::
     m_axis_flow_{tdata, tuser, tlast, tvalid, tready}          flow out
     m_axi_{awid, awaddr, awlen, ..., rready}                   AXI4 master (frame stores)
     s_axi_ctrl_{awaddr, ..., rready}                           AXI4-Lite registers
+    irq                                                        interrupt (level, active high)
 
     m_axis_mask_{tdata[7:0], tuser, tlast, tvalid, tready}     obstacle mask out
 
 TUSER is the start of frame, TLAST the end of line.  ``m_axis_flow_tdata``
 is 40 bits: ``u`` in bits 15:0 and ``v`` in 31:16 (signed, value / 2^8
-pixels per frame for ``paper``), ``valid`` in bit 32, the rest 0.
+pixels per frame for ``paper``), ``valid`` in bit 32, ``clamped`` in bit 33
+(the range guard: the flow core's raw u or v left the clamp range
+[flow_min, flow_max], -8..7 px/frame for the bundled configurations, and was
+limited to it; the register ``flow_clamped`` counts these pixels per frame),
+the rest 0.
 ``m_axis_mask_tdata`` is 8 bits: bit 0 obstacle (0 where not valid), bit 1
 valid, the rest 0; the mask ports exist when the sensor has the obstacle
 pipeline (``camera``: the obstacle model's
@@ -60,8 +65,8 @@ RESETS = {"rst": ("clk", "rst"), "aresetn": ("aclk", "aresetn")}
 class BusInterface:
     """One interface of the top, as Vivado and IP-XACT name it.
 
-    ``kind`` is ``"axis"``, ``"aximm"``, ``"clock"`` or ``"reset"`` (the
-    ``xilinx.com`` bus definitions of :attr:`vlnv`); ``mode`` ``"master"`` or
+    ``kind`` is ``"axis"``, ``"aximm"``, ``"clock"``, ``"reset"`` or ``"interrupt"``
+    (the ``xilinx.com`` bus definitions of :attr:`vlnv`); ``mode`` ``"master"`` or
     ``"slave"``; ``ports`` maps each physical port to its logical name
     (``TDATA``, ``AWADDR``, ``CLK``, ``RST``); ``parameters`` the interface
     parameters (``X_INTERFACE_PARAMETER``).
@@ -75,7 +80,7 @@ class BusInterface:
     @property
     def vlnv(self):
         """(vendor, library, name, version) of the bus definition."""
-        library = "signal" if self.kind in ("clock", "reset") else "interface"
+        library = "signal" if self.kind in ("clock", "reset", "interrupt") else "interface"
         return ("xilinx.com", library, self.kind, "1.0")
 
     @property
@@ -142,6 +147,7 @@ class SensorTop(wiring.Component):
                 for port, _, d, shape in flat:
                     members[port] = d(shape)
                 self._buses.append((attr, flat))
+        members["irq"] = Out(1)
         super().__init__(members)
 
     def port_list(self):
@@ -200,7 +206,9 @@ class SensorTop(wiring.Component):
             "ASSOCIATED_RESET": self.reset_port})
         reset = BusInterface(self.reset_port, "reset", "slave", {self.reset_port: "RST"}, {
             "POLARITY": "ACTIVE_LOW" if self.reset == "aresetn" else "ACTIVE_HIGH"})
-        return [clock, reset] + busifs
+        irq = BusInterface("irq", "interrupt", "master", {"irq": "INTERRUPT"},
+                           {"SENSITIVITY": "LEVEL_HIGH"})
+        return [clock, reset] + busifs + [irq]
 
     def elaborate(self, platform):
         m = Module()
@@ -229,6 +237,7 @@ class SensorTop(wiring.Component):
             self.m_axis_flow_tvalid.eq(s.flow.valid),
             s.flow.ready.eq(self.m_axis_flow_tready),
             self.m_axis_flow_tkeep.eq(-1),
+            self.irq.eq(s.irq),
         ]
         if s.obstacles is not None:
             d = s.mask.payload.data

@@ -23,11 +23,13 @@ board's pins and clock constraint.
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from ridgeflow.sim.errors import InputError, output_dir
 from ridgeflow.sim.flow_source import config_or_error
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import (add_command, check_data_width, check_frame_side,
+                                         check_range)
 
 __all__ = ["add_parser", "run_build"]
 
@@ -61,17 +63,22 @@ def add_parser(sub):
 
 
 def run_build(args):
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(args.config)
+    require_hardware(cfg, "sensor")
     for name in ("width", "height"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name} must be positive, not {value}")
+    check_frame_side(args.width, args.height)
+    check_range("--seed", args.seed, 0)
+    check_data_width(args.data_width)
+    if not (math.isfinite(args.clock_mhz) and args.clock_mhz > 0):
+        raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     if args.board is not None:
         return _run_board(args, cfg)
     from ridgeflow.sim.toolchain.build_plan import write_build_plan
     out = output_dir(args.out or f"build/plan_{args.device}", "plan folder")
-    if args.clock_mhz <= 0:
-        raise InputError(f"--clock-mhz must be positive, not {args.clock_mhz}")
     try:
         files = write_build_plan(args.device, out, cfg, args.width or 640, args.height or 480,
                                  args.data_width, args.clock_mhz * 1e6)

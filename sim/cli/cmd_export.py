@@ -17,10 +17,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ridgeflow.sim.errors import InputError
-from ridgeflow.sim.toolchain.designs import build_design
+from ridgeflow.sim.toolchain.designs import build_design, require_hardware
 from ridgeflow.sim.toolchain.export import (FAMILIES, LINT_WAIVERS, ToolError, export_verilog,
                                             iverilog_compile, lint)
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_data_width, check_frame_side
 
 __all__ = ["add_parser", "run_export", "STAGES"]
 
@@ -68,9 +68,12 @@ def run_export(args):
     for what, v in (("width", args.width), ("height", args.height)):
         if v < 1:
             raise InputError(f"frame {what} must be a positive integer, not {v}")
+    require_hardware(CONFIGS[args.config], args.stage)
     name = args.name or f"ridgeflow_{args.stage}"
     if args.stage != "sensor" and args.data_width is not None:
         raise InputError("--data-width applies to --stage sensor only")
+    check_data_width(args.data_width)
+    check_frame_side(args.width, args.height)
     try:
         store = args.store or ("onchip" if args.stage in ("flow", "obstacles") else "external")
         if args.stage == "sensor":

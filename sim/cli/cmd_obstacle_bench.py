@@ -10,7 +10,7 @@ import json
 from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import obstacle_bench as bench_module
 from ridgeflow.sim.bench import machine
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, check_range
 from ridgeflow.sim.obstacle_bench import GROUNDS, obstacle_benchmark, parse_ceiling
 
 __all__ = ["add_parser"]
@@ -40,9 +40,10 @@ def add_parser(sub):
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
                    help="override an ObstacleParams field (repeatable)")
     p.add_argument("--old-design", action="store_true",
-                   help="start from the detector before issue 14 (ObstacleParams.old_design)")
-    p.add_argument("--cache", default="build/obstacle-bench",
-                   help="rendered scenes and flow fields (default build/obstacle-bench)")
+                   help="start from the constant-threshold detector (ObstacleParams.old_design)")
+    p.add_argument("--cache", default=None,
+                   help="rendered scenes and flow fields (default "
+                        "$RIDGEFLOW_CACHE_DIR/obstacle-bench, else build/obstacle-bench)")
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="frame size of the drawn scenes (default 320x240)")
     p.add_argument("--frames", type=int, default=None,
@@ -75,6 +76,8 @@ def run_obstacle_bench(args):
         if bad:
             raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
                              f"({allowed[0]}..{allowed[-1]})")
+    check_range("--frames", args.frames, 1)
+    check_range("--supersample", args.supersample, 1, 8)
     w, sep, h = args.size.lower().partition("x")
     if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
         raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")

@@ -12,6 +12,11 @@ memory model (``--mem-latency``, ``--mem-outstanding``, ``--mem-stall``,
 ``--data-width``; see :mod:`ridgeflow.sim.harness.sensor_run`); it also fails (exit status 1)
 when the sensor's status register reports a fault (a pipeline error, an AXI
 error, a frame store out of step).
+
+For the stages with flow output (``ofc``, ``flow``, ``sensor``), the JSON has
+``clamped_share``, the largest share of pixels whose flow the core clamped in
+any output frame (from the ``clamped`` bit of its words), and a warning comes on
+stderr when it exceeds :data:`ridgeflow.sim.range_guard.CLAMPED_SHARE_LIMIT`.
 """
 
 from __future__ import annotations
@@ -24,11 +29,14 @@ from tqdm import tqdm
 
 from ridgeflow.hdl.flow.stage_tops import STAGES, startup_frames
 
-from ridgeflow.sim.errors import InputError, output_dir
+from ridgeflow.sim.errors import InputError, output_dir, output_file
+from ridgeflow.sim.harness.vcd_compare import sidecar_path
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, config_or_error
 from ridgeflow.sim.flow_files import write_stage_outputs
-from ridgeflow.sim.sequences import crop_frames, load_frames, parse_crop, parse_slice
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.range_guard import RangeGuard
+from ridgeflow.sim.sequences import (crop_frames, load_frames, parse_crop, parse_slice,
+                                     resolve_sequence)
+from ridgeflow.sim.cli.options import add_command, check_frame_side, check_range
 
 __all__ = ["add_parser"]
 
@@ -82,7 +90,9 @@ def add_parser(sub):
 
 def run_sim(args):
     from ridgeflow.sim.harness.stage_run import run_stage
+    from ridgeflow.sim.toolchain.designs import require_hardware
     cfg = config_or_error(args.config)
+    require_hardware(cfg, args.stage)
     a, b = parse_slice(args.frames)
     frames, names = load_frames(args.sequence)
     frames, names = frames[a:b], names[a:b]
@@ -94,10 +104,16 @@ def run_sim(args):
                        "stage keeps its derivative store inside)")
     if args.vblank < 0:
         raise InputError(f"--vblank must be >= 0, not {args.vblank}")
+    check_range("--seed", args.seed, 0)
+    check_range("--max-width", args.max_width, 1)
+    check_range("--max-height", args.max_height, 1)
+    inputs = [resolve_sequence(args.sequence)]
     if args.out:                       # before a long run, not after it
-        output_dir(args.out)
+        output_dir(args.out, inputs=inputs)
     if args.vcd:
-        output_dir(Path(args.vcd).resolve().parent, "waveform folder")
+        output_file(args.vcd, "waveform", inputs)
+        output_file(sidecar_path(args.vcd), "waveform's sidecar", inputs)
+        output_file(Path(args.vcd).with_suffix(".gtkw"), "waveform's GTKWave file", inputs)
     mem_options = {k: getattr(args, k) for k in SENSOR_DEFAULTS}
     if args.stage == "sensor":
         return _run_sensor(args, cfg, frames, names, a, b, mem_options)
@@ -105,7 +121,8 @@ def run_sim(args):
     if given:
         raise InputError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} "
                        f"to --stage sensor only")
-    need = startup_frames(args.stage, cfg) + 1 + (4 if args.stage == "ofc" else 0)
+    need = (startup_frames(args.stage, cfg) + 1
+            + (cfg.derivative_window - 1 if args.stage == "ofc" else 0))
     if len(frames) < need:
         raise InputError(f"stage {args.stage} of {cfg.name!r} needs at least {need} frames "
                        f"for one output, got {len(frames)}")
@@ -129,6 +146,8 @@ def run_sim(args):
     result["sequence"] = args.sequence
     result["crop"] = args.crop
     result["frames_slice"] = [a, b]
+    if args.stage != "der":
+        result.update(_range_guard(got, cfg, startup_frames(args.stage, cfg)))
     if args.out:
         result["written"] = [str(p) for p in write_stage_outputs(args.stage, got, names, cfg, args.out)]
     if args.vcd:
@@ -144,6 +163,17 @@ def run_sim(args):
               f"{result['input_stall_cycles']} input stall cycles, latency "
               f"{result['latency_clocks']} clocks ({result['latency_lines']} lines)")
     return 1 if result["mismatches"] else 0
+
+
+def _range_guard(got, cfg, first):
+    """The clamped share of the output frames ``got`` from frame ``first`` on (the start-up
+    frames before it carry no flow); warns on stderr above the limit; the JSON keys."""
+    guard = RangeGuard(cfg)
+    for n, words in sorted(got.items()):
+        if n >= first:
+            guard.observe_words(words, cfg)
+    guard.warn()
+    return guard.report()
 
 
 #: What the progress bar says until the first pixel comes out of a Verilator run.
@@ -181,6 +211,8 @@ def _check_size(args, cfg, frames, flow=True):
     if max_size[0] < w or max_size[1] < h:
         raise InputError(f"--max-width/--max-height {max_size[0]}x{max_size[1]} are smaller "
                        f"than the {w}x{h} frames")
+    check_frame_side(*max_size, options=("the frame width (--max-width)",
+                                         "the frame height (--max-height)"))
     return w, h, max_size
 
 
@@ -234,6 +266,7 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
     result["sequence"] = args.sequence
     result["crop"] = args.crop
     result["frames_slice"] = [a, b]
+    result.update(_range_guard(got, cfg, cfg.frames_needed - 1))
     if args.out:
         result["written"] = [str(p) for p in write_stage_outputs("flow", got, names, cfg, args.out)]
     if args.json:
@@ -241,7 +274,8 @@ def _run_sensor(args, cfg, frames, names, a, b, mem_options):
     else:
         print(f"sensor ({cfg.name}, verilator, {result['data_width']}-bit AXI, read latency "
               f"{result['mem_latency']}, {result['mem_outstanding']} outstanding): "
-              f"{result['frames']} frames (+{result['startup_frames']} start-up), "
+              f"{result['input_frames']} input frames: {result['flow_frames']} flow frames "
+              f"(+{result['startup_frames']} start-up), "
               f"{result['mismatches']} mismatches"
               + (f" (flow {result['flow_mismatches']}, mask {result['mask_mismatches']})"
                  if result["mask_mismatches"] is not None else "")

@@ -17,7 +17,12 @@ The registers keep their reset values (the frame size resets to the elaboration
 maxima), except that the harness writes ``frame_size`` over AXI4-Lite before the
 first pixel when the frames are smaller than the maxima (only without the
 obstacle pipeline, which is calibrated for one frame size); after the run it
-reads ``status``, the frame counters and the ego-motion registers back.
+reads ``status``, the frame counters, the ego-motion registers and
+``flow_clamped`` back.  ``flow_clamped`` (the clamped pixels of the last flow
+frame) must equal the integer model's count for the last frame
+(:attr:`ridgeflow.golden.flow.model.FlowStages.clamped_count`, the ``clamped``
+bits of its expected words; result keys
+``flow_clamped_expected``, ``register_mismatches``, counted in ``mismatches``).
 
 Every output frame is compared with the golden integer models
 (:func:`ridgeflow.sim.harness.expected.sensor_expected_words`, as
@@ -30,6 +35,16 @@ never-written memory).  When the exported top has the mask stream
 frame is compared too (obstacle and valid bits), with the camera of the
 export's header and the default obstacle parameters.  ``mismatches`` counts
 both (``flow_mismatches``, ``mask_mismatches``).
+
+Frame counts: ``input_frames`` (camera frames streamed in: the length of every
+per-frame list, ``frame_pixels_per_clock`` among them) = ``flow_frames`` (output flow
+frames with flow, compared bit for bit; ``frames`` is the same count, the key of
+:func:`ridgeflow.sim.harness.stage_run.run_stage`) + ``startup_frames`` (output flow
+frames before the first with flow: ``valid`` 0 everywhere); ``mask_frames`` (mask
+frames received, one per input frame), ``mask_valid_frames`` (those with a valid
+pixel).  Every aggregate summarises the list beside it, all of its entries:
+``min_frame_pixels_per_clock`` is the smallest entry of ``frame_pixels_per_clock``
+(the first frame's included, which waits for the memory's first reads).
 
 Statistics (the keys of :func:`ridgeflow.sim.harness.stage_run.run_stage`, same meaning): ``cycles``
 (to the last flow output), ``pixels`` (accepted input pixels),
@@ -58,14 +73,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ridgeflow.sim.harness.cache_dir import cache_dir
 from ridgeflow.sim.harness.expected import (compare_sensor_frames, compare_sensor_masks,
-                                            sensor_expected_words)
+                                            decode_clamped, sensor_expected_words)
 from ridgeflow.sim.harness.verilator_backend import (Harness, build_model, frames_from_words,
                                                     require_data_width, require_ports,
                                                     run_model, _pattern_args)
 
 __all__ = ["SENSOR_HARNESS", "DATA_WIDTHS", "run_sensor", "sensor_verilog_file",
-           "MASK_PORTS", "FATAL_FLAGS", "SIGNED_REGISTERS", "check_sensor_parameters"]
+           "MASK_PORTS", "FATAL_FLAGS", "SIGNED_REGISTERS", "check_sensor_parameters",
+           "frame_counts"]
 
 #: AXI4 data widths of the external frame stores.
 DATA_WIDTHS = (64, 128, 256, 512)
@@ -138,16 +155,17 @@ def _export_key(config_name, max_width, max_height, data_width):
 
 
 def sensor_verilog_file(cfg, max_width, max_height, data_width=256,
-                        build_dir="build/verilator"):
+                        build_dir=None):
     """``(path, module name)`` of the sensor's Verilog (external stores), exported once.
 
-    Cached in ``build_dir/src`` under a hash of the parameters and of the sources
+    Cached in ``build_dir/src`` (default: the Verilator cache,
+    :func:`~ridgeflow.sim.harness.cache_dir.cache_dir` ``("verilator")``) under a hash of the parameters and of the sources
     (``hdl/*.py``, ``golden/*.py``, ``sim/toolchain/export_sensor.py``): exporting the sensor
     takes seconds, the file is reused by every run of the same design.
     """
     from ridgeflow.sim.toolchain.export_sensor import export_sensor
     name = f"ridgeflow_sensor_{cfg.name}_{max_width}x{max_height}_d{data_width}"
-    src_dir = Path(build_dir) / "src"
+    src_dir = (cache_dir("verilator") if build_dir is None else Path(build_dir)) / "src"
     src_dir.mkdir(parents=True, exist_ok=True)
     path = src_dir / f"{name}-{_export_key(cfg.name, max_width, max_height, data_width)}.v"
     if path.exists():
@@ -205,9 +223,25 @@ FATAL_FLAGS = ("flow_error", "store_axi_error", "store_sync_error", "obstacle_er
 SIGNED_REGISTERS = ("yaw", "translation")
 
 
+def frame_counts(expected, frame_first_in, frame_last_in, frame_pixels) -> dict:
+    """The frame counts and per-frame rates of a run (see the module docstring).
+
+    ``expected``: ``{output frame: golden flow or None}`` (None: a start-up frame);
+    ``frame_first_in``, ``frame_last_in``: per input frame, the cycles of its first and
+    last accepted pixel (None: none accepted); ``frame_pixels``: pixels per input frame.
+    """
+    ppc = [round(n / (b - a + 1), 4) if a is not None else 0.0
+           for n, a, b in zip(frame_pixels, frame_first_in, frame_last_in)]
+    flow = sum(e is not None for e in expected.values())
+    return {"input_frames": len(frame_pixels), "frames": flow, "flow_frames": flow,
+            "startup_frames": sum(e is None for e in expected.values()),
+            "frame_pixels_per_clock": ppc,
+            "min_frame_pixels_per_clock": min(ppc) if ppc else 0.0}
+
+
 def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8,
                mem_stall=0.0, mem_seed=1, stall=0.0, seed=0, vblank=10, max_size=None,
-               build_dir="build/verilator", progress=None, timeout_factor=20, vcd=None,
+               build_dir=None, progress=None, timeout_factor=20, vcd=None,
                reset_cycles=2, mask_drain=None):
     """Run the sensor on ``frames`` in Verilator; compare with the golden model.
 
@@ -233,8 +267,9 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
         Elaboration maxima (default: the frame size); the harness writes the
         ``frame_size`` register when the frames are smaller (not with the
         obstacle pipeline, which takes frames of the maxima only).
-    build_dir : path
-        Model and Verilog cache.
+    build_dir : path or None
+        Model and Verilog cache (default: ``$RIDGEFLOW_CACHE_DIR/verilator``, else
+        ``build/verilator``; :mod:`ridgeflow.sim.harness.cache_dir`).
     progress : callable or None
         ``progress(outputs done, total)``, called as the run goes.
     timeout_factor : int
@@ -308,29 +343,33 @@ def run_sensor(frames, cfg, *, data_width=256, mem_latency=32, mem_outstanding=8
     if exp_masks is not None:
         mask_mismatches, mask_first = compare_sensor_masks(masks, exp_masks)
         first = (first + mask_first)[:10]
-    mismatches = flow_mismatches + (mask_mismatches or 0)
-    span = raw["last_in"] - raw["first_in"] + 1 - raw["blank_cycles"] \
-        if raw["first_in"] is not None else 0
-    frame_ppc = [(int(f.size) / (b - a + 1)) if a is not None else 0.0
-                 for f, a, b in zip(frames, raw["frame_first_in"], raw["frame_last_in"])]
     regs = {k: (v - (1 << 32) if k in SIGNED_REGISTERS and v is not None and v >> 31 else v)
             for k, v in raw["registers"].items()}
+    last = items[-1]["flow"] if items else None          # the last flow frame's words
+    clamped_expected = None if last is None else int(decode_clamped(last, cfg).sum())
+    register_mismatches = int(clamped_expected is not None
+                              and regs.get("flow_clamped") != clamped_expected)
+    if register_mismatches:
+        first = [{"register": "flow_clamped", "got": regs.get("flow_clamped"),
+                  "expected": clamped_expected}] + first[:9]
+    mismatches = flow_mismatches + (mask_mismatches or 0) + register_mismatches
+    span = raw["last_in"] - raw["first_in"] + 1 - raw["blank_cycles"] \
+        if raw["first_in"] is not None else 0
     flags = _status_flags(regs.get("status"))
     mem = raw["mem"]
     latency = raw["first_out"] - raw["first_in"] if raw["first_out"] is not None else None
     result = {
         "stage": "sensor", "backend": "verilator", "config": cfg.name, "store": "external",
-        "input_frames": len(frames), "frames": sum(e is not None for e in exp.values()),
-        "startup_frames": sum(e is None for e in exp.values()),
+        **frame_counts(exp, raw["frame_first_in"], raw["frame_last_in"],
+                       [int(f.size) for f in frames]),
         "width": int(w), "height": int(h), "max_width": mw, "max_height": mh,
         "pixels": raw["pixels"], "cycles": raw["cycles"],
         "pixels_per_clock": raw["pixels"] / span if span > 0 else 0.0,
-        "frame_pixels_per_clock": [round(p, 4) for p in frame_ppc],
-        "min_frame_pixels_per_clock": min(frame_ppc[1:] or frame_ppc or [0.0]),
         "input_stall_cycles": raw["input_stall_cycles"],
         "output_hold_cycles": raw["output_hold_cycles"],
         "mismatches": mismatches, "first_mismatches": first,
         "flow_mismatches": flow_mismatches, "mask_mismatches": mask_mismatches,
+        "register_mismatches": register_mismatches, "flow_clamped_expected": clamped_expected,
         "latency_clocks": latency,
         "latency_lines": round(latency / w, 2) if latency is not None else None,
         "stall": stall, "seed": seed, "vblank": vblank,

@@ -7,6 +7,10 @@ size, and the outputs the golden models expect for them
 (:func:`ridgeflow.sim.harness.expected.sensor_expected_words_of_stream`): flow words
 and mask words per pixel of every output frame.  ``ridgeflow package`` writes them as
 ``$readmemh`` files (:func:`ridgeflow.sim.toolchain.fusesoc_core.write_hex_vectors`).
+
+The bench's frame size need not be the core's: :func:`ridgeflow.sim.toolchain.designs.bench_camera` gives the camera of
+the same optics at a smaller frame (the package then generates the bench's own build of
+the IP at that size, see :func:`ridgeflow.sim.toolchain.package.package`).
 """
 
 from __future__ import annotations
@@ -15,7 +19,12 @@ import numpy as np
 
 from ridgeflow.sim.harness.expected import mask_words, sensor_expected_words_of_stream
 
-__all__ = ["testbench_vectors"]
+__all__ = ["testbench_vectors", "SMALL_BENCH_SIZE"]
+
+#: The default bench's frame size (``ridgeflow package --testbench small``), at most the
+#: core's: small enough that Icarus runs the whole sensor through the bench's frames in
+#: about a minute.
+SMALL_BENCH_SIZE = (32, 24)
 
 
 def testbench_vectors(cfg, width, height, camera, frames, scene="straight") -> dict:

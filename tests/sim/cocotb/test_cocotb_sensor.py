@@ -1,7 +1,7 @@
 """The exported sensor Verilog under cocotb on Icarus, with cocotbext-axi's models.
 
 The sensor (:class:`ridgeflow.hdl.sensor.top.SensorTop`, external frame stores) is exported
-once per configuration and size into ``build/cocotb/`` (cached: the key covers the
+once per configuration and size into ``$RIDGEFLOW_CACHE_DIR/cocotb/`` (cached: the key covers the
 parameters and the sources the Verilog comes from), compiled with cocotb's Icarus
 runner, and each cocotb test of ``tests/sim/cocotb/sensor_tb.py`` runs in its own
 simulator process (so pytest-xdist spreads them over the cores).  A pytest item
@@ -29,9 +29,11 @@ from pathlib import Path
 
 import pytest
 
+from ridgeflow.sim.harness.cache_dir import cache_dir
+
 ROOT = Path(__file__).resolve().parents[3]
 TB_DIR = Path(__file__).resolve().parent
-BUILD = ROOT / "build" / "cocotb"
+BUILD = cache_dir("cocotb")
 TOP = "ridgeflow_sensor"
 
 CONFIG = "paper"
@@ -48,9 +50,11 @@ TIMESCALE = ("1ns", "1ps")
 # (m_axi_wvalid was X from time 0 on).  Amaranth's Verilog is Verilog-2005 anyway.
 BUILD_ARGS = ["-g2005"]
 RESET = "aresetn"
+# The frame stores' base address the bench programs (store_base), where it maps the AxiRam.
+STORE_BASE = 0x1000_0000
 
 CASES = ["clean_stream", "short_line", "long_line", "missing_sof", "early_end",
-         "disabled_input_dropped", "store_status_clear", "driver_sequence"]
+         "disabled_input_dropped", "store_status_clear", "interrupt", "driver_sequence"]
 
 needs_iverilog = pytest.mark.skipif(
     shutil.which("iverilog") is None or shutil.which("vvp") is None,
@@ -165,7 +169,7 @@ def test_cocotb_sensor(sensor_build, case, tmp_path):
         "RIDGEFLOW_CONFIG": CONFIG,
         "RIDGEFLOW_WIDTH": str(WIDTH), "RIDGEFLOW_HEIGHT": str(HEIGHT),
         "RIDGEFLOW_MAX_WIDTH": str(MAX_WIDTH), "RIDGEFLOW_MAX_HEIGHT": str(MAX_HEIGHT),
-        "RIDGEFLOW_MEM_BYTES": str(_memory_bytes()),
+        "RIDGEFLOW_MEM_BYTES": str(_memory_bytes()), "RIDGEFLOW_STORE_BASE": hex(STORE_BASE),
         "RIDGEFLOW_VBLANK": str(VBLANK), "RIDGEFLOW_SEED": "1", "RIDGEFLOW_RESET": RESET,
     }
     if driver is not None:
