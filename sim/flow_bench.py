@@ -65,7 +65,7 @@ from ridgeflow.golden.flow.metrics import angular_error_deg, endpoint_error
 from ridgeflow.golden.flow.model import MODELS, FlowModel, interior_mask
 from ridgeflow.golden.io.flo import read_flo, unknown_mask
 from ridgeflow.golden.io.images import list_frames, load_grey
-from ridgeflow.golden.obstacle.families import (FAMILIES, SEED_SETS, draw_scene, scene_name,
+from ridgeflow.golden.obstacle.families import (FAMILIES, draw_scene, scene_name,
                                                 seed_set as family_seeds)
 from ridgeflow.golden.obstacle.metrics import scene_labels
 from ridgeflow.golden.obstacle.scene import LABEL_BOX0, LABEL_FLOOR
@@ -216,12 +216,8 @@ def flow_benchmark(seed_set="tuning", families=None, configs=None, model="fixed"
                    cache="build/obstacle-bench", seeds=None, jobs=None, quiet=False,
                    size=(320, 240), frames=None, supersample=None) -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
-    if seed_set not in SEED_SETS:
-        raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
-    families = list(families) if families else list(FAMILIES)
-    for f in families:
-        if f not in FAMILIES:
-            raise InputError(f"unknown scene family {f!r}; choose from {', '.join(FAMILIES)}")
+    from ridgeflow.sim.obstacle_bench import check_seed_set
+    families = check_seed_set(seed_set, families)
     if model not in MODELS:
         raise InputError(f"unknown model {model!r} (known: {', '.join(MODELS)})")
     names = list(dict.fromkeys(configs or DEFAULT_CONFIGS))

@@ -86,8 +86,8 @@ from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_source import config_or_error
 from ridgeflow.sim.obstacles import frame_truth, score_against
 
-__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "ensure_scene", "flow_cache",
-           "detect_and_score",
+__all__ = ["TARGETS", "GROUNDS", "parse_params", "parse_ceiling", "check_seed_set",
+           "ensure_scene", "flow_cache", "detect_and_score",
            "obstacle_benchmark"]
 
 #: The detector's targets (on the held-out seeds).
@@ -269,18 +269,25 @@ def _targets(overall: dict, empty: dict | None) -> dict:
     return met
 
 
-def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "improved"),
-                       flow="estimated", cache=None, params=(),
-                       obstacle_model_kind="fixed", seeds=None, quiet=False,
-                       old_design=False, size=(320, 240), frames=None,
-                       supersample=None, ceiling=(), ground="detector") -> dict:
-    """Run the benchmark (see the module docstring); returns the JSON object."""
+def check_seed_set(seed_set, families=None) -> list[str]:
+    """The scene families to run (``families``, default all of them), each checked, for
+    a seed set ``seed_set``; an :class:`InputError` names an unknown one."""
     if seed_set not in SEED_SETS:
         raise InputError(f"unknown seed set {seed_set!r}; choose from {', '.join(SEED_SETS)}")
     families = list(families) if families else list(FAMILIES)
     for f in families:
         if f not in FAMILIES:
             raise InputError(f"unknown scene family {f!r}; choose from {', '.join(FAMILIES)}")
+    return families
+
+
+def obstacle_benchmark(seed_set="held-out", families=None, configs=("paper", "improved"),
+                       flow="estimated", cache=None, params=(),
+                       obstacle_model_kind="fixed", seeds=None, quiet=False,
+                       old_design=False, size=(320, 240), frames=None,
+                       supersample=None, ceiling=(), ground="detector") -> dict:
+    """Run the benchmark (see the module docstring); returns the JSON object."""
+    families = check_seed_set(seed_set, families)
     chosen = tuple(seeds) if seeds else None
     if obstacle_model_kind not in ("fixed", "float"):
         raise InputError(f"unknown obstacle model {obstacle_model_kind!r} (known: fixed, float)")
