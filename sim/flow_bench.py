@@ -213,7 +213,7 @@ def scene_errors(job) -> tuple:
 
 
 def flow_benchmark(seed_set="tuning", families=None, configs=None, model="fixed",
-                   cache="build/obstacle-bench", seeds=None, jobs=None, quiet=False,
+                   cache=None, seeds=None, jobs=None, quiet=False,
                    size=(320, 240), frames=None, supersample=None) -> dict:
     """Run the benchmark (see the module docstring); returns the JSON object."""
     from ridgeflow.sim.obstacle_bench import check_seed_set
@@ -234,6 +234,9 @@ def flow_benchmark(seed_set="tuning", families=None, configs=None, model="fixed"
     if jobs < 1:
         raise InputError(f"--jobs must be at least 1, not {jobs}")
     chosen = tuple(seeds) if seeds else None
+    if cache is None:
+        from ridgeflow.sim.harness.cache_dir import cache_dir
+        cache = cache_dir("obstacle-bench")
     work = [(f, s, cfgs, model, str(cache), tuple(size), frames, supersample)
             for f in families for s in family_seeds(seed_set, f)
             if chosen is None or s in chosen]

@@ -8,10 +8,9 @@ from __future__ import annotations
 import json
 
 from ridgeflow.golden.flow.model import MODELS
-from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS, seed_set
 from ridgeflow.sim import flow_bench as bench_module
 from ridgeflow.sim.bench import machine
-from ridgeflow.sim.cli.options import add_command
+from ridgeflow.sim.cli.options import add_command, add_scene_set_arguments, scene_set_options
 from ridgeflow.sim.errors import InputError
 from ridgeflow.sim.flow_bench import DEFAULT_CONFIGS, flow_benchmark
 
@@ -22,12 +21,7 @@ def add_parser(sub):
     p = add_command(sub, "flow-bench", __doc__,
                     "flow accuracy on the scene families' exact flow (JSON or a table)",
                     bench_module.__doc__)
-    p.add_argument("--seed-set", default="tuning", choices=tuple(SEED_SETS),
-                   help="which seeds (default tuning)")
-    p.add_argument("--seeds", default=None, metavar="N,N,...",
-                   help="only these seeds of the set")
-    p.add_argument("--family", action="append", default=None, choices=tuple(FAMILIES),
-                   help="only these families (repeatable; default all)")
+    add_scene_set_arguments(p, "tuning", 22)
     p.add_argument("--config", action="append", default=None,
                    help="flow core configuration, named or a sweep candidate (repeatable; "
                         "default " + ", ".join(DEFAULT_CONFIGS) + ")")
@@ -35,15 +29,6 @@ def add_parser(sub):
                    help="integer model (default) or float reference")
     p.add_argument("--jobs", type=int, default=None,
                    help="worker processes over scenes (default: every core)")
-    p.add_argument("--cache", default="build/obstacle-bench",
-                   help="rendered scenes, shared with obstacle-bench "
-                        "(default build/obstacle-bench)")
-    p.add_argument("--size", default="320x240", metavar="WxH",
-                   help="frame size of the drawn scenes (default 320x240)")
-    p.add_argument("--frames", type=int, default=None,
-                   help="frames per scene (default: the family's, 12)")
-    p.add_argument("--supersample", type=int, default=None,
-                   help="sub-samples per pixel (default: the family's, 2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_flow_bench)
@@ -55,25 +40,9 @@ def _fmt(x, spec):
 
 
 def run_flow_bench(args):
-    seeds = None
-    if args.seeds is not None:
-        try:
-            seeds = [int(s) for s in args.seeds.split(",")]
-        except ValueError:
-            raise InputError(f"--seeds expects integers separated by commas, not "
-                             f"{args.seeds!r}") from None
-        allowed = seed_set(args.seed_set)
-        bad = [s for s in seeds if s not in allowed]
-        if bad:
-            raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
-                             f"({allowed[0]}..{allowed[-1]})")
-    w, sep, h = args.size.lower().partition("x")
-    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
-        raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")
-    if args.supersample is not None and args.supersample < 1:
-        raise InputError("--supersample must be at least 1")
+    seeds, size = scene_set_options(args)
     r = flow_benchmark(args.seed_set, args.family, args.config, args.model, args.cache,
-                       seeds, args.jobs, args.quiet, (int(w), int(h)), args.frames,
+                       seeds, args.jobs, args.quiet, size, args.frames,
                        args.supersample)
     if args.json:
         print(json.dumps({"machine": machine(), **r}))

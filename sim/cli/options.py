@@ -8,7 +8,8 @@ import textwrap
 from ridgeflow.sim.flow_source import BACKEND_CHOICES, MODEL_CHOICES
 
 __all__ = ["add_model_arguments", "add_command", "plain", "check_range", "check_data_width",
-           "check_camera_file", "check_frame_side", "AXI_DATA_WIDTHS"]
+           "check_camera_file", "check_frame_side", "AXI_DATA_WIDTHS",
+           "add_scene_set_arguments", "scene_set_options"]
 
 #: The AXI4 data widths of the sensor's frame stores.
 AXI_DATA_WIDTHS = (64, 128, 256, 512)
@@ -116,3 +117,50 @@ def add_command(sub, name, module_doc, help_text, library_doc=None):
             description += "\n\n" + plain(body[1])
     return sub.add_parser(name, help=help_text, description=description,
                           formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def add_scene_set_arguments(parser, default_seed_set, default_frames):
+    """The options that pick the drawn scenes of a bench (``flow-bench``,
+    ``obstacle-bench``): ``--seed-set``, ``--seeds``, ``--family``, ``--cache``,
+    ``--size``, ``--frames``, ``--supersample``; :func:`scene_set_options` checks them."""
+    from ridgeflow.golden.obstacle.families import FAMILIES, SEED_SETS
+    parser.add_argument("--seed-set", default=default_seed_set, choices=tuple(SEED_SETS),
+                        help=f"which seeds (default {default_seed_set})")
+    parser.add_argument("--seeds", default=None, metavar="N,N,...",
+                        help="only these seeds of the set")
+    parser.add_argument("--family", action="append", default=None, choices=tuple(FAMILIES),
+                        help="only these families (repeatable; default all)")
+    parser.add_argument("--cache", default=None,
+                        help="rendered scenes and flow fields, shared by the benches "
+                             "(default $RIDGEFLOW_CACHE_DIR/obstacle-bench, else "
+                             "build/obstacle-bench)")
+    parser.add_argument("--size", default="320x240", metavar="WxH",
+                        help="frame size of the drawn scenes (default 320x240)")
+    parser.add_argument("--frames", type=int, default=None,
+                        help=f"frames per scene (default: the family's, {default_frames})")
+    parser.add_argument("--supersample", type=int, default=None,
+                        help="sub-samples per pixel (default: the family's, 2)")
+
+
+def scene_set_options(args) -> tuple[list[int] | None, tuple[int, int]]:
+    """``(seeds, (width, height))`` of :func:`add_scene_set_arguments`' options, each
+    checked (:class:`~ridgeflow.sim.errors.InputError` names a bad one)."""
+    from ridgeflow.golden.obstacle.families import seed_set
+    from ridgeflow.sim.errors import InputError
+    seeds = None
+    if args.seeds is not None:
+        try:
+            seeds = [int(s) for s in args.seeds.split(",")]
+        except ValueError:
+            raise InputError(f"--seeds expects integers separated by commas, not "
+                             f"{args.seeds!r}") from None
+        allowed = seed_set(args.seed_set)
+        bad = [s for s in seeds if s not in allowed]
+        if bad:
+            raise InputError(f"seed {bad[0]} is not in the {args.seed_set} set "
+                             f"({allowed[0]}..{allowed[-1]})")
+    check_range("--supersample", args.supersample, 1, 8)
+    w, sep, h = args.size.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
+        raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")
+    return seeds, (int(w), int(h))
