@@ -44,7 +44,7 @@ class FlowStages:
     products: np.ndarray         # (H, W, 6)
     tensor_x: np.ndarray         # (H, W, 6)
     tensor: np.ndarray           # (H, W, 6)
-    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid, clamped
+    ridge: dict                  # det_tensor, gate, rss, k, det, raw, valid, clamped, confidence
     flow: np.ndarray             # (H, W, 2): integer units 2^-output_frac_bits, or px
     valid: np.ndarray            # (H, W) bool
     saturation: dict = field(default_factory=dict)
@@ -68,6 +68,15 @@ class FlowStages:
     def clamped_share(self) -> float:
         """:attr:`clamped_count` over the field's pixels (0..1)."""
         return self.clamped_count / self.ridge["clamped"].size
+
+    @property
+    def confidence(self) -> np.ndarray:
+        """(H, W) int64, 0..15: the ridge stage's confidence code
+        (:func:`ridgeflow.golden.flow.ridge.confidence_code`, a log2 scale of the
+        smallest eigenvalue of the regularised tensor) carried with the centre tap
+        of velocity smoothing, so at the output's pixels; 0 where the output is not
+        :attr:`valid` (border and ``det <= 0``), at least 1 where it is."""
+        return np.where(self.valid, self.ridge["confidence"], 0)
 
     @property
     def raw(self) -> np.ndarray:

@@ -46,19 +46,34 @@ Integer contract (:func:`ridge_flow_fixed`), all on the 16-bit tensor T
   ``2^Q - 1 > 2 * max(-flow_min, flow_max) * 2^F``; a result exactly at the
   bound is not clamped.  0 where ``D <= 0`` (the pixel divides nothing, even
   when the raw flow it takes from above was clamped).
+- confidence (:func:`confidence_code`): a 4-bit code of the smallest
+  eigenvalue of the matrix the division inverts, ``lambda_min ~ D / (A1 +
+  A2)``, on a log2 scale without a divider: ``bitlen(D) - bitlen(A1 + A2) +
+  CONFIDENCE_OFFSET`` (``bitlen`` the position of the leading one plus one,
+  a priority encoder), saturated to [1, 15] where ``D > 0``; 0 where ``D <=
+  0``.  One step is a factor of two of ``lambda_min`` (the code is exact to
+  within one step: each ``bitlen`` floors its own log2).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["divide_clamp", "clamp_hit", "ridge_flow_fixed", "ridge_flow_float", "RidgeResult"]
+__all__ = ["divide_clamp", "clamp_hit", "confidence_code", "bit_length",
+           "CONFIDENCE_BITS", "CONFIDENCE_OFFSET", "ridge_flow_fixed", "ridge_flow_float", "RidgeResult"]
+
+
+#: Width of the per-pixel confidence code.
+CONFIDENCE_BITS = 4
+#: Added to ``bitlen(D) - bitlen(A1 + A2)``: the code of a pixel whose
+#: ``lambda_min`` is about 2^(c - 2 - tensor_frac_bits) in real units is ``c``.
+CONFIDENCE_OFFSET = 2
 
 
 class RidgeResult(dict):
     """Per-pixel results: ``det_tensor``, ``gate``, ``rss``, ``k``, ``det``,
     ``raw`` (H, W, 2), ``valid`` (H, W) bool, ``clamped`` (H, W) bool (the clamp
-    limited u or v)."""
+    limited u or v), ``confidence`` (H, W) int (:func:`confidence_code`)."""
 
     __getattr__ = dict.__getitem__
 
@@ -86,6 +101,25 @@ def clamp_hit(n: np.ndarray, d: np.ndarray, cfg) -> np.ndarray:
     return _divide(n, d, cfg)[1]
 
 
+def bit_length(x: np.ndarray) -> np.ndarray:
+    """``floor(log2(x)) + 1`` for ``x >= 1`` (the position of the leading one plus
+    one, for integers), 0 for ``x < 1``; int64.  Exact (the binary exponent of
+    ``frexp``) for integers below 2^53."""
+    x = np.asarray(x, np.float64)
+    return np.where(x >= 1, np.frexp(x)[1], 0).astype(np.int64)
+
+
+def confidence_code(det: np.ndarray, trace: np.ndarray) -> np.ndarray:
+    """The confidence code of the ridge contract: ``clip(bit_length(det) -
+    bit_length(trace) + CONFIDENCE_OFFSET, 1, 2^CONFIDENCE_BITS - 1)`` where
+    ``det > 0``, 0 elsewhere.  ``det`` and ``trace`` in the tensor's integer
+    units (``D`` and ``A1 + A2``; the float model passes its own scaled to
+    them)."""
+    c = bit_length(det) - bit_length(trace) + CONFIDENCE_OFFSET
+    c = np.clip(c, 1, (1 << CONFIDENCE_BITS) - 1)
+    return np.where(np.asarray(det) > 0, c, 0).astype(np.int64)
+
+
 def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
     """Integer ridge estimator and flow, row by row (the feedback is causal)."""
     T = T.astype(np.int64)
@@ -100,6 +134,7 @@ def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
     k = np.zeros((H, W), np.int64)
     det = np.zeros((H, W), np.int64)
     clamped = np.zeros((H, W), bool)
+    confidence = np.zeros((H, W), np.int64)
     t3s = T3 << (2 * fn)
     for y in range(H):
         if y == 0:
@@ -126,8 +161,9 @@ def ridge_flow_fixed(T: np.ndarray, cfg) -> RidgeResult:
         raw[y, :, 0] = np.where(ok, qu, above_u)
         raw[y, :, 1] = np.where(ok, qv, above_v)
         clamped[y] = hit_u | hit_v
+        confidence[y] = confidence_code(det[y], a1 + a2)
     return RidgeResult(det_tensor=det_t, gate=gate, rss=rss, k=k, det=det,
-                       raw=raw, valid=det > 0, clamped=clamped)
+                       raw=raw, valid=det > 0, clamped=clamped, confidence=confidence)
 
 
 def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
@@ -143,6 +179,8 @@ def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
     k = np.zeros((H, W))
     det = np.zeros((H, W))
     clamped = np.zeros((H, W), bool)
+    confidence = np.zeros((H, W), np.int64)
+    tf = cfg.tensor_frac_bits
     for y in range(H):
         if y == 0:
             above_u = above_v = np.zeros(W)
@@ -170,5 +208,7 @@ def ridge_flow_float(t: np.ndarray, cfg, saturate: bool = True) -> RidgeResult:
         raw[y, :, 1] = np.where(ok, np.clip(v, cfg.flow_min, cfg.flow_max), above_v)
         clamped[y] = ok & ((u < cfg.flow_min) | (u > cfg.flow_max)
                            | (v < cfg.flow_min) | (v > cfg.flow_max))
+        confidence[y] = confidence_code(det[y] * float(1 << (2 * tf)),
+                                        (a1 + a2) * float(1 << tf))
     return RidgeResult(det_tensor=det_t, gate=gate, rss=rss, k=k, det=det,
-                       raw=raw, valid=det > 0, clamped=clamped)
+                       raw=raw, valid=det > 0, clamped=clamped, confidence=confidence)
