@@ -38,6 +38,7 @@ COMMAND_MODULES = [
     "ridgeflow.sim.cli.cmd_obstacles",
     "ridgeflow.sim.cli.cmd_obstacle_bench",
     "ridgeflow.sim.cli.cmd_flow_bench",
+    "ridgeflow.sim.cli.cmd_sparsification",
     "ridgeflow.sim.cli.cmd_report",
 ]
 
