@@ -23,7 +23,7 @@ import operator
 
 from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed
 
-__all__ = ["add_with_carry", "const_dot", "const_multiply", "csd_digits",
+__all__ = ["add_with_carry", "bit_length", "const_dot", "const_multiply", "csd_digits",
            "nonrestoring_step", "round_shift", "saturate", "to_signed", "value_bounds"]
 
 
@@ -86,6 +86,36 @@ def round_shift(value, s):
     if s == 0:
         return value
     return (value + Const(1 << (s - 1))) >> s
+
+
+def bit_length(value):
+    """The position of the leading one plus one (0 for 0): a priority encoder.
+
+    Exactly :func:`ridgeflow.golden.flow.ridge.bit_length` (``int.bit_length``)
+    of the value's bits read as an unsigned integer.  A tree: the upper part
+    (the top ``n - 2^(ceil(log2 n) - 1)`` bits) decides, by an OR of its bits,
+    whether its own encoding plus the lower part's width or the lower part's
+    encoding is the result, so the depth is ``ceil(log2 n)`` multiplexers.
+
+    Parameters
+    ----------
+    value : value-like
+        ``n`` bits, ``n >= 1``; a signed value is read as its bits.
+
+    Returns
+    -------
+    :class:`~amaranth.hdl.Value`
+        Unsigned, ``0 .. n``.  Combinational, latency 0.
+    """
+    value = Value.cast(value).as_unsigned()
+    n = len(value)
+    if n < 1:
+        raise ValueError("bit_length needs at least one bit")
+    if n == 1:
+        return value
+    low = 1 << ((n - 1).bit_length() - 1)
+    hi, lo = value[low:], value[:low]
+    return Mux(hi.any(), low + bit_length(hi), bit_length(lo))
 
 
 def saturate(value, bits):

@@ -16,9 +16,10 @@ flag, exactly :meth:`ridgeflow.golden.flow.model.FlowModel.flow_from_derivatives
 4. tensor smoothing: FIR1D x then y (six channels);
 5. :class:`~ridgeflow.hdl.flow.ridge.RidgeFlow` (ridge estimator, divisions, row feedback);
 6. velocity smoothing: FIR1D x (exact sums) then y (one rounding), the raw
-   flow's valid and clamped flags carried with the centre tap, then the output
-   valid flag (PixelMap: interior of the frame, ``config.border`` pixels, and
-   the raw flow's own flag).
+   flow's valid and clamped flags and its confidence code carried with the
+   centre tap, then the output valid flag (PixelMap: interior of the frame,
+   ``config.border`` pixels, and the raw flow's own flag), the confidence
+   cleared where it is 0.
 
 The output's ``clamped`` flag is the range guard: the ridge stage's clamp to
 [flow_min, flow_max] limited the pixel's raw u or v
@@ -26,6 +27,11 @@ The output's ``clamped`` flag is the range guard: the ridge stage's clamp to
 border included; :attr:`ridgeflow.golden.flow.model.FlowStages.clamped`).  It
 costs one bit more in the velocity passes' windows, delay registers and line
 buffers (``len(velocity_taps) - 1`` rows of one bit in the y pass).
+
+The output's ``confidence`` (4 bits, 1..15 where valid, 0 elsewhere) is
+:attr:`ridgeflow.golden.flow.model.FlowStages.confidence`, a log2 code of the
+smallest eigenvalue of the tensor the ridge stage inverts; the same path as
+``clamped``, four bits wide.
 
 Latency: 6 rows plus 91 clocks for ``paper``, 13 rows plus 100 clocks for
 ``improved`` (first input to first output, as ``ridgeflow sim --stage ofc --json``
@@ -39,10 +45,11 @@ velocity masks) is built from shifts and adds (:func:`~ridgeflow.hdl.arith.fixed
 no DSP block.
 """
 
-from amaranth.hdl import Cat, Module, signed
+from amaranth.hdl import Cat, Module, Mux, signed
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
+from ridgeflow.golden.flow.ridge import CONFIDENCE_BITS
 from ridgeflow.golden.flow.stages import TENSOR_PAIRS
 
 from ridgeflow.hdl.stream.chain import connect_chain
@@ -60,10 +67,12 @@ CHANNELS = ("gx", "gy", "gt")
 
 
 def flow_layout(cfg):
-    """Output pixel: u, v in s4.output_frac_bits (16-bit fields), valid, and
-    clamped (the pixel's raw flow was limited to [flow_min, flow_max]): bits 15:0,
-    31:16, 32 and 33 of the word."""
-    return data.StructLayout({"u": signed(16), "v": signed(16), "valid": 1, "clamped": 1})
+    """Output pixel: u, v in s4.output_frac_bits (16-bit fields), valid, clamped
+    (the pixel's raw flow was limited to [flow_min, flow_max]) and confidence (the
+    4-bit code of :attr:`ridgeflow.golden.flow.model.FlowStages.confidence`, 0
+    where not valid): bits 15:0, 31:16, 32, 33 and 37:34 of the word."""
+    return data.StructLayout({"u": signed(16), "v": signed(16), "valid": 1, "clamped": 1,
+                              "confidence": CONFIDENCE_BITS})
 
 
 def input_layout(cfg):
@@ -94,7 +103,7 @@ class FlowPipeline(wiring.Component):
     def __init__(self, config, max_width, max_height):
         self.config = config
         self.max_width, self.max_height = max_width, max_height
-        self._ridge = RidgeFlow(config, max_width, max_height, clamped=True)
+        self._ridge = RidgeFlow(config, max_width, max_height, clamped=True, confidence=True)
         self.min_width = self._ridge.min_width
         super().__init__({
             "i": In(pixel_signature(input_layout(config))),
@@ -150,9 +159,9 @@ class FlowPipeline(wiring.Component):
         # one flat sum per channel (a carry-save tree: about 1,000 LUTs per 11-term sum on
         # Virtex-4).
         vt = cfg.velocity_taps
-        flags = ("valid", "clamped")
-        vx = FIR1D(vt, raw_flow_layout(cfg, clamped=True), 0, iv["velocity_x"].bits, "x",
-                   W, H, saturate=False, centre=flags)
+        flags = ("valid", "clamped", "confidence")
+        vx = FIR1D(vt, raw_flow_layout(cfg, clamped=True, confidence=True), 0,
+                   iv["velocity_x"].bits, "x", W, H, saturate=False, centre=flags)
         vy = FIR1D(vt, vx.out_shape, cfg.output_shift, flow_layout(cfg).members["u"].width,
                    "y", W, H, saturate=False, centre=flags)
         blocks += [("velocity_x", vx), ("velocity_y", vy)]
@@ -160,12 +169,14 @@ class FlowPipeline(wiring.Component):
 
         def border_tests(p, pos):
             return {"u": p.u, "v": p.v, "valid": p.valid, "clamped": p.clamped,
+                    "confidence": p.confidence,
                     "inside": Cat(pos.x >= B, pos.y >= B, pos.x + B < pos.width,
                                   pos.y + B < pos.height)}
 
         def output(r):
-            return {"u": r["u"], "v": r["v"], "valid": r["valid"] & r["inside"].all(),
-                    "clamped": r["clamped"]}
+            valid = r["valid"] & r["inside"].all()
+            return {"u": r["u"], "v": r["v"], "valid": valid, "clamped": r["clamped"],
+                    "confidence": Mux(valid, r["confidence"], 0)}
         blocks.append(("velocity_border", PixelMap(vy.out_shape, flow_layout(cfg),
                                                    [border_tests, output], position=True,
                                                    max_width=W, max_height=H)))

@@ -33,6 +33,15 @@ Range guard: with ``clamped=True`` each output pixel also carries the flag
 [flow_min, flow_max] limited u or v), from the dividers' own compares with
 the bounds (``FlowDivider.clamped``): one register bit in each divider's
 last stage and one in the output register, and an OR.
+
+Confidence: with ``confidence=True`` each output pixel also carries the
+4-bit code of :func:`ridgeflow.golden.flow.ridge.confidence_code`, ``clip(
+bitlen(D) - bitlen(A1 + A2) + CONFIDENCE_OFFSET, 1, 15)`` (0 where ``D <=
+0``): the trace ``A1 + A2`` is one adder in L7, and beside the divider two
+priority encoders (:func:`~ridgeflow.hdl.arith.fixed.bit_length` of the
+magnitude bits of D and of the trace: 35 and 18 for ``paper``) in its first
+stage and the subtraction and saturation in its second, carried in 6 + 5 and
+then 4 register bits per divider stage.  No latency.
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value, signed, unsigned
@@ -40,7 +49,8 @@ from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from ridgeflow.hdl.arith.divider import FlowDivider
-from ridgeflow.hdl.arith.fixed import const_multiply, csd_digits
+from ridgeflow.golden.flow.ridge import CONFIDENCE_BITS, CONFIDENCE_OFFSET
+from ridgeflow.hdl.arith.fixed import bit_length, const_multiply, csd_digits
 from ridgeflow.hdl.stream.line_buffer import LineBuffer
 from ridgeflow.hdl.stream.pixel import pixel_signature
 from ridgeflow.hdl.stream.skid_buffer import SkidBuffer
@@ -128,13 +138,16 @@ def tensor_layout(cfg):
     return data.ArrayLayout(signed(cfg.tensor_bits_y), 6)
 
 
-def raw_flow_layout(cfg, clamped=False):
+def raw_flow_layout(cfg, clamped=False, confidence=False):
     """Raw flow (u, v) in s4.F and its valid flag; with ``clamped``, also the flag
-    that the clamp limited u or v."""
+    that the clamp limited u or v; with ``confidence``, the pixel's confidence code
+    (unsigned ``CONFIDENCE_BITS``)."""
     bits = cfg.intervals["flow"].bits
     fields = {"u": signed(bits), "v": signed(bits), "valid": 1}
     if clamped:
         fields["clamped"] = 1
+    if confidence:
+        fields["confidence"] = CONFIDENCE_BITS
     return data.StructLayout(fields)
 
 
@@ -148,11 +161,13 @@ class RidgeFlow(wiring.Component):
         Elaboration maxima; ``max_width`` must be at least :attr:`min_width`.
     clamped : bool
         Output the per-pixel ``clamped`` flag too (default False).
+    confidence : bool
+        Output the per-pixel ``confidence`` code too (default False).
 
     Members
     -------
     i : In(pixel_signature(tensor_layout(config)))
-    o : Out(pixel_signature(raw_flow_layout(config, clamped)))
+    o : Out(pixel_signature(raw_flow_layout(config, clamped, confidence)))
     height : In(range(max_height + 1))
         Run-time frame height (the last row feeds nothing back).
     width : In(range(max_width + 1))
@@ -164,10 +179,11 @@ class RidgeFlow(wiring.Component):
         feedback would pair the wrong pixels).
     """
 
-    def __init__(self, config, max_width, max_height, clamped=False):
+    def __init__(self, config, max_width, max_height, clamped=False, confidence=False):
         self.config = config
         self.max_width, self.max_height = max_width, max_height
         self.clamped = bool(clamped)
+        self.confidence = bool(confidence)
         iv = config.intervals
         self._bits = {k: iv[k].bits for k in ("rss", "a", "det", "numerator", "neighbour")}
         self.loop_latency = loop_latency(config)
@@ -177,7 +193,8 @@ class RidgeFlow(wiring.Component):
                              f"feedback loop's latency), not {max_width}")
         super().__init__({
             "i": In(pixel_signature(tensor_layout(config))),
-            "o": Out(pixel_signature(raw_flow_layout(config, self.clamped))),
+            "o": Out(pixel_signature(raw_flow_layout(config, self.clamped,
+                                                     self.confidence))),
             "width": In(range(max_width + 1)),
             "height": In(range(max_height + 1)),
             "error": Out(1),
@@ -376,11 +393,15 @@ class RidgeFlow(wiring.Component):
         a1a2 = reg(a1 * a2, "a1a2")
         t5a2 = reg(T_6[4] * a2, "t5a2")
         t6a1 = reg(T_6[5] * a1, "t6a1")
+        if self.confidence:
+            trace7 = reg(a1 + a2, "trace")
         # L8 (divider input): determinant and numerators
         st8 = carry(st7, 8, drop=("t4sq", "t6t4", "t5t4"))
         det = reg(a1a2 - st7["t4sq"], "det", signed(self._bits["det"]))
         nu = reg(st7["t6t4"] - t5a2, "nu", signed(self._bits["numerator"]))
         nv = reg(st7["t5t4"] - t6a1, "nv", signed(self._bits["numerator"]))
+        if self.confidence:
+            trace8 = reg(trace7, "trace_8")
 
         m.submodules.div_u = div_u = FlowDivider(self._bits["numerator"], self._bits["det"],
                                                  f, cfg.quotient_bits, cfg.flow_min,
@@ -392,7 +413,14 @@ class RidgeFlow(wiring.Component):
                      div_v.ce.eq(ce), div_v.n.eq(nv), div_v.d.eq(det)]
         keep = {"v": st8["v"], "last": st8["last"], "sof": st8["sof"], "eol": st8["eol"],
                 "au": st8["au"], "av": st8["av"], "ok": det > 0}
+        if self.confidence:
+            # Both are positive where det > 0 (A1, A2 >= 0): their bits below the sign.
+            keep.update(ldet=bit_length(det[:-1]), ltrace=bit_length(trace8[:-1]))
         for n in range(div_u.latency):
+            if self.confidence and n == 1:
+                diff = keep.pop("ldet") - keep.pop("ltrace") + CONFIDENCE_OFFSET
+                top = (1 << CONFIDENCE_BITS) - 1
+                keep["conf"] = Mux(diff < 1, 1, Mux(diff > top, top, diff))[:CONFIDENCE_BITS]
             keep = group(keep, f"keep_d{n}")
 
         # exit: raw flow, written into the row buffer, output register.
@@ -417,5 +445,7 @@ class RidgeFlow(wiring.Component):
             ]
             if self.clamped:        # the dividers' flags are 0 where det <= 0
                 m.d.sync += self.o.payload.data.clamped.eq(div_u.clamped | div_v.clamped)
+            if self.confidence:
+                m.d.sync += self.o.payload.data.confidence.eq(Mux(keep["ok"], keep["conf"], 0))
         return m
 

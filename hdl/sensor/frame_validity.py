@@ -5,7 +5,8 @@ frames: output frame ``n`` on input frames ``n - window + 1 .. n``.  This block
 sits on an output stream whose payload ``data`` has a ``valid`` field, counts
 the output frames (by ``sof``) in step with the input guard's numbering
 (:class:`~ridgeflow.hdl.sensor.frame_guard.FrameGuard`: the first frame after reset is number
-1), and clears ``valid`` on every pixel of an output frame when
+1), and clears ``valid`` (and a ``confidence`` field with it) on every pixel of an
+output frame when
 
 - the window reaches before the first frame after reset (start-up), or
 - the guard has marked any frame of the window bad (``bad_frames``), which
@@ -28,11 +29,12 @@ __all__ = ["FrameValidity"]
 
 
 class FrameValidity(wiring.Component):
-    """Clear ``valid`` on output frames whose window is not whole.
+    """Clear ``valid`` on output frames whose window is not whole (and
+    ``confidence`` with it, where the shape has that field).
 
     Parameters
     ----------
-    shape : StructLayout with a 1-bit ``valid`` field
+    shape : StructLayout with a 1-bit ``valid`` field (and optionally ``confidence``)
     window : int
         Input frames per output frame, 1 .. FRAME_NUMBERS - 2.
 
@@ -75,4 +77,7 @@ class FrameValidity(wiring.Component):
         with m.If(ce):
             m.d.sync += [self.o.valid.eq(skid.o.valid), self.o.payload.eq(p),
                          self.o.payload.data.valid.eq(p.data.valid & ok)]
+            if "confidence" in self._shape.members:     # 0 where not valid, as valid
+                m.d.sync += self.o.payload.data.confidence.eq(
+                    Mux(ok, p.data.confidence, 0))
         return m

@@ -9,9 +9,10 @@ Amaranth's simulator (``tests/hdl/sensor``) and in cocotb (``tests/sim/cocotb``)
 
 Stage words (``ridgeflow sim --stage der|ofc|flow``): a derivative set is
 ``{gx, gy, gt}`` of :func:`ridgeflow.hdl.flow.derivatives.derivative_layout`, a flow
-word ``{u, v, valid, clamped}`` of :func:`ridgeflow.hdl.flow.pipeline.flow_layout`.  The
+word ``{u, v, valid, clamped, confidence}`` of :func:`ridgeflow.hdl.flow.pipeline.flow_layout`.  The
 sensor's ``m_axis_flow_tdata`` carries the same flow word (``valid`` at bit
-:data:`FLOW_VALID_BIT`, ``clamped`` at bit :data:`FLOW_CLAMPED_BIT`), its
+:data:`FLOW_VALID_BIT`, ``clamped`` at bit :data:`FLOW_CLAMPED_BIT`, ``confidence``
+in bits :data:`FLOW_CONFIDENCE_BITS`), its
 ``m_axis_mask_tdata`` bit 0 obstacle, bit 1 valid.
 """
 
@@ -28,8 +29,8 @@ from ridgeflow.hdl.flow.pipeline import flow_layout
 from ridgeflow.hdl.flow.stage_tops import output_centre_offset, startup_frames
 from ridgeflow.sim.payload_codec import pack, unpack
 
-__all__ = ["FLOW_VALID_BIT", "FLOW_CLAMPED_BIT", "derivative_words", "flow_words",
-           "decode_flow", "decode_clamped",
+__all__ = ["FLOW_VALID_BIT", "FLOW_CLAMPED_BIT", "FLOW_CONFIDENCE_BITS", "derivative_words",
+           "flow_words", "decode_flow", "decode_clamped", "decode_confidence",
            "stage_input_frames", "expected_frames", "compare_frames",
            "sensor_expected_words", "sensor_expected_words_of_stream",
            "compare_sensor_frames", "compare_sensor_masks", "mask_words"]
@@ -38,6 +39,8 @@ __all__ = ["FLOW_VALID_BIT", "FLOW_CLAMPED_BIT", "derivative_words", "flow_words
 FLOW_VALID_BIT = 32
 #: Bit of ``clamped`` in a flow word: the pixel's raw flow was limited to the clamp range.
 FLOW_CLAMPED_BIT = 33
+#: (lowest bit, width) of ``confidence`` in a flow word: bits 37:34.
+FLOW_CONFIDENCE_BITS = (34, 4)
 
 
 def derivative_words(d, cfg=None) -> np.ndarray:
@@ -49,10 +52,13 @@ def derivative_words(d, cfg=None) -> np.ndarray:
 
 def flow_words(stages, cfg) -> np.ndarray:
     """Words of a flow field (:class:`~ridgeflow.golden.flow.model.FlowStages`: its
-    integer ``flow``, ``valid`` and ``clamped``) as the flow core emits them (uint64)."""
+    integer ``flow``, ``valid``, ``clamped`` and ``confidence``) as the flow core emits
+    them (uint64)."""
     return np.asarray(pack({"u": stages.flow[..., 0], "v": stages.flow[..., 1],
                             "valid": stages.valid.astype(np.int64),
-                            "clamped": stages.clamped.astype(np.int64)}, flow_layout(cfg)),
+                            "clamped": stages.clamped.astype(np.int64),
+                            "confidence": stages.confidence.astype(np.int64)},
+                           flow_layout(cfg)),
                       np.uint64)
 
 
@@ -67,6 +73,11 @@ def decode_flow(words, cfg):
 def decode_clamped(words, cfg) -> np.ndarray:
     """(H, W) bool from flow words: the pixels whose raw flow the flow core clamped."""
     return unpack(words, flow_layout(cfg))["clamped"].astype(bool)
+
+
+def decode_confidence(words, cfg) -> np.ndarray:
+    """(H, W) int64 from flow words: the flow core's confidence code (0 where not valid)."""
+    return unpack(words, flow_layout(cfg))["confidence"].astype(np.int64)
 
 
 def stage_input_frames(stage, frames, cfg, store="onchip"):

@@ -7,8 +7,9 @@ from amaranth.hdl import Module, Signal, signed, unsigned
 from amaranth.sim import Simulator
 
 from ridgeflow.golden import fixedpoint as gold
-from ridgeflow.hdl.arith.fixed import (add_with_carry, const_dot, const_multiply, csd_digits, nonrestoring_step,
-                       round_shift, saturate, to_signed)
+from ridgeflow.hdl.arith.fixed import (add_with_carry, bit_length, const_dot, const_multiply,
+                                       csd_digits, nonrestoring_step, round_shift, saturate,
+                                       to_signed)
 
 
 def ref_ops(x, shift, bits):
@@ -286,3 +287,33 @@ def test_nonrestoring_step_gives_the_restoring_quotient_bits():
     with pytest.raises(ValueError, match=r"^the partial remainder needs 5 bits for a 4-bit "
                                          r"divisor, not 4$"):
         nonrestoring_step(Signal(signed(4)), bit, d)
+
+
+@pytest.mark.parametrize("width", [1, 2, 3, 5, 8, 19, 36])
+def test_bit_length_is_the_golden_models(width):
+    """The priority encoder against the golden bit_length: every value of small widths,
+    every power of two and its neighbours and random values of the wide ones."""
+    import numpy as np
+    from ridgeflow.golden.flow.ridge import bit_length as golden_bit_length
+    x = Signal(unsigned(width))
+    y = Signal(range(width + 1))
+    m = Module()
+    m.d.comb += y.eq(bit_length(x))
+    rng = random.Random(width)
+    vals = list(range(min(1 << width, 256)))
+    vals += [v for k in range(width) for v in ((1 << k) - 1, 1 << k, (1 << k) + 1)
+             if v < (1 << width)]
+    vals += [rng.getrandbits(width) for _ in range(200)] + [(1 << width) - 1]
+    want = golden_bit_length(np.array(vals, np.int64)).tolist()
+    got = []
+
+    async def tb(ctx):
+        for v in vals:
+            ctx.set(x, v)
+            got.append(ctx.get(y))
+
+    sim = Simulator(m)
+    sim.add_testbench(tb)
+    sim.run()
+    assert got == want
+    assert len(y) == (width).bit_length()

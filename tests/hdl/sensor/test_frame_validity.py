@@ -36,10 +36,10 @@ def frame_validity_reference(pixels, changes, window):
     return out
 
 
-def rtl_frame_validity(pixels, changes, window, stall, seed):
+def rtl_frame_validity(pixels, changes, window, stall, seed, shape=SHAPE):
     """The block's output pixels (payload dicts) on ``pixels``, ``bad_frames`` set to
     ``changes[k]`` before pixel ``k`` enters (once the block has emptied)."""
-    dut = FrameValidity(SHAPE, window)
+    dut = FrameValidity(shape, window)
     cuts = sorted(changes)
     segments = [(changes[a], pixels[a:b]) for a, b in zip(cuts, cuts[1:] + [len(pixels)])]
     rng_in, rng_out = np.random.default_rng([seed, 1]), np.random.default_rng([seed, 2])
@@ -128,3 +128,23 @@ def test_window_is_checked():
         FrameValidity(SHAPE, 31)
     with pytest.raises(ValueError, match=r"^window must be in \[1, 30\], not 0$"):
         FrameValidity(SHAPE, 0)
+
+
+def test_a_confidence_field_is_cleared_with_the_window():
+    """A shape with ``confidence`` (the flow word's): cleared on the frames whose window
+    is not whole, as ``valid``; kept on the others."""
+    shape = data.StructLayout({"v": unsigned(8), "valid": 1, "confidence": 4})
+    pixels = frames(SIZES, seed=6)
+    rng = np.random.default_rng(7)
+    for p in pixels:
+        p["data"]["confidence"] = int(rng.integers(1, 16)) if p["data"]["valid"] else 0
+    changes = CASES["one_bad_frame"]
+    ref = frame_validity_reference(pixels, changes, 3)
+    for p, q in zip(ref, pixels):
+        numbers_ok = p["data"]["valid"] == q["data"]["valid"]
+        p["data"]["confidence"] = q["data"]["confidence"] if numbers_ok else 0
+    got = rtl_frame_validity(pixels, changes, 3, 0.3, seed=5, shape=shape)
+    assert got == ref
+    kept = [p["data"]["confidence"] for p in got if p["data"]["valid"]]
+    assert kept and all(c >= 1 for c in kept)
+    assert all(p["data"]["confidence"] == 0 for p in got if not p["data"]["valid"])
