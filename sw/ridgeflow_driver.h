@@ -105,6 +105,15 @@ void ridgeflow_read_ego_motion(ridgeflow_dev *dev, ridgeflow_ego_motion *ego);
  * the sensor measures (smaller frames or a higher frame rate bring it back). */
 uint32_t ridgeflow_flow_clamped(ridgeflow_dev *dev);
 
+/* The fields of one m_axis_flow word (TDATA, 40 bits, in a uint64_t): u and v signed,
+ * value / 256 px per frame (paper); valid; clamped (the range guard); confidence 0..15
+ * (a log2 scale of the structure tensor's smallest eigenvalue, 0 where not valid). */
+#define RIDGEFLOW_FLOW_U(w) ((int16_t)(uint16_t)((uint64_t)(w) & 0xFFFFu))
+#define RIDGEFLOW_FLOW_V(w) ((int16_t)(uint16_t)(((uint64_t)(w) >> 16) & 0xFFFFu))
+#define RIDGEFLOW_FLOW_VALID(w) ((unsigned)(((uint64_t)(w) >> 32) & 0x1u))
+#define RIDGEFLOW_FLOW_CLAMPED(w) ((unsigned)(((uint64_t)(w) >> 33) & 0x1u))
+#define RIDGEFLOW_FLOW_CONFIDENCE(w) ((unsigned)(((uint64_t)(w) >> 34) & 0xFu))
+
 #ifdef __cplusplus
 }
 #endif

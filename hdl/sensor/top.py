@@ -17,7 +17,10 @@ pixels per frame for ``paper``), ``valid`` in bit 32, ``clamped`` in bit 33
 (the range guard: the flow core's raw u or v left the clamp range
 [flow_min, flow_max], -8..7 px/frame for the bundled configurations, and was
 limited to it; the register ``flow_clamped`` counts these pixels per frame),
-the rest 0.
+``confidence`` in bits 37:34 (unsigned 0..15: a log2 scale of the smallest
+eigenvalue of the flow core's structure tensor, one step a factor of two; at
+least 1 where ``valid``, 0 where not; ``ridgeflow sparsification`` measures
+it), the rest 0.
 ``m_axis_mask_tdata`` is 8 bits: bit 0 obstacle (0 where not valid), bit 1
 valid, the rest 0; the mask ports exist when the sensor has the obstacle
 pipeline (``camera``: the obstacle model's

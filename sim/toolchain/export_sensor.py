@@ -50,7 +50,8 @@ def sensor_verilog(name, config, max_width, max_height, store="external", data_w
               f" attributes on every port.\n"
               f"// Camera in: s_axis_video_* (8-bit grey; TUSER = start of frame, TLAST = end"
               f" of line).\n// Flow out: m_axis_flow_* (TDATA[15:0] u, [31:16] v, signed,"
-              f" value/256 px per frame; [32] valid).\n"
+              f" value/256 px per frame; [32] valid; [33] clamped; [37:34] confidence,"
+              f" 0..15).\n"
               + ("// Obstacle mask out: m_axis_mask_* (TDATA[0] obstacle, [1] valid).\n"
                  if obstacles is not None else "")
               + (f"// Frame stores: m_axi_* (AXI4 master, {data_width}-bit data).\n"

@@ -85,6 +85,14 @@ int main(void)
     CHECK(e.rho == -200 && e.k == INT32_MIN);
     regs[offsetof(ridgeflow_t, flow_clamped) / 4] = 3072;
     CHECK(ridgeflow_flow_clamped(&dev) == 3072);
+    {   /* u = -5, v = 300, valid, not clamped, confidence 11 */
+        uint64_t w = (uint64_t)0xFFFBu | (uint64_t)300u << 16 | (uint64_t)1u << 32
+                     | (uint64_t)11u << 34;
+        CHECK(RIDGEFLOW_FLOW_U(w) == -5 && RIDGEFLOW_FLOW_V(w) == 300);
+        CHECK(RIDGEFLOW_FLOW_VALID(w) == 1 && RIDGEFLOW_FLOW_CLAMPED(w) == 0);
+        CHECK(RIDGEFLOW_FLOW_CONFIDENCE(w) == 11);
+        CHECK(RIDGEFLOW_FLOW_CLAMPED(w | (uint64_t)1u << 33) == 1);
+    }
     ridgeflow_stop(&dev);
     CHECK(regs[offsetof(ridgeflow_t, control) / 4] == 0);
     printf("driver: ok\n");

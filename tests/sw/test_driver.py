@@ -48,3 +48,19 @@ def test_the_driver_builds_and_runs_on_a_register_model(header, tmp_path):
     assert run.returncode == 0 and "driver: ok" in run.stdout, run.stdout
     offsets = dict(re.findall(r"offset (\w+) (\d+)", run.stdout))
     assert {k: int(v) for k, v in offsets.items()} == {r.name: r.addr for r in REGISTERS}
+
+
+def test_the_flow_word_macros_are_the_flow_layout():
+    """The header's flow-word macros read the fields where the flow core puts them."""
+    from ridgeflow.golden.flow.config import CONFIGS
+    from ridgeflow.hdl.flow.pipeline import flow_layout
+    from ridgeflow.sim.payload_codec import fields
+    text = (ROOT / "sw" / "ridgeflow_driver.h").read_text()
+    got = {}
+    for name in ("U", "V", "VALID", "CLAMPED", "CONFIDENCE"):
+        m = re.search(rf"#define RIDGEFLOW_FLOW_{name}\(w\) .*?(?:>> (\d+)\) )?& 0x([0-9A-F]+)u",
+                      text)
+        assert m, name
+        got[name.lower()] = (int(m.group(1) or 0), int(m.group(2), 16).bit_length())
+    want = {k: (off, width) for k, (off, width, _) in fields(flow_layout(CONFIGS["paper"])).items()}
+    assert got == want
