@@ -341,7 +341,9 @@ def _measure(name, argv, tools=_FLOW_TOOLS, minutes=1.0):
     MEASUREMENTS[name] = Measurement(name, tuple(argv), tools, minutes)
 
 
-for _cfg in ("paper", "improved", "algorithm1"):
+#: The configurations of the accuracy table, best first.
+_ACCURACY_CONFIGS = ("lownoise", "improved", "paper", "algorithm1")
+for _cfg in _ACCURACY_CONFIGS:
     for _model in ("fixed", "float"):
         _measure(f"eval_yosemite_{_cfg}_{_model}",
                  ["eval", "yosemite", "--model", _model, "--config", _cfg, "--json"])
@@ -415,15 +417,15 @@ for _name, _argv in _BOARD_RUNS.items():
 
 
 def _render_accuracy(results_dir):
-    names = [f"eval_yosemite_{c}_{m}" for c in ("improved", "paper", "algorithm1")
+    names = [f"eval_yosemite_{c}_{m}" for c in _ACCURACY_CONFIGS
              for m in ("fixed", "float")] + ["bench_opencv"]
     recs = _records(names, results_dir)
     if any(r is None for r in recs.values()):
         return _missing([n for n, r in recs.items() if r is None])
-    published = {"improved": "-", "paper": "6.7 deg (IJRC), 6.8 (ICPR)",
+    published = {"lownoise": "-", "improved": "-", "paper": "6.7 deg (IJRC), 6.8 (ICPR)",
                  "algorithm1": "12.7 deg (Wei's algorithm 1); 11.4 (LS, no temporal)"}
     rows = []
-    for c in ("improved", "paper", "algorithm1"):
+    for c in _ACCURACY_CONFIGS:
         f, r = recs[f"eval_yosemite_{c}_fixed"]["result"], recs[f"eval_yosemite_{c}_float"]["result"]
         rows.append([f"`{c}`", f"**{f['aae_deg']:.2f} deg** (std {f['aae_std_deg']:.2f})",
                      f"{f['epe_px']:.3f} px", f"{r['aae_deg']:.2f} deg", _pct(f["density"]),
