@@ -31,7 +31,8 @@ def test_unknown_table_is_an_error():
 def test_a_table_without_records_says_how_to_make_them(tmp_path):
     text = report.render_text("<!-- results:accuracy -->\n<!-- /results:accuracy -->\n",
                               results_dir=tmp_path)
-    assert "not measured yet: run `ridgeflow report --run eval_yosemite_improved_fixed" in text
+    assert "not measured yet: run `ridgeflow report --run eval_yosemite_lownoise_fixed" in text
+    assert "eval_yosemite_improved_fixed" in text and "bench_opencv" in text
 
 
 def test_a_measurement_keeps_command_machine_versions_and_output(tmp_path):
