@@ -8,8 +8,7 @@ from __future__ import annotations
 import json
 
 from ridgeflow.sim import sparsification as sparsification_module
-from ridgeflow.sim.cli.options import (add_command, add_ground_truth_arguments,
-                                         add_model_arguments)
+from ridgeflow.sim.cli.options import add_command, add_model_arguments
 from ridgeflow.sim.sparsification import sparsification
 
 __all__ = ["add_parser"]
@@ -21,7 +20,13 @@ def add_parser(sub):
                     sparsification_module.__doc__)
     p.add_argument("sequence", help="frame directory, a scene of 'ridgeflow scene', or the "
                                     "bundled 'yosemite'")
-    add_ground_truth_arguments(p)
+    p.add_argument("--gt", help="ground truth .flo (default for yosemite: yos9_gt.flo)")
+    p.add_argument("--at", help="file name of the frame the ground truth belongs to")
+    p.add_argument("--border", type=int, default=None,
+                   help="excluded border in pixels (default 8)")
+    p.add_argument("--sky", action="store_true",
+                   help="exclude ground truth equal to (2, 0), Yosemite's sky "
+                        "(always on for the bundled yosemite)")
     add_model_arguments(p, hdl=False)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_sparsification)

@@ -9,7 +9,7 @@ from ridgeflow.sim.flow_source import BACKEND_CHOICES, MODEL_CHOICES
 
 __all__ = ["add_model_arguments", "add_command", "plain", "check_range", "check_data_width",
            "check_camera_file", "check_frame_side", "AXI_DATA_WIDTHS",
-           "add_scene_set_arguments", "scene_set_options", "add_ground_truth_arguments"]
+           "add_scene_set_arguments", "scene_set_options"]
 
 #: The AXI4 data widths of the sensor's frame stores.
 AXI_DATA_WIDTHS = (64, 128, 256, 512)
@@ -164,15 +164,3 @@ def scene_set_options(args) -> tuple[list[int] | None, tuple[int, int]]:
     if not sep or not w.isdigit() or not h.isdigit() or int(w) < 16 or int(h) < 16:
         raise InputError(f"--size expects WxH (each at least 16), not {args.size!r}")
     return seeds, (int(w), int(h))
-
-
-def add_ground_truth_arguments(parser):
-    """``--gt``, ``--at``, ``--border``, ``--sky``: the ground truth a sequence is scored
-    against and the pixels left out (``eval``, ``sparsification``)."""
-    parser.add_argument("--gt", help="ground truth .flo (default for yosemite: yos9_gt.flo)")
-    parser.add_argument("--at", help="file name of the frame the ground truth belongs to")
-    parser.add_argument("--border", type=int, default=None,
-                        help="excluded border in pixels (default 8)")
-    parser.add_argument("--sky", action="store_true",
-                        help="exclude ground truth equal to (2, 0), Yosemite's sky "
-                             "(always on for the bundled yosemite)")
